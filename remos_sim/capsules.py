@@ -1,0 +1,133 @@
+"""The body capsules of a person: one shape table shared by the generator, the MJCF and the kernels.
+
+Each capsule spans a segment between two points placed along a bone, ``p(s) = x[a] + s (x[b] - x[a])``
+for s in [s0, s1], with a radius [m]. ``s1 > 1`` extends past the child joint where the skeleton has no
+joint at the end of a body part (the top of the head, a fingertip, a hand without fingers).
+The MJCF builder, the synthetic generator's penetration checks and the differentiable contact terms
+all read this table, so "penetration between body capsules" means the same thing everywhere.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import cache
+
+import numpy as np
+
+from remos_sim.skeleton import Skeleton
+
+
+@dataclasses.dataclass(frozen=True)
+class CapsuleSet:
+    """Capsules of one skeleton.
+
+    Attributes:
+      names: (C,) capsule names (the child joint's name, or a part name such as ``head``).
+      a, b: (C,) joint indices that span each capsule's bone.
+      s0, s1: (C,) where the segment starts and ends along the bone (0 at `a`, 1 at `b`).
+      radius: (C,) capsule radii [m].
+      part: (C,) body part: torso, head, arm, hand, finger, leg, foot.
+    """
+
+    names: tuple[str, ...]
+    a: np.ndarray
+    b: np.ndarray
+    s0: np.ndarray
+    s1: np.ndarray
+    radius: np.ndarray
+    part: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def segments(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Capsule end points (..., C, 3) and (..., C, 3) [m] from joint positions (..., J, 3)."""
+        xa, xb = positions[..., self.a, :], positions[..., self.b, :]
+        d = xb - xa
+        return xa + self.s0[:, None] * d, xa + self.s1[:, None] * d
+
+
+# (child joint, parent-side joint or None for the skeleton parent, s0, s1, radius [m], part)
+_SMPLH_BODY = (
+    ("pelvis_left", "pelvis", "left_hip", 0.3, 1.0, 0.09, "torso"),
+    ("pelvis_right", "pelvis", "right_hip", 0.3, 1.0, 0.09, "torso"),
+    ("spine1", "pelvis", "spine1", 0.0, 1.0, 0.095, "torso"),
+    ("spine2", "spine1", "spine2", 0.0, 1.0, 0.10, "torso"),
+    ("spine3", "spine2", "spine3", 0.0, 1.0, 0.11, "torso"),
+    ("chest_left", "spine3", "left_collar", 0.0, 1.0, 0.07, "torso"),
+    ("chest_right", "spine3", "right_collar", 0.0, 1.0, 0.07, "torso"),
+    ("neck", "spine3", "neck", 0.3, 1.0, 0.055, "head"),
+    ("head", "neck", "head", 1.0, 2.3, 0.095, "head"),
+    ("left_shoulder", "left_collar", "left_shoulder", 0.0, 1.0, 0.055, "arm"),
+    ("right_shoulder", "right_collar", "right_shoulder", 0.0, 1.0, 0.055, "arm"),
+    ("left_elbow", "left_shoulder", "left_elbow", 0.0, 1.0, 0.045, "arm"),
+    ("right_elbow", "right_shoulder", "right_elbow", 0.0, 1.0, 0.045, "arm"),
+    ("left_wrist", "left_elbow", "left_wrist", 0.0, 1.0, 0.037, "arm"),
+    ("right_wrist", "right_elbow", "right_wrist", 0.0, 1.0, 0.037, "arm"),
+    ("left_knee", "left_hip", "left_knee", 0.0, 1.0, 0.065, "leg"),
+    ("right_knee", "right_hip", "right_knee", 0.0, 1.0, 0.065, "leg"),
+    ("left_ankle", "left_knee", "left_ankle", 0.0, 1.0, 0.05, "leg"),
+    ("right_ankle", "right_knee", "right_ankle", 0.0, 1.0, 0.05, "leg"),
+    ("left_foot", "left_ankle", "left_foot", -0.25, 1.25, 0.04, "foot"),
+    ("right_foot", "right_ankle", "right_foot", -0.25, 1.25, 0.04, "foot"),
+)
+# Hands: the palm from the wrist to middle1 where there are fingers, else past the wrist along the forearm.
+_PALM = (0.0, 1.0, 0.03)
+_HAND_NO_FINGERS = (1.0, 1.3, 0.04)
+_FINGER_RADIUS = {"thumb": 0.011, "index": 0.009, "middle": 0.009, "ring": 0.0085, "pinky": 0.008}
+_FINGERTIP_S1 = 1.8  # the distal phalanx past the last finger joint, 0.8 of the middle phalanx
+
+
+@cache
+def body_capsules(skeleton: Skeleton) -> CapsuleSet:
+    """The capsule table of `skeleton` (cached; skeletons are immutable)."""
+    rows: list[tuple[str, int, int, float, float, float, str]] = []
+    names = skeleton.joint_names
+    if all(n in names for n in ("pelvis", "left_wrist", "right_wrist", "neck", "head")):
+        for name, pa, ch, s0, s1, r, part in _SMPLH_BODY:
+            rows.append((name, names.index(pa), names.index(ch), s0, s1, r, part))
+        for side in ("left", "right"):
+            w = names.index(f"{side}_wrist")
+            if f"{side}_middle1" in names:
+                rows.append((f"{side}_palm", w, names.index(f"{side}_middle1"), *_PALM, "hand"))
+                for finger, r in _FINGER_RADIUS.items():
+                    j = [names.index(f"{side}_{finger}{k}") for k in (1, 2, 3)]
+                    rows.append((f"{side}_{finger}1", w, j[0], 0.35 if finger != "thumb" else 0.2, 1.0, r, "finger"))
+                    rows.append((f"{side}_{finger}2", j[0], j[1], 0.0, 1.0, r, "finger"))
+                    rows.append((f"{side}_{finger}3", j[1], j[2], 0.0, 1.0, r, "finger"))
+                    rows.append((f"{side}_{finger}_tip", j[1], j[2], 1.0, _FINGERTIP_S1, r * 0.9, "finger"))
+            else:
+                rows.append((f"{side}_hand", names.index(f"{side}_elbow"), w, *_HAND_NO_FINGERS, "hand"))
+    else:
+        rows = _generic_rows(skeleton)
+    cols = list(zip(*rows, strict=True))
+    return CapsuleSet(
+        names=tuple(cols[0]),
+        a=np.asarray(cols[1], dtype=np.int64),
+        b=np.asarray(cols[2], dtype=np.int64),
+        s0=np.asarray(cols[3], dtype=np.float64),
+        s1=np.asarray(cols[4], dtype=np.float64),
+        radius=np.asarray(cols[5], dtype=np.float64),
+        part=tuple(cols[6]),
+    )
+
+
+def _generic_rows(skeleton: Skeleton) -> list[tuple[str, int, int, float, float, float, str]]:
+    """One capsule per bone, radius by body part guessed from the joint names."""
+    rows = []
+    for p, c in skeleton.bones:
+        n = skeleton.joint_names[c].lower()
+        if skeleton.hand[c]:
+            part, r = "finger", 0.009
+        elif any(k in n for k in ("toe", "foot", "ankle")):
+            part, r = ("foot", 0.04) if c in skeleton.toes else ("leg", 0.05)
+        elif any(k in n for k in ("leg", "knee", "thigh", "hip")):
+            part, r = "leg", 0.065
+        elif any(k in n for k in ("arm", "elbow", "hand", "wrist", "shoulder")):
+            part, r = "arm", 0.045
+        elif any(k in n for k in ("head", "neck")):
+            part, r = "head", 0.06
+        else:
+            part, r = "torso", 0.09
+        rows.append((skeleton.joint_names[c], int(p), int(c), 0.0, 1.0, r, part))
+    return rows

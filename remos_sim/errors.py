@@ -1,0 +1,30 @@
+"""The error family of remos_sim.
+
+Every error a user can cause derives from :class:`RemosError`; the command line turns it into one
+``error:`` line on stderr and exit code 2. Anything else that escapes is a bug (exit code 1).
+Messages say what was expected and what was found.
+"""
+
+
+class RemosError(Exception):
+    """Base class of all user-facing errors (bad input, bad arguments, unusable files)."""
+
+
+class InputError(RemosError):
+    """A file or array that is missing, malformed, of the wrong shape, or holds NaN or infinity."""
+
+
+class SkeletonError(InputError):
+    """A skeleton that is unknown, inconsistent, or does not match what is expected."""
+
+
+class OutputExistsError(RemosError):
+    """An output file already exists and ``overwrite`` was not asked for."""
+
+
+class CheckpointError(RemosError):
+    """A checkpoint that is missing, corrupt, or does not fit the data."""
+
+
+class SimulationError(RemosError):
+    """A simulation that cannot be set up or run (an unstable run is reported, not raised)."""

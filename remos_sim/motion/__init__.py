@@ -1,0 +1,1 @@
+"""Two-person motion: clips and files, BVH, normalization, interaction masks, data sets."""

@@ -1,0 +1,336 @@
+"""Skeletons: joint names, parents, the body/hand partition, wrists, feet, toes and mirror map.
+
+A :class:`Skeleton` is immutable and checked when built. Joints are in topological order (each
+parent comes before its children), so forward kinematics and bone lists can walk them in order.
+
+Named skeletons:
+  - ``smplh52``: the SMPL-H layout of SPEC, 22 body joints then 15 finger joints per hand
+    (index1-3, middle1-3, pinky1-3, ring1-3, thumb1-3; left hand first).
+  - ``cmu31``: the 31 joints of the CMU BVH conversion (``../shared/data/cmu_pairs``).
+Any other joint list (a BVH read with ``--skeleton source``) becomes a generic skeleton whose
+wrists, feet, toes, hands and mirror map are found from the joint names.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from collections.abc import Sequence
+from functools import cached_property
+
+import numpy as np
+
+from remos_sim.errors import SkeletonError
+
+
+@dataclasses.dataclass(frozen=True)
+class Skeleton:
+    """A kinematic tree of named joints.
+
+    Attributes:
+      name: skeleton name, e.g. ``smplh52``.
+      joint_names: (J,) unique joint names.
+      parents: (J,) parent index of each joint, -1 for the root; ``parents[j] < j``.
+      hand: (J,) True for finger joints (strict descendants of a wrist), False for body joints.
+      wrists: (left, right) joint indices.
+      ankles: (left, right) joint indices.
+      toes: (left, right) joint indices (the foot joint nearest the toes).
+      mirror: (J,) index of each joint's left/right counterpart (itself on the mid-line).
+    """
+
+    name: str
+    joint_names: tuple[str, ...]
+    parents: tuple[int, ...]
+    hand: tuple[bool, ...]
+    wrists: tuple[int, int]
+    ankles: tuple[int, int]
+    toes: tuple[int, int]
+    mirror: tuple[int, ...]
+
+    def __post_init__(self) -> None:
+        J = len(self.joint_names)
+        if J == 0:
+            raise SkeletonError(f"skeleton {self.name!r} has no joints")
+        if len(set(self.joint_names)) != J:
+            dup = sorted({n for n in self.joint_names if self.joint_names.count(n) > 1})
+            raise SkeletonError(f"skeleton {self.name!r} has duplicate joint names: {dup}")
+        for field in ("parents", "hand", "mirror"):
+            if len(getattr(self, field)) != J:
+                raise SkeletonError(
+                    f"skeleton {self.name!r}: {field} must have {J} entries, got {len(getattr(self, field))}"
+                )
+        if self.parents[0] != -1 or any(p < 0 for p in self.parents[1:]):
+            raise SkeletonError(f"skeleton {self.name!r}: joint 0 must be the only root (parent -1)")
+        bad = [self.joint_names[j] for j, p in enumerate(self.parents) if p >= j]
+        if bad:
+            raise SkeletonError(f"skeleton {self.name!r}: parents must precede children; not so for {bad}")
+        for field in ("wrists", "ankles", "toes"):
+            idx = getattr(self, field)
+            if len(idx) != 2 or not all(0 <= i < J for i in idx):
+                raise SkeletonError(f"skeleton {self.name!r}: {field} must be two joint indices, got {idx}")
+        if any(not 0 <= m < J or self.mirror[m] != j for j, m in enumerate(self.mirror)):
+            raise SkeletonError(f"skeleton {self.name!r}: the mirror map must be an involution")
+
+    # Derived views -------------------------------------------------------------------------
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.joint_names)
+
+    @cached_property
+    def parents_array(self) -> np.ndarray:
+        """(J,) int32 parent indices."""
+        return np.asarray(self.parents, dtype=np.int32)
+
+    @cached_property
+    def body_indices(self) -> np.ndarray:
+        """(J_B,) indices of the body joints, in skeleton order."""
+        return np.flatnonzero(~np.asarray(self.hand, dtype=bool))
+
+    @cached_property
+    def hand_indices(self) -> np.ndarray:
+        """(J_H,) indices of the finger joints, in skeleton order."""
+        return np.flatnonzero(np.asarray(self.hand, dtype=bool))
+
+    @property
+    def has_hands(self) -> bool:
+        return len(self.hand_indices) > 0
+
+    @cached_property
+    def hand_wrist(self) -> np.ndarray:
+        """(J_H,) for each finger joint, the index of the wrist it hangs from."""
+        out = []
+        for j in self.hand_indices:
+            a = int(j)
+            while a not in self.wrists:
+                a = self.parents[a]
+            out.append(a)
+        return np.asarray(out, dtype=np.int64)
+
+    @cached_property
+    def hand_side(self) -> np.ndarray:
+        """(J_H,) 0 for left-hand finger joints, 1 for right-hand ones."""
+        return (self.hand_wrist == self.wrists[1]).astype(np.int64)
+
+    @cached_property
+    def bones(self) -> np.ndarray:
+        """(J-1, 2) (parent, child) index pairs, one per non-root joint."""
+        return np.asarray([(p, j) for j, p in enumerate(self.parents) if p >= 0], dtype=np.int64)
+
+    @cached_property
+    def body_bones(self) -> np.ndarray:
+        """(B_B, 2) the bones whose child is a body joint."""
+        return self.bones[~np.asarray(self.hand, dtype=bool)[self.bones[:, 1]]]
+
+    def index(self, name: str) -> int:
+        """The index of joint `name`; the error lists the valid names."""
+        try:
+            return self.joint_names.index(name)
+        except ValueError:
+            raise SkeletonError(
+                f"skeleton {self.name!r} has no joint {name!r}; joints are: {', '.join(self.joint_names)}"
+            ) from None
+
+    def check_matches(self, names: Sequence[str], parents: Sequence[int]) -> None:
+        """Raises SkeletonError unless `names` and `parents` are exactly this skeleton's."""
+        names, parents = tuple(str(n) for n in names), tuple(int(p) for p in parents)
+        if names != self.joint_names:
+            diff = next(
+                (j for j, (a, b) in enumerate(zip(names, self.joint_names, strict=False)) if a != b),
+                min(len(names), self.num_joints),
+            )
+            found = names[diff] if diff < len(names) else "<end>"
+            want = self.joint_names[diff] if diff < self.num_joints else "<end>"
+            raise SkeletonError(
+                f"joint names do not match skeleton {self.name!r} ({self.num_joints} joints, got "
+                f"{len(names)}): joint {diff} should be {want!r}, found {found!r}"
+            )
+        if parents != self.parents:
+            j = next(j for j, (a, b) in enumerate(zip(parents, self.parents, strict=True)) if a != b)
+            raise SkeletonError(
+                f"parents do not match skeleton {self.name!r}: joint {j} ({names[j]!r}) should have "
+                f"parent {self.parents[j]}, found {parents[j]}"
+            )
+
+    def bone_lengths(self, positions: np.ndarray) -> np.ndarray:
+        """(..., J-1) bone lengths [m] of joint positions (..., J, 3)."""
+        b = self.bones
+        return np.linalg.norm(positions[..., b[:, 1], :] - positions[..., b[:, 0], :], axis=-1)
+
+    @classmethod
+    def from_names(cls, name: str, joint_names: Sequence[str], parents: Sequence[int]) -> Skeleton:
+        """A generic skeleton; wrists, feet, toes, hands and mirror map are found from the names.
+
+        Raises:
+          SkeletonError: if no left and right wrist or ankle can be found.
+        """
+        names = tuple(str(n) for n in joint_names)
+        parents = tuple(int(p) for p in parents)
+        wrists = (_find_side(names, "left", _WRIST), _find_side(names, "right", _WRIST))
+        ankles = (_find_side(names, "left", _ANKLE), _find_side(names, "right", _ANKLE))
+        toes = tuple(_find_toe(names, parents, a) for a in ankles)
+        hand = [False] * len(names)
+        for j in range(len(names)):
+            a = parents[j]
+            while a >= 0 and a not in wrists:
+                a = parents[a]
+            hand[j] = a >= 0
+        mirror = tuple(_mirror_index(names, j) for j in range(len(names)))
+        return cls(name, names, parents, tuple(hand), wrists, ankles, toes, mirror)  # type: ignore[arg-type]
+
+
+# Name heuristics for generic skeletons ---------------------------------------------------------
+
+_WRIST = (r"wrist", r"hand$")
+_ANKLE = (r"ankle", r"foot$")
+_TOE = (r"toe",)
+_SIDE = {
+    "left": (re.compile(r"left", re.I), re.compile(r"^L(?=[A-Z_])"), re.compile(r"^l_"), re.compile(r"[_.][lL]$")),
+    "right": (re.compile(r"right", re.I), re.compile(r"^R(?=[A-Z_])"), re.compile(r"^r_"), re.compile(r"[_.][rR]$")),
+}
+
+
+def _side_of(name: str) -> str | None:
+    for side, pats in _SIDE.items():
+        if any(p.search(name) for p in pats):
+            return side
+    return None
+
+
+def _find_side(names: tuple[str, ...], side: str, patterns: tuple[str, ...]) -> int:
+    for pat in patterns:
+        for j, n in enumerate(names):
+            if _side_of(n) == side and re.search(pat, n, re.IGNORECASE):
+                return j
+    kind = "wrist" if patterns is _WRIST else "ankle"
+    raise SkeletonError(
+        f"cannot find the {side} {kind} among joints {list(names)}: expected a name such as "
+        f"'{side.capitalize()}{'Hand' if kind == 'wrist' else 'Foot'}' or '{side}_{kind}'"
+    )
+
+
+def _find_toe(names: tuple[str, ...], parents: tuple[int, ...], ankle: int) -> int:
+    children = [j for j, p in enumerate(parents) if p == ankle]
+    for j in children:
+        if any(re.search(p, names[j], re.IGNORECASE) for p in _TOE):
+            return j
+    return children[0] if children else ankle
+
+
+_SWAPS = (("Left", "Right"), ("left", "right"), ("LEFT", "RIGHT"))
+
+
+def _mirror_index(names: tuple[str, ...], j: int) -> int:
+    n = names[j]
+    candidates = []
+    for a, b in _SWAPS:
+        if a in n:
+            candidates.append(n.replace(a, b))
+        if b in n:
+            candidates.append(n.replace(b, a))
+    for a, b in (("L", "R"), ("l_", "r_"), ("l", "r")):
+        if n.startswith(a):
+            candidates.append(b + n[len(a) :])
+        if n.startswith(b):
+            candidates.append(a + n[len(b) :])
+    for a, b in (("_l", "_r"), (".l", ".r"), ("_L", "_R"), (".L", ".R")):
+        if n.endswith(a):
+            candidates.append(n[: -len(a)] + b)
+        if n.endswith(b):
+            candidates.append(n[: -len(b)] + a)
+    for c in candidates:
+        if c in names and _side_of(c) != _side_of(n):
+            return names.index(c)
+    return j
+
+
+# Named skeletons ---------------------------------------------------------------------------------
+
+SMPLH_BODY_NAMES = (
+    "pelvis", "left_hip", "right_hip", "spine1", "left_knee", "right_knee", "spine2", "left_ankle",
+    "right_ankle", "spine3", "left_foot", "right_foot", "neck", "left_collar", "right_collar", "head",
+    "left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist",
+)  # fmt: skip
+SMPLH_BODY_PARENTS = (-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19)
+FINGERS = ("index", "middle", "pinky", "ring", "thumb")
+
+
+def _build_smplh52() -> Skeleton:
+    names = list(SMPLH_BODY_NAMES)
+    parents = list(SMPLH_BODY_PARENTS)
+    for side in ("left", "right"):
+        wrist = names.index(f"{side}_wrist")
+        for finger in FINGERS:
+            for k in (1, 2, 3):
+                parents.append(wrist if k == 1 else len(names) - 1)
+                names.append(f"{side}_{finger}{k}")
+    return Skeleton.from_names("smplh52", names, parents)
+
+
+def _build_cmu31() -> Skeleton:
+    names_parents = (
+        ("Hips", -1), ("LHipJoint", 0), ("LeftUpLeg", 1), ("LeftLeg", 2), ("LeftFoot", 3),
+        ("LeftToeBase", 4), ("RHipJoint", 0), ("RightUpLeg", 6), ("RightLeg", 7), ("RightFoot", 8),
+        ("RightToeBase", 9), ("LowerBack", 0), ("Spine", 11), ("Spine1", 12), ("Neck", 13),
+        ("Neck1", 14), ("Head", 15), ("LeftShoulder", 13), ("LeftArm", 17), ("LeftForeArm", 18),
+        ("LeftHand", 19), ("LeftFingerBase", 20), ("LeftHandIndex1", 21), ("LThumb", 20),
+        ("RightShoulder", 13), ("RightArm", 24), ("RightForeArm", 25), ("RightHand", 26),
+        ("RightFingerBase", 27), ("RightHandIndex1", 28), ("RThumb", 27),
+    )  # fmt: skip
+    return Skeleton.from_names("cmu31", [n for n, _ in names_parents], [p for _, p in names_parents])
+
+
+SMPLH52 = _build_smplh52()
+CMU31 = _build_cmu31()
+
+# CMU joint for each of smplh52's 22 body joints. CMU's "LeftFoot" is the ankle and "LeftToeBase" the
+# ball of the foot, which SMPL calls "left_foot". CMU's LowerBack, Neck and shoulders have zero offsets
+# from their parents, so spine1 sits on the pelvis and the collars on spine3 (zero-length bones).
+CMU31_TO_SMPLH22 = {
+    "pelvis": "Hips", "left_hip": "LeftUpLeg", "right_hip": "RightUpLeg", "spine1": "LowerBack",
+    "left_knee": "LeftLeg", "right_knee": "RightLeg", "spine2": "Spine", "left_ankle": "LeftFoot",
+    "right_ankle": "RightFoot", "spine3": "Spine1", "left_foot": "LeftToeBase",
+    "right_foot": "RightToeBase", "neck": "Neck1", "left_collar": "LeftShoulder",
+    "right_collar": "RightShoulder", "head": "Head", "left_shoulder": "LeftArm",
+    "right_shoulder": "RightArm", "left_elbow": "LeftForeArm", "right_elbow": "RightForeArm",
+    "left_wrist": "LeftHand", "right_wrist": "RightHand",
+}  # fmt: skip
+
+SKELETONS: dict[str, Skeleton] = {s.name: s for s in (SMPLH52, CMU31)}
+
+
+def body_skeleton(skeleton: Skeleton, name: str | None = None) -> Skeleton:
+    """The skeleton restricted to its body joints (the first J_B joints must be the body)."""
+    jb = len(skeleton.body_indices)
+    if not np.array_equal(skeleton.body_indices, np.arange(jb)):
+        raise SkeletonError(f"skeleton {skeleton.name!r}: body joints must come before finger joints")
+    return Skeleton.from_names(name or f"{skeleton.name}_body", skeleton.joint_names[:jb], skeleton.parents[:jb])
+
+
+SMPLH22 = body_skeleton(SMPLH52, "smplh22")
+SKELETONS[SMPLH22.name] = SMPLH22
+
+
+def get_skeleton(name: str) -> Skeleton:
+    """The named skeleton; the error lists the known names."""
+    try:
+        return SKELETONS[name]
+    except KeyError:
+        raise SkeletonError(f"unknown skeleton {name!r}; known: {', '.join(sorted(SKELETONS))}") from None
+
+
+def resolve_skeleton(name: str, joint_names: Sequence[str], parents: Sequence[int]) -> Skeleton:
+    """The skeleton a file names: a known one checked against the file's joints, else a generic one."""
+    if name in SKELETONS:
+        skel = SKELETONS[name]
+        skel.check_matches(joint_names, parents)
+        return skel
+    return Skeleton.from_names(name, joint_names, parents)
+
+
+def joint_map(source: Skeleton, target: Skeleton, mapping: dict[str, str]) -> np.ndarray:
+    """(J_target,) source index for each target joint, from a {target name: source name} map."""
+    missing = [n for n in target.joint_names if n not in mapping]
+    if missing:
+        raise SkeletonError(f"joint map to {target.name!r} lacks targets {missing}")
+    return np.asarray([source.index(mapping[n]) for n in target.joint_names], dtype=np.int64)
