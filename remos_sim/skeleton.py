@@ -49,21 +49,12 @@ class Skeleton:
 
     def __post_init__(self) -> None:
         J = len(self.joint_names)
-        if J == 0:
-            raise SkeletonError(f"skeleton {self.name!r} has no joints")
-        if len(set(self.joint_names)) != J:
-            dup = sorted({n for n in self.joint_names if self.joint_names.count(n) > 1})
-            raise SkeletonError(f"skeleton {self.name!r} has duplicate joint names: {dup}")
-        for field in ("parents", "hand", "mirror"):
+        _check_tree(self.name, self.joint_names, self.parents)
+        for field in ("hand", "mirror"):
             if len(getattr(self, field)) != J:
                 raise SkeletonError(
                     f"skeleton {self.name!r}: {field} must have {J} entries, got {len(getattr(self, field))}"
                 )
-        if self.parents[0] != -1 or any(p < 0 for p in self.parents[1:]):
-            raise SkeletonError(f"skeleton {self.name!r}: joint 0 must be the only root (parent -1)")
-        bad = [self.joint_names[j] for j, p in enumerate(self.parents) if p >= j]
-        if bad:
-            raise SkeletonError(f"skeleton {self.name!r}: parents must precede children; not so for {bad}")
         for field in ("wrists", "ankles", "toes"):
             idx = getattr(self, field)
             if len(idx) != 2 or not all(0 <= i < J for i in idx):
@@ -166,6 +157,7 @@ class Skeleton:
         """
         names = tuple(str(n) for n in joint_names)
         parents = tuple(int(p) for p in parents)
+        _check_tree(name, names, parents)
         wrists = (_find_side(names, "left", _WRIST), _find_side(names, "right", _WRIST))
         ankles = (_find_side(names, "left", _ANKLE), _find_side(names, "right", _ANKLE))
         toes = tuple(_find_toe(names, parents, a) for a in ankles)
@@ -177,6 +169,23 @@ class Skeleton:
             hand[j] = a >= 0
         mirror = tuple(_mirror_index(names, j) for j in range(len(names)))
         return cls(name, names, parents, tuple(hand), wrists, ankles, toes, mirror)  # type: ignore[arg-type]
+
+
+def _check_tree(name: str, names: tuple[str, ...], parents: tuple[int, ...]) -> None:
+    """Raises SkeletonError unless names are unique and parents form a tree in topological order."""
+    J = len(names)
+    if J == 0:
+        raise SkeletonError(f"skeleton {name!r} has no joints")
+    if len(set(names)) != J:
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise SkeletonError(f"skeleton {name!r} has duplicate joint names: {dup}")
+    if len(parents) != J:
+        raise SkeletonError(f"skeleton {name!r}: parents must have {J} entries, got {len(parents)}")
+    if parents[0] != -1 or any(p < 0 for p in parents[1:]):
+        raise SkeletonError(f"skeleton {name!r}: joint 0 must be the only root (parent -1)")
+    bad = [names[j] for j, p in enumerate(parents) if p >= j]
+    if bad:
+        raise SkeletonError(f"skeleton {name!r}: parents must precede children; not so for {bad}")
 
 
 # Name heuristics for generic skeletons ---------------------------------------------------------
@@ -334,3 +343,76 @@ def joint_map(source: Skeleton, target: Skeleton, mapping: dict[str, str]) -> np
     if missing:
         raise SkeletonError(f"joint map to {target.name!r} lacks targets {missing}")
     return np.asarray([source.index(mapping[n]) for n in target.joint_names], dtype=np.int64)
+
+
+# Data-set skeletons (added by the data-set loaders, remos_sim/datasets) ---------------------------
+
+REMOCAP_FINGERS = ("Pinky", "Ring", "Middle", "Index", "Thumb")
+
+
+def _remocap_arm(side: str, parent: int, start: int) -> list[tuple[str, int]]:
+    """25 joints of one ReMoCap arm in pre-order: shoulder .. hand, hand end site, 5 x 4 finger joints."""
+    out = [(f"{side}Shoulder", parent), (f"{side}Arm", start), (f"{side}ForeArm", start + 1),
+           (f"{side}Hand", start + 2), (f"{side}HandEnd", start + 3)]  # fmt: skip
+    wrist = start + 3
+    for finger in REMOCAP_FINGERS:
+        base = start + len(out)
+        out += [(f"{side}Hand{finger}1", wrist), (f"{side}Hand{finger}2", base),
+                (f"{side}Hand{finger}3", base + 1), (f"{side}Hand{finger}3End", base + 2)]  # fmt: skip
+    return out
+
+
+def _build_remocap69() -> Skeleton:
+    """ReMoCap's 69 joints (../shared/DATA-FORMATS.md): the bvh-converter CSV order, a pre-order walk of
+    the BVH with End Sites named ``<parent>End``. 27 body joints and 21 per hand (the strict descendants
+    of ``LeftHand`` / ``RightHand``: the hand's end site and 4 joints per finger)."""
+    np_ = [("Hips", -1)]
+    for side in ("Right", "Left"):
+        b = len(np_)
+        np_ += [(f"{side}UpLeg", 0), (f"{side}Leg", b), (f"{side}Foot", b + 1), (f"{side}ToeBase", b + 2),
+                (f"{side}ToeBaseEnd", b + 3)]  # fmt: skip
+    np_ += [("Spine", 0), ("Spine1", 11), ("Spine2", 12), ("Spine3", 13)]
+    np_ += _remocap_arm("Right", 14, len(np_))
+    np_ += _remocap_arm("Left", 14, len(np_))
+    np_ += [("Spine4", 14), ("Neck", 65), ("Head", 66), ("HeadEnd", 67)]
+    return Skeleton.from_names("remocap69", [n for n, _ in np_], [p for _, p in np_])
+
+
+# ExPI's joint names as the mocap_cleaned.tsv columns give them (per person); the skeleton puts
+# ``back`` first, as the root. ExPI has no pelvis joint; the tree below is ours (DATA-FORMATS.md gives
+# no bones): the head markers hang from the forehead, the forehead, shoulders and hips from the back.
+EXPI_FILE_JOINTS = (
+    "fhead", "lhead", "rhead", "back", "lshoulder", "rshoulder", "lelbow", "relbow", "lwrist", "rwrist",
+    "lhip", "rhip", "lknee", "rknee", "lheel", "rheel", "ltoes", "rtoes",
+)  # fmt: skip
+_EXPI_TREE = (
+    ("back", None), ("fhead", "back"), ("lhead", "fhead"), ("rhead", "fhead"), ("lshoulder", "back"),
+    ("rshoulder", "back"), ("lelbow", "lshoulder"), ("relbow", "rshoulder"), ("lwrist", "lelbow"),
+    ("rwrist", "relbow"), ("lhip", "back"), ("rhip", "back"), ("lknee", "lhip"), ("rknee", "rhip"),
+    ("lheel", "lknee"), ("rheel", "rknee"), ("ltoes", "lheel"), ("rtoes", "rheel"),
+)  # fmt: skip
+
+
+def _build_expi(name: str, drop: tuple[str, ...]) -> Skeleton:
+    """ExPI's joints without `drop`, built explicitly (the name heuristics do not read ``lwrist``).
+    Ankles are the heel markers, toes the toe markers; no finger joints."""
+    tree = [(n, p) for n, p in _EXPI_TREE if n not in drop]
+    names = tuple(n for n, _ in tree)
+    parents = tuple(-1 if p is None else names.index(p) for _, p in tree)
+
+    def lr(base: str) -> tuple[int, int]:
+        return names.index("l" + base), names.index("r" + base)
+
+    mirror = tuple(names.index({"l": "r", "r": "l"}[n[0]] + n[1:]) if n[0] in "lr" else j
+                   for j, n in enumerate(names))
+    return Skeleton(name, names, parents, (False,) * len(names), lr("wrist"), lr("heel"), lr("toes"), mirror)
+
+
+REMOCAP69 = _build_remocap69()
+EXPI18 = _build_expi("expi18", ())
+# The paper (appendix B) drops two of the three head markers; "thead"/"rhead" in its text, which we
+# read as lhead/rhead (there is no "thead" in ExPI's list): forehead kept, 16 joints.
+EXPI16 = _build_expi("expi16", ("lhead", "rhead"))
+for _s in (REMOCAP69, EXPI18, EXPI16):
+    SKELETONS[_s.name] = _s
+del _s

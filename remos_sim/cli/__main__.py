@@ -1,0 +1,5 @@
+import sys
+
+from remos_sim.cli import main
+
+sys.exit(main())

@@ -1,0 +1,20 @@
+"""The command line: verbs listed, errors as one line with exit code 2."""
+
+import subprocess
+import sys
+
+
+def test_help_lists_the_verbs(cli):
+    code, out, _ = cli("--help")
+    assert code == 0 and "VERB" in out
+
+
+def test_unknown_verb_is_one_error_line(cli):
+    code, out, err = cli("no-such-verb")
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("error:") and "Traceback" not in err
+
+
+def test_console_entry_point_exit_code():
+    p = subprocess.run([sys.executable, "-m", "remos_sim.cli", "--version"], capture_output=True, text=True)
+    assert p.returncode == 0 and p.stdout.startswith("remos-sim ")
