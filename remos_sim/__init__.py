@@ -15,7 +15,9 @@ from remos_sim.errors import (  # noqa: E402
     SimulationError,
     SkeletonError,
 )
+from remos_sim.motion.bvh import BvhHierarchy, BvhMotion, bvh_positions, read_bvh, write_bvh  # noqa: E402
 from remos_sim.motion.clip import PairClip, load_pair, save_pair  # noqa: E402
+from remos_sim.motion.convert import ConvertConfig, convert_bvh  # noqa: E402
 from remos_sim.skeleton import CMU31, SMPLH22, SMPLH52, Skeleton, get_skeleton  # noqa: E402
 
 __all__ = [
@@ -26,6 +28,13 @@ __all__ = [
     "RemosError",
     "SimulationError",
     "SkeletonError",
+    "BvhHierarchy",
+    "BvhMotion",
+    "bvh_positions",
+    "read_bvh",
+    "write_bvh",
+    "ConvertConfig",
+    "convert_bvh",
     "PairClip",
     "load_pair",
     "save_pair",
