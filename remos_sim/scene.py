@@ -1,0 +1,173 @@
+"""Scene files (TOML): which actor, which checkpoint and sampler, guidance, simulation and export.
+
+A scene is a frozen :class:`Scene` of one frozen dataclass per table. Loading checks every key
+against the dataclass fields: an unknown key, a wrong type or a missing file is an
+:class:`~remos_sim.errors.InputError` naming the file, the table and the key.
+
+Example (``scenes/handshake.toml``)::
+
+    [actor]
+    family = "handshake"   # a synthetic clip: family and seed; or file = "pair.npz" / "actor.bvh"
+    seed = 2000003
+
+    [sample]
+    samples = 3
+    sampler = "ddim"
+    steps = 20
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any
+
+from remos_sim.errors import InputError
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ActorSpec:
+    """Where the actor comes from: a synthetic family and seed, or a file (pair .npz or .bvh).
+
+    Attributes:
+      family: synthetic interaction family (``remos-sim synth --help`` lists them).
+      seed: generator seed of the synthetic clip (test-split seeds start at 2,000,000).
+      seconds: clip length [s] of a synthetic clip.
+      file: a pair file or BVH file, relative to the scene file; overrides `family`.
+      fps: frame rate [1/s] the actor is brought to.
+    """
+
+    family: str = "handshake"
+    seed: int = 2_000_000
+    seconds: float = 4.0
+    file: str = ""
+    fps: float = 20.0
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SampleSpec:
+    """Sampling the reaction: checkpoint (empty: the shipped one), sampler, steps, samples, guidance."""
+
+    checkpoint: str = ""
+    sampler: str = "ddim"
+    steps: int = 20
+    samples: int = 3
+    seed: int = 0
+    guidance: str = "spatial"
+    gamma: float = 1e-3
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class GuidedSpec:
+    """The physics-guided resample (contact feedback); `enabled = false` skips the stage."""
+
+    enabled: bool = True
+    guidance: str = "all"
+    steps: int = 20
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TrackSpec:
+    """Tracking both persons in MuJoCo: residual pelvis wrench on or off."""
+
+    residual: bool = True
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ExportSpec:
+    """What the run writes for review: USD format, preview video, report."""
+
+    usd: str = "usda"
+    render: bool = True
+    report: bool = True
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Scene:
+    """A whole scene; `source` is the file it came from (relative paths resolve against its folder)."""
+
+    name: str = "scene"
+    description: str = ""
+    actor: ActorSpec = ActorSpec()
+    sample: SampleSpec = SampleSpec()
+    guided: GuidedSpec = GuidedSpec()
+    track: TrackSpec = TrackSpec()
+    export: ExportSpec = ExportSpec()
+    source: str = ""
+
+    def resolve(self, path: str) -> Path:
+        """`path` relative to the scene file's folder (absolute paths unchanged)."""
+        p = Path(path).expanduser()
+        return p if p.is_absolute() or not self.source else Path(self.source).parent / p
+
+
+_CHOICES = {
+    ("sample", "sampler"): ("ddpm", "ddim"),
+    ("sample", "guidance"): ("none", "spatial", "contact", "all"),
+    ("guided", "guidance"): ("contact", "all"),
+    ("export", "usd"): ("usda", "usdc"),
+}
+
+
+def _check_type(where: str, value: Any, hint: Any) -> Any:
+    if hint is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if hint in (int, float, str, bool) and (type(value) is not hint):
+        raise InputError(f"{where} must be {hint.__name__}, got {type(value).__name__} {value!r}")
+    return value
+
+
+def _build(cls: type, table: Any, where: str, path: str) -> Any:
+    if not isinstance(table, dict):
+        raise InputError(f"{path}: {where} must be a table, got {type(table).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name for f in dataclasses.fields(cls) if f.name != "source"}
+    unknown = sorted(set(table) - fields)
+    if unknown:
+        raise InputError(f"{path}: unknown key {where}.{unknown[0]}; known keys: {', '.join(sorted(fields))}")
+    kwargs = {}
+    for key, value in table.items():
+        hint = hints[key]
+        if dataclasses.is_dataclass(hint):
+            kwargs[key] = _build(hint, value, f"[{key}]", path)
+            continue
+        if isinstance(hint, types.UnionType):
+            hint = next(h for h in typing.get_args(hint) if h is not type(None))
+        kwargs[key] = _check_type(f"{path}: {where}.{key}", value, hint)
+        section = where.strip("[]")
+        choices = _CHOICES.get((section, key))
+        if choices and kwargs[key] not in choices:
+            raise InputError(f"{path}: {where}.{key} must be one of {', '.join(choices)}, got {value!r}")
+    return cls(**kwargs)
+
+
+def load_scene(path: str | os.PathLike) -> Scene:
+    """Reads and validates a scene file.
+
+    Raises:
+      InputError: unreadable TOML, unknown key, wrong type, bad choice, or a named file that is missing.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such scene file")
+    try:
+        table = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise InputError(f"{path}: not valid TOML ({e})") from None
+    table.setdefault("name", path.stem)
+    scene = dataclasses.replace(_build(Scene, table, "scene", str(path)), source=str(path))
+    for label, file in (("actor.file", scene.actor.file), ("sample.checkpoint", scene.sample.checkpoint)):
+        if file and not scene.resolve(file).exists():
+            raise InputError(f"{path}: {label} names {file!r}, which does not exist")
+    for label, value in (("actor.seconds", scene.actor.seconds), ("actor.fps", scene.actor.fps)):
+        if value <= 0:
+            raise InputError(f"{path}: {label} must be positive, got {value}")
+    for label, value in (("sample.steps", scene.sample.steps), ("sample.samples", scene.sample.samples),
+                         ("guided.steps", scene.guided.steps)):  # fmt: skip
+        if value < 1:
+            raise InputError(f"{path}: {label} must be >= 1, got {value}")
+    return scene
