@@ -1,0 +1,382 @@
+"""PD tracking of one or two humanoids toward retargeted motion, with contact-aware inverse dynamics.
+
+Per control step (``control_hz``) and person:
+  1. Targets ``q_ref, v_ref, a_ref`` come from a cubic spline through the retargeted qpos.
+  2. The desired acceleration is ``a_ref`` on the joints and ``a_ref + kp (q_ref - q) + kd (v_ref - v)``
+     on the six root coordinates (balance feedback).
+  3. Contact-aware inverse dynamics: the root rows of ``M a_des + c = J_c^T f + w`` are solved for
+     ground contact forces ``f`` in a friction pyramid (non-negative least squares over the pyramid
+     edges, with a small regularizer), so the feet carry the body; what they cannot explain is the
+     residual root wrench ``w`` (residual force control), bounded by actuator control ranges.
+  4. Joint torques ``(M a_des + c - J_c^T f)`` are the feed-forward; stiff position actuators (implicit
+     in ``implicitfast``) add the feedback toward ``q_ref``.
+Without residual control ``w`` is dropped and falls are detected and reported. A step with NaN,
+exploding velocities or ``mjWARN_BADQACC`` stops the run: ``unstable_frame`` is set and the remaining
+frames repeat the last stable state.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from remos_sim.errors import InputError
+from remos_sim.physics.contacts import ContactReader, ContactRecord
+from remos_sim.physics.mjcf import (
+    BodyGeometry,
+    HumanoidConfig,
+    SceneConfig,
+    build_scene,
+    compile_scene,
+    person_geometry,
+    person_layout,
+    total_mass,
+)
+from remos_sim.physics.retarget import PersonKinematics, RetargetConfig, retarget
+
+GRAVITY = 9.81
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TrackConfig:
+    """Tracker settings.
+
+    Attributes:
+      timestep: physics step [s] (rounded so a control period is a whole number of steps).
+      control_hz: control rate [1/s] (rounded to a whole number of control steps per frame).
+      residual: residual force control on each pelvis (bounded); False: none, falls are reported.
+      residual_force_limit: bound of each residual force component, as a share of body weight.
+      residual_torque_limit: bound of each residual torque component [N m per kg of body mass].
+      root_kp, root_kd: balance feedback on the root coordinates [1/s^2], [1/s].
+      inverse_dynamics: use the contact-aware inverse-dynamics feed-forward (else plain PD).
+      friction_ff: friction coefficient assumed in the feed-forward's force pyramid (below the real one).
+      force_reg: regularizer on the feed-forward contact forces (relative).
+      kp_scale: factor on the joint PD stiffness.
+      max_qvel: a generalized velocity above this [rad/s or m/s] counts as unstable.
+      fall_distance: a frame whose mean joint deviation exceeds this [m] is a fall (and not tracked).
+      humanoid: how the humanoids are built; retarget: retargeting settings.
+    """
+
+    timestep: float = 1.0 / 240.0
+    control_hz: float = 60.0
+    residual: bool = True
+    residual_force_limit: float = 0.6
+    residual_torque_limit: float = 2.0
+    root_kp: float = 200.0
+    root_kd: float = 20.0
+    inverse_dynamics: bool = True
+    friction_ff: float = 0.7
+    force_reg: float = 1e-3
+    kp_scale: float = 1.0
+    max_qvel: float = 300.0
+    fall_distance: float = 0.5
+    humanoid: HumanoidConfig = dataclasses.field(default_factory=HumanoidConfig)
+    retarget: RetargetConfig = dataclasses.field(default_factory=RetargetConfig)
+
+    def __post_init__(self) -> None:
+        if not 0 < self.timestep <= 0.1:
+            raise InputError(f"timestep must be in (0, 0.1] s, got {self.timestep}")
+        if not 1 <= self.control_hz <= 2000:
+            raise InputError(f"control_hz must be in [1, 2000], got {self.control_hz}")
+        if self.residual_force_limit < 0 or self.residual_torque_limit < 0:
+            raise InputError("residual limits must be non-negative")
+        if self.kp_scale <= 0 or self.max_qvel <= 0 or self.fall_distance <= 0:
+            raise InputError("kp_scale, max_qvel and fall_distance must be positive")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class TrackResult:
+    """The outcome of tracking one clip (P = 1 or 2 persons, actor first).
+
+    Attributes:
+      sim_positions: (P, N, J, 3) simulated joint positions [m].
+      qpos: (P, N, nq_p) simulated generalized positions.
+      target_qpos: (P, N, nq_p) retargeted targets; target_positions: (P, N, J, 3) model joints there [m].
+      input_positions: (P, N, J, 3) the tracked input joint positions [m].
+      retarget_residual_mm: (P, N) mean joint distance of the retargeted model to the input [mm].
+      residual_wrench: (P, N, 6) residual root force [N] and torque [N m] (world) per frame.
+      contacts: the recorded contacts.
+      unstable_frame: first unstable frame, -1 if stable. fall_frame: (P,) first fall frame, -1 if none.
+      mass: (P,) body masses [kg]. scene_xml: the MJCF of the scene. fps: frame rate [1/s].
+      sim_seconds, wall_seconds: simulated time and wall time of the simulation loop [s].
+      config: the settings used.
+    """
+
+    sim_positions: np.ndarray
+    qpos: np.ndarray
+    target_qpos: np.ndarray
+    target_positions: np.ndarray
+    input_positions: np.ndarray
+    retarget_residual_mm: np.ndarray
+    residual_wrench: np.ndarray
+    contacts: ContactRecord
+    unstable_frame: int
+    fall_frame: np.ndarray
+    mass: np.ndarray
+    scene_xml: str
+    fps: float
+    sim_seconds: float
+    wall_seconds: float
+    config: TrackConfig
+
+    @property
+    def num_persons(self) -> int:
+        return int(self.sim_positions.shape[0])
+
+    @property
+    def tracking_error_mm(self) -> np.ndarray:
+        """(P, N) mean joint distance of the simulation to the input [mm]."""
+        return np.linalg.norm(self.sim_positions - self.input_positions, axis=-1).mean(axis=-1) * 1000.0
+
+
+def _spline(qpos: np.ndarray, fps: float):
+    from scipy.interpolate import CubicSpline
+
+    t = np.arange(len(qpos)) / fps
+    if len(qpos) < 2:
+        qpos = np.concatenate([qpos, qpos])
+        t = np.array([0.0, 1.0 / fps])
+    return CubicSpline(t, qpos, axis=0, bc_type="natural" if len(qpos) > 2 else "not-a-knot")
+
+
+class _Person:
+    """One humanoid's indices and targets inside the scene."""
+
+    def __init__(self, model, index: int, geom: BodyGeometry, target_qpos: np.ndarray, fps: float) -> None:
+        import mujoco
+
+        self.layout = person_layout(model, index, geom.skeleton)
+        self.a0, self.a1 = self.layout.qpos_adr
+        self.spline = _spline(target_qpos, fps)
+        self.dspline = self.spline.derivative(1)
+        self.ddspline = self.spline.derivative(2)
+        self.root = self.layout.root_dofs - self.a0  # local dof indices of the root
+        self.joints = self.layout.joint_dofs - self.a0
+        self.kv = model.actuator_biasprm[self.layout.actuator_ids, 2] * -1.0
+        self.weight = self.layout.mass * GRAVITY
+        geoms = set(self.layout.geom_ids.tolist())
+        self.geoms = geoms
+        self.edges = None  # friction pyramid of the ground normal, set by the tracker
+        self.is_mine = np.zeros(model.ngeom, dtype=bool)
+        self.is_mine[list(geoms)] = True
+        self.body_of_geom = np.asarray(model.geom_bodyid)
+        rot = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{self.layout.prefix}root_{a}")
+               for a in ("yaw", "tilt_x", "tilt_y")]
+        self.rot_jnt = np.array(rot)
+
+
+def _pyramid(normal: np.ndarray, mu: float) -> np.ndarray:
+    """(3, 4) edges of a friction pyramid around a unit normal."""
+    t1 = np.cross(normal, [1.0, 0.0, 0.0])
+    if np.linalg.norm(t1) < 1e-6:
+        t1 = np.cross(normal, [0.0, 1.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(normal, t1)
+    e = np.stack([normal + mu * t1, normal - mu * t1, normal + mu * t2, normal - mu * t2], axis=1)
+    return e / np.linalg.norm(e, axis=0)
+
+
+def _feedforward(m, d, pp: _Person, k: int, M: np.ndarray, cfg: TrackConfig, ground_geom: int,
+                 jac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(joint torques (D,), residual root generalized force (6,)) for person `pp` at control step `k`."""
+    import mujoco
+    from scipy.optimize import nnls
+
+    a0, a1 = pp.a0, pp.a1
+    q, v = d.qpos[a0:a1], d.qvel[a0:a1]
+    q_ref, v_ref, a_ref = pp.q_ref[k], pp.v_ref[k], pp.a_ref[k]
+    a_des = a_ref.copy()
+    r = pp.root
+    a_des[r] += cfg.root_kp * (q_ref[r] - q[r]) + cfg.root_kd * (v_ref[r] - v[r])
+    tau = M[a0:a1, a0:a1] @ a_des + d.qfrc_bias[a0:a1]
+    if not cfg.inverse_dynamics:
+        return np.zeros(len(pp.joints)), tau[r]
+    cols = []
+    ncon = d.ncon
+    if ncon:
+        geom = d.contact.geom[:ncon]
+        mine = np.flatnonzero(((geom[:, 0] == ground_geom) & pp.is_mine[geom[:, 1]])
+                              | ((geom[:, 1] == ground_geom) & pp.is_mine[geom[:, 0]]))
+        if len(mine):
+            pos = d.contact.pos[:ncon]
+            edges = pp.edges
+            for i in mine:
+                g = int(geom[i, 1] if geom[i, 0] == ground_geom else geom[i, 0])
+                mujoco.mj_jac(m, d, jac, None, pos[i], int(pp.body_of_geom[g]))
+                cols.append(jac[:, a0:a1].T @ edges)  # (nv_p, 4)
+    if not cols:
+        return tau[pp.joints], tau[r]
+    A = np.concatenate(cols, axis=1)  # (nv_p, 4K) generalized force per unit edge force
+    scale = pp.weight
+    reg = np.sqrt(cfg.force_reg) * np.eye(A.shape[1])
+    beta, _ = nnls(np.concatenate([A[r], reg]), np.concatenate([tau[r] / scale, np.zeros(A.shape[1])]),
+                   maxiter=200)
+    tau = tau - A @ (beta * scale)
+    return tau[pp.joints], tau[r]
+
+
+def _world_wrench(d, pp: _Person, g_root: np.ndarray) -> np.ndarray:
+    """(6,) world force [N] and torque [N m] at the pelvis from the root's generalized force."""
+    axes = d.xaxis[pp.rot_jnt]  # (3, 3) rows: world axes of yaw, tilt_x, tilt_y
+    try:
+        torque = np.linalg.solve(axes, g_root[3:])
+    except np.linalg.LinAlgError:  # the root tilt at 90 degrees
+        torque = np.linalg.lstsq(axes, g_root[3:], rcond=None)[0]
+    return np.concatenate([g_root[:3], torque])
+
+
+def _unstable(d, max_qvel: float, badqacc0: int) -> bool:
+    import mujoco
+
+    if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        return True
+    if np.abs(d.qvel).max() > max_qvel:
+        return True
+    return d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > badqacc0
+
+
+def track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: TrackConfig | None = None) -> TrackResult:
+    """Tracks one or two persons' joint positions (N, J, 3) [m] at `fps` (see the module doc)."""
+    import mujoco
+
+    cfg = config or TrackConfig()
+    if not 1 <= len(persons) <= 2:
+        raise InputError(f"track takes one or two persons, got {len(persons)}")
+    persons = [np.asarray(p, dtype=np.float64) for p in persons]
+    N = persons[0].shape[0]
+    if N < 2:
+        raise InputError(f"a clip to track needs at least 2 frames, got {N}")
+    geoms = [person_geometry(skeleton, p, config=cfg.humanoid) for p in persons]
+    rets = [retarget(PersonKinematics(g, cfg.humanoid), p, config=cfg.retarget) for g, p in zip(geoms, persons,
+                                                                                               strict=True)]
+    # control and physics steps that fit whole into a frame
+    k_ctrl = max(1, round(cfg.control_hz / fps))
+    T = 1.0 / (fps * k_ctrl)
+    nsub = max(1, round(T / cfg.timestep))
+    dt = T / nsub
+    limits = None
+    if cfg.residual:
+        masses = [total_mass(g, cfg.humanoid) for g in geoms]
+        limits = [(cfg.residual_force_limit * mk * GRAVITY, cfg.residual_torque_limit * mk) for mk in masses]
+    humanoid = dataclasses.replace(cfg.humanoid, kp_scale=cfg.humanoid.kp_scale * cfg.kp_scale)
+    scene = SceneConfig(timestep=dt, humanoid=humanoid)
+    xml, m = compile_scene(build_scene(geoms, scene, residual_limits=limits))
+    d = mujoco.MjData(m)
+    pps = [_Person(m, i, g, r.qpos, fps) for i, (g, r) in enumerate(zip(geoms, rets, strict=True))]
+    ground = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ground")
+    parts, kinds = {}, {}
+    for pp in pps:
+        from remos_sim.capsules import body_capsules
+
+        caps = body_capsules(skeleton)
+        kind_of = dict(zip(caps.names, caps.part, strict=True))
+        for g, name in zip(pp.layout.geom_ids, pp.layout.geom_part, strict=True):
+            parts[int(g)] = pp.layout.prefix[:-1] + ":" + name
+            kinds[int(g)] = kind_of.get(name, "")
+    parts[ground] = "ground"
+    reader = ContactReader(m, parts, kinds)
+    # initial state: the first targets
+    t_ctrl = np.arange((N - 1) * k_ctrl + 2) * T
+    for pp in pps:
+        pp.q_ref, pp.v_ref, pp.a_ref = pp.spline(t_ctrl), pp.dspline(t_ctrl), pp.ddspline(t_ctrl)
+        pp.edges = _pyramid(np.array([0.0, 0.0, 1.0]), cfg.friction_ff)  # the ground plane's normal
+        d.qpos[pp.a0:pp.a1] = pp.q_ref[0]
+        d.qvel[pp.a0:pp.a1] = pp.v_ref[0]
+    mujoco.mj_forward(m, d)
+    P = len(pps)
+    J = skeleton.num_joints
+    qpos_out = np.zeros((P, N, pps[0].a1 - pps[0].a0))
+    sim_pos = np.zeros((P, N, J, 3))
+    wrench = np.zeros((P, N, 6))
+    records = []
+    M = np.zeros((m.nv, m.nv))
+    jac = np.zeros((3, m.nv))
+    unstable = -1
+    badqacc0 = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+
+    def record(n: int) -> None:
+        records.append(reader.read(d, n))  # contacts of the last step's collision pass
+        mujoco.mj_kinematics(m, d)  # joint positions of the current qpos (mj_step leaves the previous)
+        for i, pp in enumerate(pps):
+            qpos_out[i, n] = d.qpos[pp.a0:pp.a1]
+            sim_pos[i, n] = d.xpos[pp.layout.body_ids]
+
+    record(0)
+    t = 0.0
+    k = 0
+    wall0 = time.perf_counter()
+    for n in range(1, N):
+        ok = True
+        acc = np.zeros((P, 6))
+        for _ in range(k_ctrl):
+            mujoco.mj_fullM(m, d, M)
+            for i, pp in enumerate(pps):
+                tau, w = _feedforward(m, d, pp, k, M, cfg, ground, jac)
+                d.ctrl[pp.layout.actuator_ids] = pp.q_ref[k + 1, pp.joints]
+                d.qfrc_applied[pp.layout.joint_dofs] = tau + pp.kv * pp.v_ref[k + 1, pp.joints]
+                ra = pp.layout.root_actuator_ids
+                if len(ra):
+                    d.ctrl[ra] = np.clip(w, m.actuator_ctrlrange[ra, 0], m.actuator_ctrlrange[ra, 1])
+                    acc[i] += _world_wrench(d, pp, d.ctrl[ra])
+            mujoco.mj_step(m, d, nstep=nsub)
+            t += T
+            k += 1
+            if _unstable(d, cfg.max_qvel, badqacc0):
+                ok = False
+                break
+        if not ok:
+            unstable = n
+            break
+        wrench[:, n] = acc / k_ctrl
+        record(n)
+    wall = time.perf_counter() - wall0
+    if unstable >= 0:  # repeat the last stable frame
+        qpos_out[:, unstable:] = qpos_out[:, unstable - 1 : unstable]
+        sim_pos[:, unstable:] = sim_pos[:, unstable - 1 : unstable]
+    inputs = np.stack(persons)
+    err = np.linalg.norm(sim_pos - inputs, axis=-1).mean(axis=-1)
+    fall = np.array([int(np.flatnonzero(e > cfg.fall_distance)[0]) if (e > cfg.fall_distance).any() else -1
+                     for e in err])
+    return TrackResult(
+        sim_positions=sim_pos, qpos=qpos_out, target_qpos=np.stack([r.qpos for r in rets]),
+        target_positions=np.stack([r.positions for r in rets]), input_positions=inputs,
+        retarget_residual_mm=np.stack([r.residual_mm for r in rets]), residual_wrench=wrench,
+        contacts=ContactRecord.concat(records), unstable_frame=int(unstable), fall_frame=fall,
+        mass=np.array([pp.layout.mass for pp in pps]), scene_xml=xml, fps=float(fps),
+        sim_seconds=float(t), wall_seconds=float(wall), config=cfg,
+    )  # fmt: skip
+
+
+def track(clip, config: TrackConfig | None = None, *, sample: int | None = None) -> TrackResult:
+    """Tracks a :class:`~remos_sim.motion.clip.PairClip`: the actor and, where present, the reactor
+    (or reactor sample `sample` of ``reactor_samples``)."""
+    persons = [clip.actor]
+    if sample is not None:
+        if clip.reactor_samples is None or not 0 <= sample < len(clip.reactor_samples):
+            have = 0 if clip.reactor_samples is None else len(clip.reactor_samples)
+            raise InputError(f"sample {sample} asked for, but the clip holds {have} reactor samples")
+        persons.append(clip.reactor_samples[sample])
+    elif clip.reactor is not None:
+        persons.append(clip.reactor)
+    return track_arrays(persons, clip.skeleton, clip.fps, config)
+
+
+def _track_one(args):
+    clip, config = args
+    return track(clip, config)
+
+
+def track_batch(clips: Sequence, config: TrackConfig | None = None, *, threads: int = 2,
+                processes: bool = True) -> list[TrackResult]:
+    """Tracks many clips on `threads` workers: processes by default (the per-step control is Python and
+    holds the GIL), or threads with ``processes=False``."""
+    if threads <= 1 or len(clips) <= 1:
+        return [track(c, config) for c in clips]
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+
+    pool = ProcessPoolExecutor if processes else ThreadPoolExecutor
+    with pool(max_workers=threads) as ex:
+        return list(ex.map(_track_one, [(c, config) for c in clips]))
