@@ -23,6 +23,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="joint PD damping kv = ratio * kp [s] (default 0.08)")
     p.add_argument("--no-inverse-dynamics", action="store_true", help="plain PD, no contact-aware feed-forward")
     p.add_argument("--threads", type=int, default=2, help="threads for --samples (default 2)")
+    p.add_argument("--bvh-dir", help="also write the simulated motion as DIR/actor_sim.bvh and DIR/reactor_sim.bvh "
+                   "(rotations from qpos, metres; opens in Blender with its default import settings)")
+    p.add_argument("--bvh-up", choices=("y", "z"), default="y",
+                   help="up axis of the BVH files (default y: Blender's default; z: the world frame unchanged)")
     add_overwrite(p)
     add_quiet(p)
 
@@ -43,6 +47,10 @@ def run(args: argparse.Namespace) -> int:
     if args.threads < 1:
         raise InputError(f"--threads must be at least 1, got {args.threads}")
     clip = load_pair(args.input)
+    if args.bvh_dir:
+        from remos_sim.physics.bvh_export import sim_bvh_paths
+
+        sim_bvh_paths(args.bvh_dir, 1 if clip.reactor is None and not args.samples else 2, overwrite=args.overwrite)
     cfg = TrackConfig(timestep=args.timestep, control_hz=args.control_hz, residual=not args.no_residual,
                       kp_scale=args.kp_scale, inverse_dynamics=not args.no_inverse_dynamics,
                       humanoid=HumanoidConfig(damping_ratio=args.damping_ratio))
@@ -69,6 +77,11 @@ def run(args: argparse.Namespace) -> int:
     save_pair(out, args.output, overwrite=args.overwrite)
     if args.stats:
         write_text_atomic(args.stats, json.dumps(stats, indent=2), overwrite=args.overwrite)
+    if args.bvh_dir:
+        from remos_sim.physics.bvh_export import write_sim_bvh
+
+        write_sim_bvh(args.bvh_dir, result.scene_xml, list(result.qpos), skeleton=clip.skeleton, fps=clip.fps,
+                      up=args.bvh_up, overwrite=args.overwrite)
     if not args.quiet:
         for who, t in stats["tracking"].items():
             print(f"{who}: tracking error {t['tracking_error_mm']['mean']:.1f} mm, residual force "

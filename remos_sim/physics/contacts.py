@@ -67,45 +67,78 @@ def empty_record() -> ContactRecord:
 
 
 class ContactReader:
-    """Reads the contacts of a scene's ``MjData`` as part pairs (geom ids mapped once)."""
+    """Reads the contacts of a scene's ``MjData`` as part pairs (geom ids mapped once).
 
-    def __init__(self, model, geom_parts: dict[int, str], geom_kind: dict[int, str]) -> None:
-        """`geom_parts`: geom id -> part name; `geom_kind`: geom id -> capsule part (torso, hand, ...)."""
+    Besides MuJoCo's contacts (overlaps, with their normal force), `near_pairs` are geom pairs whose
+    surfaces count as touching up to `near_margin` [m] apart: a tracked hand sits a few mm off its
+    target, so a touch of the input can leave a small gap in the simulation. Such near contacts are
+    recorded with their negative depth (``-distance``, from ``mj_geomDistance``) and zero force; the
+    simulation itself is not changed.
+    """
+
+    def __init__(self, model, geom_parts: dict[int, str], geom_kind: dict[int, str], *,
+                 near_pairs: np.ndarray | None = None, near_margin: float = 0.0) -> None:
+        """`geom_parts`: geom id -> part name; `geom_kind`: geom id -> capsule part (torso, hand, ...);
+        `near_pairs`: (K, 2) geom id pairs checked for near contacts."""
         self.model = model
         n = model.ngeom
         self.part = np.array([geom_parts.get(g, "") for g in range(n)], dtype=object)
         self.kind = np.array([geom_kind.get(g, "") for g in range(n)], dtype=object)
         self._force = np.zeros(6)
+        self._fromto = np.zeros(6)
+        self.near_margin = float(near_margin)
+        pairs = np.zeros((0, 2), np.int64) if near_pairs is None or near_margin <= 0 else np.asarray(near_pairs)
+        self.near_pairs = pairs.astype(np.int64).reshape(-1, 2)
+        self._near_reach = np.asarray(model.geom_rbound)[self.near_pairs].sum(axis=1) + self.near_margin
 
     def read(self, data, frame: int) -> ContactRecord:
-        """The contacts between persons or a person and the ground in `data` now."""
+        """The contacts between persons or a person and the ground in `data` now, and near contacts."""
         import mujoco
 
         ncon = data.ncon
-        if ncon == 0:
-            return empty_record()
         con = data.contact
-        g = np.asarray(con.geom[:ncon])
+        g = np.asarray(con.geom[:ncon]).reshape(-1, 2)
         p1, p2 = self.part[g[:, 0]], self.part[g[:, 1]]
         keep = np.flatnonzero((p1 != "") & (p2 != "") & (p1 != p2))
-        if len(keep) == 0:
-            return empty_record()
-        frames = np.asarray(con.frame[:ncon])
+        frames = np.asarray(con.frame[:ncon]).reshape(-1, 9)
+        pos = list(np.asarray(con.pos[:ncon]).reshape(-1, 3)[keep])
+        depth = list(-np.asarray(con.dist[:ncon])[keep])
         normals, forces, a, b = [], [], [], []
-        for i in keep:
-            n = frames[i, :3].copy()
-            pa, pb = p1[i], p2[i]
+
+        def add(pa: str, pb: str, n: np.ndarray, f: float) -> None:
             if _ORDER[pa.split(":")[0]] > _ORDER[pb.split(":")[0]]:
                 pa, pb, n = pb, pa, -n
-            mujoco.mj_contactForce(self.model, data, int(i), self._force)
             normals.append(n)
-            forces.append(self._force[0])
+            forces.append(f)
             a.append(pa)
             b.append(pb)
-        k = len(keep)
+
+        for i in keep:
+            mujoco.mj_contactForce(self.model, data, int(i), self._force)
+            add(p1[i], p2[i], frames[i, :3].copy(), float(self._force[0]))
+        if len(self.near_pairs):
+            np_ = self.near_pairs
+            xp = np.asarray(data.geom_xpos)
+            close = np.linalg.norm(xp[np_[:, 0]] - xp[np_[:, 1]], axis=1) < self._near_reach  # bounding spheres
+            touching = {(int(x), int(y)) for x, y in g} | {(int(y), int(x)) for x, y in g}
+            for g1, g2 in np_[close]:
+                if (int(g1), int(g2)) in touching:
+                    continue
+                dist = mujoco.mj_geomDistance(self.model, data, int(g1), int(g2), self.near_margin, self._fromto)
+                if dist >= self.near_margin:
+                    continue
+                p, q = self._fromto[:3], self._fromto[3:]
+                n = q - p
+                nn = np.linalg.norm(n)
+                add(self.part[g1], self.part[g2], n / nn if nn > 1e-12 else np.array([0.0, 0.0, 1.0]), 0.0)
+                pos.append(0.5 * (p + q))
+                depth.append(-dist)
+        k = len(a)
+        if k == 0:
+            return empty_record()
         return ContactRecord(np.full(k, frame, np.int32), np.asarray(a, dtype=str), np.asarray(b, dtype=str),
-                             np.asarray(con.pos[:ncon])[keep].copy(), np.asarray(normals),
-                             -np.asarray(con.dist[:ncon])[keep].copy(), np.asarray(forces))
+                             np.asarray(pos, dtype=np.float64).reshape(k, 3), np.asarray(normals).reshape(k, 3),
+                             np.asarray(depth, dtype=np.float64), np.asarray(forces, dtype=np.float64))
 
 
 def is_hand_part(name: str, hand_names: set[str]) -> bool:

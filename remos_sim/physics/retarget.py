@@ -13,6 +13,7 @@ import dataclasses
 import numpy as np
 
 from remos_sim.errors import InputError
+from remos_sim.physics.blas import single_blas_thread
 from remos_sim.physics.mjcf import BodyGeometry, HumanoidConfig, build_scene, compile_scene, person_layout
 
 
@@ -25,16 +26,20 @@ class RetargetConfig:
       max_iters: Gauss-Newton steps per frame (the first frame gets four times as many).
       tol: stop once the largest step is below this [rad or m].
       hand_weight: weight of finger joints relative to body joints.
+      restart_mm: a frame whose warm-started solution stays further than this from its target (mean
+        joint distance [mm]) is solved again from :meth:`PersonKinematics.initial_qpos`; the better
+        solution is kept.
     """
 
     damping: float = 0.02
     max_iters: int = 12
     tol: float = 1e-5
     hand_weight: float = 1.0
+    restart_mm: float = 10.0
 
     def __post_init__(self) -> None:
-        if self.damping <= 0 or self.max_iters < 1 or self.tol <= 0:
-            raise InputError("damping and tol must be positive, max_iters at least 1")
+        if self.damping <= 0 or self.max_iters < 1 or self.tol <= 0 or self.restart_mm <= 0:
+            raise InputError("damping, tol and restart_mm must be positive, max_iters at least 1")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -77,6 +82,19 @@ class PersonKinematics:
         self.ancestor = anc
         self.lo = np.where(m.jnt_limited[self.dof_jnt] > 0, m.jnt_range[self.dof_jnt, 0], -np.inf)
         self.hi = np.where(m.jnt_limited[self.dof_jnt] > 0, m.jnt_range[self.dof_jnt, 1], np.inf)
+        sk = geom.skeleton
+        self._children = [[c for c, p in enumerate(sk.parents) if p == j] for j in range(sk.num_joints)]
+        # per joint body: (qpos addresses, intrinsic Euler sequence) of its three basis-axis hinges, else None
+        self._body_hinges = []
+        for b in self.body_ids:
+            jids = [int(m.body_jntadr[b]) + k for k in range(int(m.body_jntnum[b]))]
+            jids = [i for i in jids if m.jnt_type[i] == mujoco.mjtJoint.mjJNT_HINGE]
+            axes = np.asarray(m.jnt_axis[jids]) if jids else np.zeros((0, 3))
+            basis = [int(np.argmax(a)) for a in axes if np.isclose(a.max(), 1.0)]
+            if len(jids) == 3 and len(basis) == 3 and len(set(basis)) == 3:
+                self._body_hinges.append((np.asarray(m.jnt_qposadr[jids]), "".join("XYZ"[k] for k in basis)))
+            else:
+                self._body_hinges.append(None)
 
     def forward(self, qpos: np.ndarray) -> np.ndarray:
         """(J, 3) joint positions [m] at `qpos` (nq,)."""
@@ -101,19 +119,87 @@ class PersonKinematics:
         return cols.transpose(0, 2, 1)
 
     def initial_qpos(self, target: np.ndarray) -> np.ndarray:
-        """A starting qpos for a first frame: root on the pelvis target, yaw from the hips."""
-        sk = self.geom.skeleton
-        q = np.zeros(self.model.nq)
+        """A starting qpos for a frame without a warm start: bone directions matched top-down.
+
+        Walking the tree from the root, each body with 3 hinges is rotated so that its rest bones
+        point along the target's (Kabsch over the children for the pelvis and the chest, the
+        smallest rotation onto the one bone otherwise); its hinge angles are that rotation's Euler
+        angles in the hinges' order, of the two Euler solutions the one closer to the joint ranges,
+        clipped to them. Finger hinge chains start straight. From here Gauss-Newton is a local
+        refinement: from the T-pose it can end in a wrong minimum (an arm twisted against its limits).
+
+        Args:
+          target: (J, 3) world joint positions [m] of the frame.
+        """
+        from scipy.spatial.transform import Rotation
+
+        sk, m = self.geom.skeleton, self.model
+        target = np.asarray(target, dtype=np.float64)
+        offsets = self.geom.offsets
+        q = np.zeros(m.nq)
         q[:3] = target[0]
-        hips = [i for i, n in enumerate(sk.joint_names) if "hip" in n.lower() or "upleg" in n.lower()]
-        if len(hips) >= 2:
-            left = [h for h in hips if sk.mirror[h] != h and "left" in sk.joint_names[h].lower()]
-            h0 = left[0] if left else hips[0]
-            v = target[h0] - target[sk.mirror[h0]]
-            rest = self.geom.rest_positions
-            r = rest[h0] - rest[sk.mirror[h0]]
-            q[3] = np.arctan2(v[1], v[0]) - np.arctan2(r[1], r[0])
+        R_w = np.zeros((sk.num_joints, 3, 3))
+        for j, p in enumerate(sk.parents):
+            Rp = np.eye(3) if p < 0 else R_w[p]
+            R_w[j] = Rp
+            hinges = self._body_hinges[j]
+            if hinges is None:
+                continue
+            adr, seq = hinges
+            kids = [c for c in self._children[j] if np.linalg.norm(offsets[c]) > 1e-3]
+            if not kids:
+                continue
+            dirs = target[kids] - target[j]
+            if len(kids) >= 2 and np.linalg.matrix_rank(offsets[kids], tol=1e-3) >= 2:
+                want = _kabsch(offsets[kids], dirs)
+            else:
+                c = max(kids, key=lambda k: np.linalg.norm(offsets[k]))
+                want = _swing(Rp @ offsets[c], target[c] - target[j]) @ Rp
+            local = Rotation.from_matrix(Rp.T @ want)
+            ang = _euler_in_range(local, seq, self.lo[adr], self.hi[adr])
+            q[adr] = ang
+            R_w[j] = Rp @ Rotation.from_euler(seq, ang).as_matrix()
         return np.clip(q, self.lo, self.hi)
+
+
+def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation R minimizing sum |R src_i - dst_i|^2 over point pairs (K, 3)."""
+    U, _, Vt = np.linalg.svd(src.T @ dst)
+    d = np.sign(np.linalg.det(Vt.T @ U.T))
+    return Vt.T @ np.diag([1.0, 1.0, d]) @ U.T
+
+
+def _swing(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(3, 3) the smallest rotation turning direction `u` onto direction `v` (identity for zero vectors)."""
+    nu, nv = np.linalg.norm(u), np.linalg.norm(v)
+    if nu < 1e-9 or nv < 1e-9:
+        return np.eye(3)
+    u, v = u / nu, v / nv
+    axis = np.cross(u, v)
+    s, c = np.linalg.norm(axis), float(np.dot(u, v))
+    if s < 1e-9:
+        if c > 0:
+            return np.eye(3)
+        perp = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+        axis, s = perp / np.linalg.norm(perp), 0.0
+    else:
+        axis = axis / s
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_rotvec(axis * np.arctan2(s, c)).as_matrix()
+
+
+def _euler_in_range(rot, seq: str, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(3,) intrinsic Euler angles of `rot` in `seq`, the solution of the two nearer to [lo, hi]."""
+    import warnings
+
+    with warnings.catch_warnings():  # gimbal lock: scipy picks one exact solution
+        warnings.filterwarnings("ignore", "Gimbal lock", UserWarning)
+        a = rot.as_euler(seq)
+    b = np.array([a[0] + np.pi, np.pi - a[1], a[2] + np.pi])
+    b = (b + np.pi) % (2 * np.pi) - np.pi
+    viol = [np.sum(np.maximum(lo - x, 0) + np.maximum(x - hi, 0)) for x in (a, b)]
+    return a if viol[0] <= viol[1] else b
 
 
 def retarget(kin: PersonKinematics, targets: np.ndarray, *, config: RetargetConfig | None = None,
@@ -125,7 +211,12 @@ def retarget(kin: PersonKinematics, targets: np.ndarray, *, config: RetargetConf
       targets: (N, J, 3) world joint positions [m].
       qpos0: (nq,) start for the first frame, else :meth:`PersonKinematics.initial_qpos`.
     """
-    config = config or RetargetConfig()
+    with single_blas_thread():  # small matrices: BLAS threads only cost (remos_sim.physics.blas)
+        return _retarget(kin, targets, config or RetargetConfig(), qpos0)
+
+
+def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig,
+              qpos0: np.ndarray | None) -> RetargetResult:
     targets = np.asarray(targets, dtype=np.float64)
     sk = kin.geom.skeleton
     if targets.ndim != 3 or targets.shape[1:] != (sk.num_joints, 3):
@@ -136,18 +227,29 @@ def retarget(kin: PersonKinematics, targets: np.ndarray, *, config: RetargetConf
     qpos = np.zeros((N, kin.model.nq))
     pos = np.zeros_like(targets)
     q = kin.initial_qpos(targets[0]) if qpos0 is None else np.asarray(qpos0, dtype=np.float64).copy()
-    for n in range(N):
-        iters = config.max_iters * (4 if n == 0 else 1)
+    eye = lam2 * np.eye(nv)
+
+    def solve(q: np.ndarray, target: np.ndarray, iters: int) -> tuple[np.ndarray, np.ndarray, float]:
+        """Gauss-Newton from `q`: (qpos, joint positions, mean joint error [m])."""
         for _ in range(iters):
             x = kin.forward(q)
-            e = (targets[n] - x).reshape(-1)
+            e = (target - x).reshape(-1)
             Jm = kin.jacobian().reshape(-1, nv)
             Jw = Jm * w[:, None]
-            dq = np.linalg.solve(Jw.T @ Jm + lam2 * np.eye(nv), Jw.T @ e)
+            dq = np.linalg.solve(Jw.T @ Jm + eye, Jw.T @ e)
             q = np.clip(q + dq, kin.lo, kin.hi)
             if np.abs(dq).max() < config.tol:
                 break
+        x = kin.forward(q)
+        return q, x, float(np.linalg.norm(x - target, axis=-1).mean())
+
+    for n in range(N):
+        q, x, err = solve(q, targets[n], config.max_iters * (4 if n == 0 else 1))
+        if err * 1000.0 > config.restart_mm:  # the warm start ran into a wrong minimum: start afresh
+            q2, x2, err2 = solve(kin.initial_qpos(targets[n]), targets[n], config.max_iters * 4)
+            if err2 < err:
+                q, x = q2, x2
         qpos[n] = q
-        pos[n] = kin.forward(q)
+        pos[n] = x
     res = np.linalg.norm(pos - targets, axis=-1).mean(axis=-1) * 1000.0
     return RetargetResult(qpos, pos, res)

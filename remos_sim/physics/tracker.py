@@ -24,7 +24,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from remos_sim.errors import InputError
-from remos_sim.physics.contacts import ContactReader, ContactRecord
+from remos_sim.physics.blas import single_blas_thread
+from remos_sim.physics.contacts import HAND_PARTS, ContactReader, ContactRecord
 from remos_sim.physics.mjcf import (
     BodyGeometry,
     HumanoidConfig,
@@ -57,6 +58,9 @@ class TrackConfig:
       kp_scale: factor on the joint PD stiffness.
       max_qvel: a generalized velocity above this [rad/s or m/s] counts as unstable.
       fall_distance: a frame whose mean joint deviation exceeds this [m] is a fall (and not tracked).
+      hand_contact_margin: a hand or finger capsule within this distance [m] of the other person's
+        capsules is recorded as a (near) contact with negative depth and no force
+        (:class:`~remos_sim.physics.contacts.ContactReader`); 0 records overlaps only.
       humanoid: how the humanoids are built; retarget: retargeting settings.
     """
 
@@ -73,6 +77,7 @@ class TrackConfig:
     kp_scale: float = 1.0
     max_qvel: float = 300.0
     fall_distance: float = 0.5
+    hand_contact_margin: float = 0.01
     humanoid: HumanoidConfig = dataclasses.field(default_factory=HumanoidConfig)
     retarget: RetargetConfig = dataclasses.field(default_factory=RetargetConfig)
 
@@ -85,6 +90,8 @@ class TrackConfig:
             raise InputError("residual limits must be non-negative")
         if self.kp_scale <= 0 or self.max_qvel <= 0 or self.fall_distance <= 0:
             raise InputError("kp_scale, max_qvel and fall_distance must be positive")
+        if not 0 <= self.hand_contact_margin <= 0.05:
+            raise InputError(f"hand_contact_margin must be in [0, 0.05] m, got {self.hand_contact_margin}")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -198,8 +205,9 @@ def _feedforward(m, d, pp: _Person, k: int, M: np.ndarray, cfg: TrackConfig, gro
     ncon = d.ncon
     if ncon:
         geom = d.contact.geom[:ncon]
-        mine = np.flatnonzero(((geom[:, 0] == ground_geom) & pp.is_mine[geom[:, 1]])
-                              | ((geom[:, 1] == ground_geom) & pp.is_mine[geom[:, 0]]))
+        active = d.contact.exclude[:ncon] == 0  # not the detect-only near contacts of the hands
+        mine = np.flatnonzero((((geom[:, 0] == ground_geom) & pp.is_mine[geom[:, 1]])
+                               | ((geom[:, 1] == ground_geom) & pp.is_mine[geom[:, 0]])) & active)
         if len(mine):
             pos = d.contact.pos[:ncon]
             edges = pp.edges
@@ -228,6 +236,20 @@ def _world_wrench(d, pp: _Person, g_root: np.ndarray) -> np.ndarray:
     return np.concatenate([g_root[:3], torque])
 
 
+def _hand_pairs(m, pps: Sequence[_Person], kinds: dict[int, str]) -> np.ndarray:
+    """(K, 2) geom pairs (a hand or finger capsule of one person, a capsule of the other) for near contacts."""
+    import mujoco
+
+    if len(pps) < 2:
+        return np.zeros((0, 2), np.int64)
+    caps = [[int(g) for g in pp.layout.geom_ids if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX] for pp in pps]
+    out = []
+    for i in range(2):
+        hands = [g for g in caps[i] if kinds.get(g, "") in HAND_PARTS]
+        out += [(h, o) for h in hands for o in caps[1 - i]]
+    return np.asarray(out, dtype=np.int64).reshape(-1, 2)
+
+
 def _unstable(d, max_qvel: float, badqacc0: int) -> bool:
     import mujoco
 
@@ -239,7 +261,18 @@ def _unstable(d, max_qvel: float, badqacc0: int) -> bool:
 
 
 def track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: TrackConfig | None = None) -> TrackResult:
-    """Tracks one or two persons' joint positions (N, J, 3) [m] at `fps` (see the module doc)."""
+    """Tracks one or two persons' joint positions (N, J, 3) [m] at `fps` (see the module doc).
+
+    Runs with one BLAS thread (:mod:`remos_sim.physics.blas`): the matrices are small.
+    """
+    import scipy.interpolate  # noqa: F401  (load scipy's BLAS before limiting its threads)
+    import scipy.optimize  # noqa: F401
+
+    with single_blas_thread():
+        return _track_arrays(persons, skeleton, fps, config)
+
+
+def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: TrackConfig | None) -> TrackResult:
     import mujoco
 
     cfg = config or TrackConfig()
@@ -277,7 +310,7 @@ def track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: Tr
             parts[int(g)] = pp.layout.prefix[:-1] + ":" + name
             kinds[int(g)] = kind_of.get(name, "")
     parts[ground] = "ground"
-    reader = ContactReader(m, parts, kinds)
+    reader = ContactReader(m, parts, kinds, near_pairs=_hand_pairs(m, pps, kinds), near_margin=cfg.hand_contact_margin)
     # initial state: the first targets
     t_ctrl = np.arange((N - 1) * k_ctrl + 2) * T
     for pp in pps:

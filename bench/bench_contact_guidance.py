@@ -1,0 +1,253 @@
+"""Contact-feedback guidance: kernel speed, and unguided vs spatial vs contact vs both on real samples.
+
+  python bench/bench_contact_guidance.py kernels
+      Time of one guidance step (objective + gradient) with the Warp kernels and with the torch
+      reference, per window of W frames and B samples; the ratio torch / warp side by side.
+
+  python bench/bench_contact_guidance.py compare --checkpoint models/remos-synth --data DATA_DIR \
+      [--split test] [--clips 8] [--cmu ../shared/data/cmu_pairs] [--steps 25] [--out bench/results]
+      For every test clip (and the real CMU actor), samples the reactor four ways (guidance none,
+      spatial, contact, all), tracks each result in MuJoCo and reports: inter-person penetration,
+      ground penetration, floating, skating [mm], residual force [N], tracking error [mm], MPJPE [mm]
+      (against the clip's reactor), FID (with the shipped feature extractor, where there is one) and
+      seconds per clip, each with its ratio to the unguided sampler. Writes contact_guidance.md/.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from remos_sim.guidance import GuidanceContext  # noqa: E402
+from remos_sim.guidance.contact import ContactGuidance, ContactGuidanceConfig  # noqa: E402
+from remos_sim.skeleton import SMPLH22, SMPLH52  # noqa: E402
+
+MODES = ("none", "spatial", "contact", "all")
+
+
+# kernels ------------------------------------------------------------------------------------------
+
+
+def _pair(B: int, W: int, skeleton, seed: int = 0):
+    g = torch.Generator().manual_seed(seed)
+    J = skeleton.num_joints
+    a = torch.randn(W, J, 3, generator=g) * 0.25 + torch.tensor([0.0, 0.0, 0.9])
+    r = a[None] + torch.tensor([0.15, 0.0, 0.0]) + 0.03 * torch.randn(B, W, J, 3, generator=g)
+    return a, r
+
+
+def bench_kernels(args) -> None:
+    from remos_sim.guidance import capsule_terms as ct
+    from remos_sim.guidance import warp_kernels as wk
+
+    print("one guidance step = objective + gradient (kinematic terms), median of repeats [ms]")
+    print(f"{'skeleton':>9} {'B':>3} {'W':>3} {'torch':>9} {'warp':>9} {'torch/warp':>11}")
+    for sk in (SMPLH22,):
+        for B in (1, 4, 8):
+            W = args.window
+            a, r = _pair(B, W, sk)
+            root = torch.zeros(B, W, 3)
+            ctx = GuidanceContext(actor=a[None].expand(B, W, -1, 3), root_w=root, skeleton=sk, start=0,
+                                  fps=20.0)
+            times = {}
+            for backend in ("torch", "warp"):
+                term = ContactGuidance(ContactGuidanceConfig(simulate=False, backend=backend))
+                t_all = []
+                for _ in range(args.repeats + 2):
+                    z = r.clone().requires_grad_(True)
+                    t0 = time.perf_counter()
+                    (gz,) = torch.autograd.grad(term.objective(z, ctx, torch.tensor([0])), z)
+                    t_all.append(time.perf_counter() - t0)
+                times[backend] = float(np.median(t_all[2:])) * 1000
+            print(f"{sk.name:>9} {B:>3} {W:>3} {times['torch']:9.2f} {times['warp']:9.2f} "
+                  f"{times['torch'] / times['warp']:11.2f}")
+    print("\npair signed distances alone, smplh52 (63 capsules each), forward + backward [ms]")
+    print(f"{'frames':>7} {'pairs':>9} {'torch':>9} {'warp':>9} {'torch/warp':>11}")
+    caps = ct.TorchCapsules.from_skeleton(SMPLH52)
+    for F in (20, 80):
+        a, r = _pair(1, F, SMPLH52)
+        times = {}
+        for name, mod in (("torch", ct), ("warp", wk)):
+            t_all = []
+            for _ in range(args.repeats + 2):
+                x = r[0].double().requires_grad_(True)
+                t0 = time.perf_counter()
+                e = caps.endpoints(x)
+                sd = mod.pair_signed_distance(*caps.endpoints(a.double()), caps.radius, *e, caps.radius)
+                torch.autograd.grad(torch.relu(-sd).pow(2).sum(), x)
+                t_all.append(time.perf_counter() - t0)
+            times[name] = float(np.median(t_all[2:])) * 1000
+        print(f"{F:>7} {F * len(caps) ** 2:>9} {times['torch']:9.2f} {times['warp']:9.2f} "
+              f"{times['torch'] / times['warp']:11.2f}")
+
+
+# compare ------------------------------------------------------------------------------------------
+
+
+def _terms(mode: str, model, args):
+    from remos_sim.guidance import SpatialGuidance
+    from remos_sim.guidance.contact import contact_terms
+
+    out = []
+    if mode in ("spatial", "all"):
+        out.append(SpatialGuidance(gamma=args.gamma, threshold=model.config.mask_threshold))
+    if mode in ("contact", "all"):
+        out += contact_terms(ContactGuidanceConfig(start_t=args.start_t, sim_at=tuple(args.sim_at)))
+    return out
+
+
+def _fit_skeleton(clip, model):
+    """A body-only smplh22 clip for a smplh52 model: fingers at the model's mean pose."""
+    from remos_sim.motion.normalize import fingers_from_wrist
+
+    want = model.skeleton
+    if clip.skeleton.joint_names == want.joint_names:
+        return clip
+    if clip.skeleton.joint_names != SMPLH22.joint_names or want.joint_names[:22] != SMPLH22.joint_names:
+        raise SystemExit(f"cannot fit skeleton {clip.skeleton.name} to the model's {want.name}")
+    mean = model.mean.detach().cpu().numpy()  # (J, 3) normalized, fingers relative to their wrist
+
+    def lift(x):
+        if x is None:
+            return None
+        full = np.zeros((x.shape[0], want.num_joints, 3), np.float32)
+        full[:, :22] = x
+        full[:, 22:] = mean[None, 22:]
+        return fingers_from_wrist(full, want).astype(np.float32)
+
+    return clip.replace(actor=lift(clip.actor), reactor=lift(clip.reactor), skeleton=want, body_only=True,
+                        extras={})
+
+
+def _metrics(actor, reactor, ref, skeleton, fps) -> dict:
+    from remos_sim.eval.metrics import mpjpe
+    from remos_sim.physics import plausibility as pl
+    from remos_sim.physics.tracker import track_arrays
+
+    body = list(range(22))
+    a, r = actor[:, body], reactor[:, body]
+    res = track_arrays([a, r], SMPLH22, fps)
+    skate = pl.foot_skating_mm(r, SMPLH22)
+    return {
+        "inter_person_penetration_mm": float(pl.inter_person_penetration_mm(a, r, SMPLH22).mean()),
+        "ground_penetration_mm": float(pl.ground_penetration_mm(r, SMPLH22).mean()),
+        "floating_mm": float(pl.floating_mm(r, SMPLH22).mean()),
+        "skating_mm": float(np.mean(skate)) if len(skate) else 0.0,
+        "residual_force_N": float(np.linalg.norm(res.residual_wrench[1, 1:, :3], axis=-1).mean()),
+        "tracking_error_mm": float(res.tracking_error_mm[1].mean()),
+        "mpjpe_mm": mpjpe(reactor, ref) if ref is not None else float("nan"),
+    }
+
+
+def bench_compare(args) -> None:
+    from remos_sim.eval.features import default_extractor_dir, load_extractor
+    from remos_sim.eval.metrics import fid
+    from remos_sim.motion.convert import convert_bvh
+    from remos_sim.motion.dataset import load_split
+    from remos_sim.nn.checkpoint import load_model
+    from remos_sim.sampling import SampleConfig, synthesize_clip
+
+    model, _ = load_model(args.checkpoint)
+    sets = {}
+    if args.data:
+        sets["synthetic " + args.split] = [_fit_skeleton(c, model) for c in load_split(args.data, args.split)[
+            : args.clips]]
+    if args.cmu:
+        d = Path(args.cmu)
+        sets["CMU 18_01/19_01"] = [_fit_skeleton(convert_bvh(d / "18_01.bvh", d / "19_01.bvh"), model)]
+    extractor = None
+    try:
+        extractor = load_extractor(args.features or default_extractor_dir())
+    except Exception as e:  # noqa: BLE001 (FID is optional where no extractor ships)
+        print(f"(no FID: {e})")
+    cfg = SampleConfig(steps=args.steps, samples=1)
+    results: dict = {}
+    for set_name, clips in sets.items():
+        rows: dict = {m: [] for m in MODES}
+        emb: dict = {m: [] for m in MODES}
+        emb_real = []
+        for i, clip in enumerate(clips):
+            ref = clip.reactor
+            for mode in MODES:
+                terms = _terms(mode, model, args)
+                t0 = time.perf_counter()
+                s = synthesize_clip(clip, model, cfg, guidance=terms, seed=args.seed)[0]
+                dt = time.perf_counter() - t0
+                m = _metrics(clip.actor, s, ref, clip.skeleton, clip.fps)
+                m["seconds"] = dt
+                rows[mode].append(m)
+                if extractor is not None and clip.skeleton.joint_names == extractor.skeleton.joint_names:
+                    emb[mode].append(extractor.embed(clip.actor, s, "body"))
+                print(f"{set_name} clip {i}: {mode:>8} " + " ".join(f"{k}={v:.2f}" for k, v in m.items()),
+                      flush=True)
+            if extractor is not None and ref is not None and clip.skeleton.joint_names == \
+                    extractor.skeleton.joint_names:
+                emb_real.append(extractor.embed(clip.actor, ref, "body"))
+        agg = {m: {k: float(np.nanmean([r[k] for r in rows[m]])) for k in rows[m][0]} for m in MODES}
+        if emb_real and len(np.concatenate(emb_real)) > 2:
+            real = np.concatenate(emb_real)
+            for m in MODES:
+                agg[m]["fid"] = fid(np.concatenate(emb[m]), real)
+        results[set_name] = {"clips": len(clips), "modes": agg}
+    _write(results, args)
+
+
+def _write(results: dict, args) -> None:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["# Contact-feedback guidance: unguided vs spatial vs contact vs both", "",
+             f"Command: `python bench/bench_contact_guidance.py compare {' '.join(sys.argv[2:])}`", "",
+             f"Sampler: DDIM {args.steps} steps, seed {args.seed}; contact guidance start_t={args.start_t}, "
+             f"sim_at={tuple(args.sim_at)}; spatial gamma={args.gamma}. Ratio = mode / none.", ""]
+    for set_name, r in results.items():
+        keys = list(r["modes"]["none"])
+        header = "| metric | " + " | ".join(MODES) + " | " + " | ".join(f"{m}/none" for m in MODES[1:]) + " |"
+        lines += [f"## {set_name} ({r['clips']} clips)", "", header,
+                  "|---" * (1 + 2 * len(MODES) - 1) + "|"]
+        for k in keys:
+            base = r["modes"]["none"][k]
+            vals = [r["modes"][m][k] for m in MODES]
+            ratios = [(v / base if base else float("nan")) for v in vals[1:]]
+            lines.append(f"| {k} | " + " | ".join(f"{v:.2f}" for v in vals) + " | "
+                         + " | ".join(f"{x:.2f}" for x in ratios) + " |")
+        lines.append("")
+    text = "\n".join(lines)
+    print(text)
+    (out / "contact_guidance.md").write_text(text + "\n")
+    (out / "contact_guidance.json").write_text(json.dumps(results, indent=2) + "\n")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="what", required=True)
+    k = sub.add_parser("kernels")
+    k.add_argument("--window", type=int, default=20)
+    k.add_argument("--repeats", type=int, default=10)
+    c = sub.add_parser("compare")
+    c.add_argument("--checkpoint", default=str(REPO / "models" / "remos-synth"))
+    c.add_argument("--data", default=None, help="synthetic data folder (with split folders)")
+    c.add_argument("--split", default="test")
+    c.add_argument("--clips", type=int, default=8)
+    c.add_argument("--cmu", default=str(REPO.parent / "shared" / "data" / "cmu_pairs"))
+    c.add_argument("--features", default=None)
+    c.add_argument("--steps", type=int, default=25)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--gamma", type=float, default=1e-3, help="spatial guidance scale")
+    c.add_argument("--start-t", type=int, default=ContactGuidanceConfig().start_t)
+    c.add_argument("--sim-at", type=int, nargs="*", default=list(ContactGuidanceConfig().sim_at))
+    c.add_argument("--out", default=str(REPO / "bench" / "results"))
+    args = p.parse_args()
+    bench_kernels(args) if args.what == "kernels" else bench_compare(args)
+
+
+if __name__ == "__main__":
+    main()

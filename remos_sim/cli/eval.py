@@ -1,0 +1,114 @@
+"""``remos-sim eval``: Table 2 metrics of a checkpoint (with baselines) or of pair files holding samples."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from remos_sim.cli._common import add_overwrite, add_quiet, add_seed
+
+HELP = "metrics (MPJPE, MPJVE, FID body/hands, Diversity, Multimodality) of a checkpoint or of pair files"
+
+_MODELS = Path(__file__).resolve().parents[2] / "models"
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--checkpoint", default=None,
+                   help=f"model checkpoint folder (default: the shipped {_MODELS / 'remos-synth'})")
+    p.add_argument("--data", required=True, help="data set folder with the ground truth (DIR/<split>/*.npz)")
+    p.add_argument("--split", default="test", help="split to evaluate (default test)")
+    p.add_argument("--pairs", nargs="+", default=None, metavar="PAIR",
+                   help="evaluate these pair files (or folders of them) with reactor_samples instead of sampling; "
+                        "each is matched by file name to its ground truth in --data/--split")
+    p.add_argument("--samples", type=_positive_int, default=5, help="reactors per actor (default 5)")
+    p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim")
+    p.add_argument("--steps", type=_positive_int, default=25, help="DDIM steps (default 25)")
+    p.add_argument("--guidance", choices=("spatial", "none"), default="spatial",
+                   help="spatial guidance of Eq. 11, or none (the no-guidance ablation)")
+    p.add_argument("--gamma", type=float, default=1e-3, help="guidance scale (default 1e-3)")
+    p.add_argument("--max-clips", type=_positive_int, default=None, help="evaluate only the first N clips")
+    p.add_argument("--features", default=None,
+                   help=f"feature extractor folder for FID/Div (default {_MODELS / 'features-synth'})")
+    p.add_argument("--no-features", action="store_true", help="skip FID, Diversity and Multimodality")
+    p.add_argument("--no-baselines", action="store_true", help="no mean-pose and mirrored-actor rows")
+    p.add_argument("--name", default=None, help="the row label of the evaluated method")
+    p.add_argument("-o", "--output", default=None, metavar="RESULTS.json", help="write the results as JSON")
+    add_seed(p)
+    add_overwrite(p)
+    add_quiet(p)
+
+
+def _pair_files(items: list[str]) -> list[Path]:
+    from remos_sim.errors import InputError
+
+    files: list[Path] = []
+    for it in items:
+        p = Path(it)
+        if p.is_dir():
+            found = sorted(p.glob("*.npz"))
+            if not found:
+                raise InputError(f"{p}: no .npz pair files")
+            files += found
+        elif p.is_file():
+            files.append(p)
+        else:
+            raise InputError(f"{p}: no such file or folder")
+    return files
+
+
+def run(args: argparse.Namespace) -> int:
+    from remos_sim.cli._common import args_record, progress
+    from remos_sim.errors import InputError
+    from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint, evaluate_pairs
+    from remos_sim.eval.features import load_extractor
+    from remos_sim.eval.table import text_table
+    from remos_sim.fileio import check_output, write_text_atomic
+    from remos_sim.motion.clip import load_pair
+    from remos_sim.motion.dataset import list_split
+
+    if args.output is not None:
+        check_output(args.output, overwrite=args.overwrite)
+    cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, guidance=args.guidance,
+                     gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
+    ref_files = list_split(args.data, args.split)
+    extractor = None if args.no_features else load_extractor(args.features or _MODELS / "features-synth")
+
+    if args.pairs:
+        by_name = {p.name: p for p in ref_files}
+        pairs, refs = [], []
+        for f in _pair_files(args.pairs)[: cfg.max_clips]:
+            if f.name not in by_name:
+                raise InputError(f"{f}: no ground truth named {f.name} in {args.data}/{args.split}")
+            pairs.append(load_pair(f))
+            refs.append(load_pair(by_name[f.name]))
+        results = evaluate_pairs(pairs, refs, extractor, cfg, name=args.name or "samples")
+        checkpoint = None
+    else:
+        from remos_sim.nn import load_model
+
+        checkpoint = Path(args.checkpoint) if args.checkpoint else _MODELS / "remos-synth"
+        model, meta = load_model(checkpoint)
+        clips = [load_pair(p) for p in ref_files[: cfg.max_clips]]
+        bar = iter(progress(range(len(clips)), quiet=args.quiet, total=len(clips), desc="eval"))
+        results = evaluate_checkpoint(model, clips, extractor, cfg, name=args.name or "ReMoS",
+                                      callback=lambda i, n: next(bar, None))
+    results["checkpoint"] = None if checkpoint is None else str(checkpoint)
+    results["data"] = str(args.data)
+    results["split"] = args.split
+    results["features"] = None if extractor is None else str(args.features or _MODELS / "features-synth")
+    results["args"] = args_record(args)
+    print(text_table(results))
+    if args.output is not None:
+        write_text_atomic(args.output, json.dumps(results, indent=2) + "\n", overwrite=args.overwrite)
+    return 0

@@ -1,0 +1,203 @@
+"""``remos-sim sample --actor PAIR.npz -o OUT.npz``: synthesize the reactor for an actor."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from remos_sim.cli._common import add_overwrite, add_quiet, add_seed, args_record
+
+HELP = (
+    "synthesize S reactions for the actor of a pair file with a ReMoS checkpoint (body, then hands); "
+    "writes reactor_samples (S, N, J, 3) and reactor = sample 0 into a copy of the input"
+)
+
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[2] / "models" / "remos-synth"
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return v
+
+
+def _nonneg_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not 0 <= v < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
+def _names(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected comma-separated joint names, got {text!r}")
+    return names
+
+
+def _frames(text: str) -> list[int]:
+    try:
+        frames = [int(n) for n in text.split(",") if n.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated frame numbers, got {text!r}") from None
+    if not frames:
+        raise argparse.ArgumentTypeError(f"expected comma-separated frame numbers, got {text!r}")
+    return frames
+
+
+def _weights(text: str) -> dict[str, float]:
+    """``name=value,...`` contact guidance term weights (names checked by the config)."""
+    out = {}
+    for item in (i.strip() for i in text.split(",") if i.strip()):
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise argparse.ArgumentTypeError(f"expected name=value pairs (penetration=0.5), got {item!r}")
+    return out
+
+
+def _steps(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated denoising steps, got {text!r}") from None
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--actor", required=True, metavar="PAIR.npz", help="the pair (or actor-only) file")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.npz", help="the motion file to write")
+    p.add_argument("--checkpoint", metavar="PATH", default=None,
+                   help=f"model directory (default: the shipped {DEFAULT_CHECKPOINT.parent.name}/"
+                        f"{DEFAULT_CHECKPOINT.name})")
+    p.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddim",
+                   help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")
+    p.add_argument("--steps", type=_positive_int, default=25, help="DDIM steps (default 25)")
+    p.add_argument("--eta", type=_nonneg_float, default=0.0, help="DDIM noise, 0 deterministic (default 0)")
+    p.add_argument("--samples", type=_positive_int, default=1, help="reactions per actor S (default 1)")
+    p.add_argument("--guidance", choices=("none", "spatial", "contact", "all"), default="spatial",
+                   help="Eq. 11 guidance: the paper's spatial guidance at every step, contact feedback from "
+                        "MuJoCo at late steps, all (both) or none (default spatial)")
+    p.add_argument("--gamma", type=_nonneg_float, default=1e-3, help="spatial guidance scale (default 1e-3)")
+    p.add_argument("--contact-gamma", type=_nonneg_float, default=1.0,
+                   help="contact guidance scale; the term weights are relative to it (default 1)")
+    p.add_argument("--contact-start", type=int, default=150, metavar="T",
+                   help="contact guidance acts at denoising steps t <= T of T=500 (default 150)")
+    p.add_argument("--contact-sim-at", type=_steps, default=(40, 5), metavar="T1,T2",
+                   help="track the estimate in MuJoCo at the first step t <= each of these (default 40,5)")
+    p.add_argument("--contact-no-sim", action="store_true",
+                   help="contact guidance from the body capsules only, no simulation (cheaper)")
+    p.add_argument("--contact-weights", type=_weights, default={}, metavar="NAME=W,...",
+                   help="term weights: penetration, hand_pull, hand_push, ground, floating, skating, "
+                        "projection, bones (defaults 0.5, 0.05, 0.2, 0.5, 0.1, 0.2, 0.3, 0.3)")
+    p.add_argument("--overlap", type=_positive_int, default=5,
+                   help="frames each window continues from the last, for clips longer than the window (default 5)")
+    p.add_argument("--control-joints", type=_names, default=None, metavar="NAMES",
+                   help="pose completion (Eq. D.1): keep these joints of the input's reactor on every frame")
+    p.add_argument("--keyframes", type=_frames, default=None, metavar="FRAMES",
+                   help="in-betweening (Eq. D.2): keep the input's reactor at these frames (0-based)")
+    p.add_argument("--swap", action="store_true", help="swap roles: the input's reactor acts, the actor is resampled")
+    p.add_argument("--device", default="cpu", help="torch device (default cpu)")
+    add_seed(p)
+    add_overwrite(p)
+    add_quiet(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    import sys
+
+    import numpy as np
+
+    from remos_sim.errors import InputError
+    from remos_sim.fileio import check_output
+    from remos_sim.guidance import SpatialGuidance
+    from remos_sim.motion.augment import swap_roles
+    from remos_sim.motion.clip import load_pair, save_pair
+    from remos_sim.nn.checkpoint import load_model
+    from remos_sim.sampling import Edit, SampleConfig, synthesize_clip
+
+    check_output(args.output, overwrite=args.overwrite)
+    clip = load_pair(args.actor)
+    if args.swap:
+        clip = swap_roles(clip)
+    ckpt = Path(args.checkpoint) if args.checkpoint else DEFAULT_CHECKPOINT
+    model, meta = load_model(ckpt, device=args.device)
+    config = SampleConfig(sampler=args.sampler, steps=args.steps, eta=args.eta, samples=args.samples,
+                          overlap=args.overlap)
+    edit = None
+    if args.control_joints or args.keyframes:
+        if clip.reactor is None:
+            raise InputError(f"{args.actor}: --control-joints and --keyframes keep the input's reactor, "
+                             "but the file has none (actor only)")
+        if args.control_joints:
+            edit = Edit.controlled_joints(clip.reactor, clip.skeleton, args.control_joints)
+        if args.keyframes:
+            kf = Edit.keyframes(clip.reactor, args.keyframes)
+            edit = kf if edit is None else edit | kf
+    guidance = [SpatialGuidance(gamma=args.gamma, threshold=model.config.mask_threshold)] \
+        if args.guidance in ("spatial", "all") and args.gamma > 0 else []
+    contact = None
+    if args.guidance in ("contact", "all"):
+        import dataclasses
+
+        from remos_sim.guidance.contact import ContactGuidanceConfig, contact_terms
+
+        contact = ContactGuidanceConfig.from_weights(
+            args.contact_weights, gamma=args.contact_gamma, start_t=args.contact_start,
+            sim_at=args.contact_sim_at, simulate=not args.contact_no_sim,
+            mask_threshold=model.config.mask_threshold)
+        guidance += contact_terms(contact)
+        contact = dataclasses.asdict(contact)
+
+    bar = None
+    if not args.quiet and sys.stdout.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(desc="sample", leave=False, dynamic_ncols=True)
+
+    def callback(done: int, total: int) -> None:
+        if bar is not None:
+            bar.total = total
+            bar.update(done - bar.n)
+
+    try:
+        samples = synthesize_clip(clip, model, config, guidance=guidance, edit=edit, seed=args.seed,
+                                  callback=callback)
+    finally:
+        if bar is not None:
+            bar.close()
+    extras = dict(clip.extras)
+    if clip.reactor is not None:
+        extras["reactor_reference"] = clip.reactor.astype(np.float32)
+    out = clip.replace(reactor=samples[0], reactor_samples=samples, extras=extras).with_record(
+        "sample",
+        checkpoint=str(ckpt),
+        checkpoint_meta={k: meta[k] for k in ("steps", "run", "data") if k in meta},
+        seed=args.seed,
+        sampler=args.sampler,
+        steps=args.steps if args.sampler == "ddim" else model.config.T,
+        eta=args.eta,
+        samples=args.samples,
+        guidance=args.guidance,
+        gamma=args.gamma,
+        contact_guidance=contact,
+        overlap=args.overlap,
+        swap=args.swap,
+        control_joints=args.control_joints,
+        keyframes=args.keyframes,
+        args=args_record(args),
+    )
+    save_pair(out, args.output, overwrite=args.overwrite)
+    if not args.quiet:
+        print(f"wrote {args.output}: {args.samples} sample(s) of {clip.num_frames} frames "
+              f"({args.sampler}, seed {args.seed})")
+    return 0

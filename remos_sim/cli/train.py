@@ -1,0 +1,75 @@
+"""``remos-sim train``: train the body and hand stages of ReMoS on a data set folder; resumable."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from remos_sim.cli._common import add_quiet, add_seed
+
+HELP = "train the body and hand stages on a data set folder (re-run the same command to resume)"
+
+_ABLATIONS = ("none", "no-costxa", "no-reaction-loss", "no-cascade", "no-diffusion")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data", required=True, help="data set folder with train/ (and val/) pair files")
+    p.add_argument("-o", "--output", required=True, metavar="RUN_DIR",
+                   help="run directory (checkpoints, log.jsonl); an existing run there is resumed")
+    p.add_argument("--max-steps", type=int, default=None, help="total optimizer steps of the run")
+    p.add_argument("--time-limit", default=None, help="stop (with a checkpoint) after this long: 3600, 90m, 1.5h")
+    p.add_argument("--ablation", choices=_ABLATIONS, default="none", help="train an ablated variant (Sec. 5.2)")
+    p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--lr", type=float, default=5e-4, help="Adam's base learning rate (default 5e-4)")
+    p.add_argument("--window", type=int, default=20, help="frames per training window (default 20)")
+    p.add_argument("--stride", type=int, default=5, help="frames between window starts (default 5)")
+    p.add_argument("--d-model", type=int, default=64)
+    p.add_argument("--layers", type=int, default=2)
+    p.add_argument("--heads", type=int, default=4)
+    p.add_argument("--checkpoint-every", type=int, default=200, help="steps between checkpoints (default 200)")
+    p.add_argument("--foot-after-epoch", type=float, default=5.0, help="epoch from which L_foot counts")
+    p.add_argument("--no-augment", action="store_true", help="no mirror / swap augmentation")
+    p.add_argument("--bf16", action="store_true", help="bfloat16 autocast of the forward passes")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    add_seed(p)
+    add_quiet(p)
+
+
+def run(args: argparse.Namespace) -> int:
+    from remos_sim.train.trainer import TrainConfig, parse_duration, train
+
+    if args.threads is not None:
+        import torch
+
+        torch.set_num_threads(max(1, args.threads))
+    config = TrainConfig(
+        window=args.window, stride=args.stride, d_model=args.d_model, layers=args.layers, heads=args.heads,
+        ablation=None if args.ablation == "none" else args.ablation, batch_size=args.batch_size, lr=args.lr,
+        foot_after_epoch=args.foot_after_epoch, mirror=not args.no_augment, swap=not args.no_augment,
+        seed=args.seed, bf16=args.bf16, max_steps=args.max_steps,
+        time_limit=None if args.time_limit is None else parse_duration(args.time_limit),
+        checkpoint_every=args.checkpoint_every,
+    )
+    bar = None
+    if not args.quiet and sys.stdout.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.max_steps, desc="train", dynamic_ncols=True, leave=False)
+
+    def on_step(step: int, rec: dict) -> None:
+        if bar is not None:
+            bar.n = step
+            post = {k: f"{v:.4g}" for k, v in rec.items() if k in ("loss", "body/loss", "hands/loss", "joint/loss")}
+            bar.set_postfix(post, refresh=False)
+            bar.refresh()
+
+    command = "remos-sim " + " ".join(sys.argv[1:]) if sys.argv and "remos" in sys.argv[0] else None
+    try:
+        res = train(config, args.data, args.output, on_step=on_step, command=command)
+    finally:
+        if bar is not None:
+            bar.close()
+    loss = res.last.get("loss")
+    print(f"trained steps {res.start_step}..{res.step} in {res.seconds:.0f} s (stopped by {res.stopped_by}); "
+          f"last loss {loss if loss is None else f'{loss:.4g}'}; checkpoint {res.checkpoint}")
+    return 0

@@ -1,0 +1,37 @@
+"""Two trivial reactors to compare the model with (the "must beat" rows of the results table).
+
+- ``mean_pose``: the reactor holds the training set's mean pose in the normalized frame of Sec. 5.1
+  (relative to the actor's root, fingers relative to the wrist), carried along with the actor's root.
+  It uses nothing of the test reactor.
+- ``mirrored_actor``: the actor's motion reflected, at each frame, in the vertical plane half-way
+  between the actor's root and the reactor's root, with left and right joints exchanged (a mirror
+  image facing the actor). It is given the ground-truth reactor root trajectory, an advantage the
+  model does not have.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from remos_sim.motion.normalize import denormalize
+from remos_sim.skeleton import Skeleton
+
+
+def mean_pose(actor_w: np.ndarray, mean_n: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """(N, J, 3) world reactor [m]: the (J, 3) normalized mean pose placed on the actor's root (N, J, 3)."""
+    root_w = actor_w[:, 0, :]
+    x = np.broadcast_to(np.asarray(mean_n, np.float64), actor_w.shape).copy()
+    return denormalize(x, root_w, skeleton).astype(np.float32)
+
+
+def mirrored_actor(actor_w: np.ndarray, reactor_root_w: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """(N, J, 3) world reactor [m]: the actor (N, J, 3) mirrored onto the reactor's root (N, 3)."""
+    a = np.asarray(actor_w, np.float64)
+    d = np.asarray(reactor_root_w, np.float64) - a[:, 0, :]
+    d[:, 2] = 0.0
+    norm = np.linalg.norm(d, axis=-1, keepdims=True)
+    n = np.where(norm > 1e-6, d / np.maximum(norm, 1e-12), np.array([1.0, 0.0, 0.0]))  # (N, 3) unit
+    mid = a[:, 0, :] + 0.5 * d  # (N, 3) a point on the mirror plane
+    s = ((a - mid[:, None, :]) * n[:, None, :]).sum(-1, keepdims=True)  # signed distance to the plane
+    reflected = a - 2.0 * s * n[:, None, :]
+    return reflected[:, list(skeleton.mirror), :].astype(np.float32)

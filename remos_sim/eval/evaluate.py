@@ -1,0 +1,201 @@
+"""Evaluation of a checkpoint, of pair files with samples, and of the trivial baselines (Sec. 5.3).
+
+For every method (a row of Table 2) each test clip gets S sampled reactors (N, J, 3) in the world
+frame. Metrics of a row:
+
+- ``mpjpe``, ``mpjve`` [mm]: over all joints the model makes (body and fingers, fingers as absolute
+  positions), every sample against the clip's ground-truth reactor, averaged over samples and clips;
+  ``mpjpe_body``/``mpjpe_hands`` split it; ``mpjpe_best`` takes the best of the S samples per clip.
+- ``fid_body``, ``fid_hands``: FID between the embeddings of the generated reactors' windows and those
+  of the real test reactors (never real against real); hands only where the clips have fingers.
+- ``diversity``: the mean embedding distance of random pairs of generated windows (body features);
+  the GT row gives the real data's value, and closer to it is better.
+- ``multimodality``: per window, the mean distance between the embeddings of its S samples, averaged
+  over windows, with the half-width of a 95 % confidence interval (needs S >= 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from remos_sim.errors import InputError, SkeletonError
+from remos_sim.eval import baselines, metrics
+from remos_sim.eval.features import FeatureExtractor
+from remos_sim.motion.clip import PairClip
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class EvalConfig:
+    """Attributes:
+      samples: S reactors per actor (5 for Multimodality, as in the literature).
+      sampler, steps: ``ddim`` with `steps` steps, or ``ddpm`` (all T steps).
+      guidance: ``spatial`` (the paper's Eq. 11 guidance, gamma) or ``none`` (the no-guidance ablation).
+      gamma: the guidance scale.
+      max_clips: evaluate only the first clips of the split (None: all).
+      seed: clip i is sampled with seed + i.
+      baselines: add the mean-pose and mirrored-actor rows.
+      feature_window, feature_stride: windows [frames] the feature extractor embeds.
+    """
+
+    samples: int = 5
+    sampler: str = "ddim"
+    steps: int = 25
+    guidance: str = "spatial"
+    gamma: float = 1e-3
+    max_clips: int | None = None
+    seed: int = 0
+    baselines: bool = True
+    feature_window: int = 40
+    feature_stride: int = 20
+
+    def __post_init__(self) -> None:
+        if self.samples < 1:
+            raise InputError(f"samples must be >= 1, got {self.samples}")
+        if self.guidance not in ("spatial", "none"):
+            raise InputError(f"guidance must be 'spatial' or 'none', got {self.guidance!r}")
+        if self.max_clips is not None and self.max_clips < 1:
+            raise InputError(f"max_clips must be >= 1, got {self.max_clips}")
+
+
+def _check_clips(clips: Sequence[PairClip]) -> None:
+    if not clips:
+        raise InputError("no clips to evaluate")
+    for i, c in enumerate(clips):
+        if c.reactor is None:
+            raise InputError(f"clip {i} has no ground-truth reactor; evaluation needs pairs")
+
+
+def _embed(ex: FeatureExtractor, actor: np.ndarray, reactor: np.ndarray, part: str, cfg: EvalConfig) -> np.ndarray:
+    return ex.embed(actor, reactor, part, window=cfg.feature_window, stride=cfg.feature_stride)
+
+
+def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: FeatureExtractor | None,
+          cfg: EvalConfig) -> dict:
+    """The metrics of one method: `samples[i]` is the (S, N, J, 3) world reactors of `clips[i]`."""
+    _check_clips(clips)
+    sk = clips[0].skeleton
+    hands = sk.has_hands and not any(c.body_only for c in clips)
+    joints = np.arange(sk.num_joints) if hands else sk.body_indices
+    out: dict = {}
+    pe, ve, pe_b, pe_h, best = [], [], [], [], []
+    for c, s in zip(clips, samples, strict=True):
+        s = np.asarray(s, np.float64)
+        if s.ndim != 4 or s.shape[1:] != c.reactor.shape:
+            raise InputError(f"samples must be (S, {c.num_frames}, {sk.num_joints}, 3), got {s.shape}")
+        gt = c.reactor.astype(np.float64)
+        err = np.linalg.norm(s - gt[None], axis=-1)  # (S, N, J)
+        pe.append(err[..., joints].mean())
+        best.append(err[..., joints].mean(axis=(1, 2)).min())
+        pe_b.append(err[..., sk.body_indices].mean())
+        if hands:
+            pe_h.append(err[..., sk.hand_indices].mean())
+        ve.append(metrics.mpjve(s[..., joints, :], gt[None][..., joints, :]))
+    out["mpjpe"] = float(np.mean(pe) * 1000)
+    out["mpjve"] = float(np.mean(ve))
+    out["mpjpe_body"] = float(np.mean(pe_b) * 1000)
+    out["mpjpe_hands"] = float(np.mean(pe_h) * 1000) if hands else None
+    out["mpjpe_best"] = float(np.mean(best) * 1000)
+    if extractor is None:
+        return out
+    parts = ["body"] + (["hands"] if hands and "hands" in extractor.nets else [])
+    for part in parts:
+        real = np.concatenate([_embed(extractor, c.actor, c.reactor, part, cfg) for c in clips])
+        gen_per_clip = [
+            np.stack([_embed(extractor, c.actor, x, part, cfg) for x in np.asarray(s)])  # (S, M_i, D)
+            for c, s in zip(clips, samples, strict=True)
+        ]
+        gen = np.concatenate([g.reshape(-1, g.shape[-1]) for g in gen_per_clip])
+        # FID needs at least two embeddings on each side to estimate a covariance
+        out[f"fid_{part}"] = metrics.fid(gen, real) if min(len(gen), len(real)) >= 2 else None
+        if part == "body":
+            out["diversity"] = metrics.diversity(gen, seed=cfg.seed)
+            S = gen_per_clip[0].shape[0]
+            if S >= 2:
+                per_window = np.concatenate([g.transpose(1, 0, 2) for g in gen_per_clip])  # (A, S, D)
+                out["multimodality"], out["multimodality_ci95"] = metrics.multimodality(per_window)
+    if "fid_hands" not in out:
+        out["fid_hands"] = None
+    return out
+
+
+def ground_truth_row(clips: Sequence[PairClip], extractor: FeatureExtractor | None, cfg: EvalConfig) -> dict:
+    """The GT row: the real reactors' Diversity (the target of the Div column)."""
+    if extractor is None:
+        return {}
+    real = np.concatenate([_embed(extractor, c.actor, c.reactor, "body", cfg) for c in clips])
+    return {"diversity": metrics.diversity(real, seed=cfg.seed)}
+
+
+def baseline_samples(clips: Sequence[PairClip], mean_n: np.ndarray) -> dict[str, list[np.ndarray]]:
+    """(1, N, J, 3) reactors of the two trivial baselines for each clip."""
+    sk = clips[0].skeleton
+    return {
+        "Mean pose": [baselines.mean_pose(c.actor, mean_n, sk)[None] for c in clips],
+        "Mirrored actor": [baselines.mirrored_actor(c.actor, c.reactor[:, 0, :], sk)[None] for c in clips],
+    }
+
+
+def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
+                  callback: Callable[[int, int], None] | None = None) -> tuple[list[np.ndarray], float]:
+    """(S, N, J, 3) reactors of `model` for each clip, and the mean sampling time per clip [s]."""
+    from remos_sim.guidance import SpatialGuidance
+    from remos_sim.sampling import SampleConfig, synthesize_clip
+
+    want = model.skeleton
+    for c in clips:
+        if c.skeleton.joint_names != want.joint_names or c.skeleton.parents != want.parents:
+            raise SkeletonError(f"the clips' skeleton {c.skeleton.name!r} ({c.skeleton.num_joints} joints) does "
+                                f"not match the checkpoint's {want.name!r} ({want.num_joints} joints)")
+        if c.num_frames < model.window:
+            raise InputError(f"a clip has {c.num_frames} frames; the model's window needs at least {model.window}")
+    sconf = SampleConfig(sampler=cfg.sampler, steps=cfg.steps, samples=cfg.samples)
+    guidance = [SpatialGuidance(gamma=cfg.gamma, threshold=model.config.mask_threshold)] \
+        if cfg.guidance == "spatial" and cfg.gamma > 0 else []
+    out = []
+    t0 = time.perf_counter()
+    for i, c in enumerate(clips):
+        out.append(synthesize_clip(c, model, sconf, guidance=guidance, seed=cfg.seed + i))
+        if callback is not None:
+            callback(i + 1, len(clips))
+    return out, (time.perf_counter() - t0) / max(1, len(clips))
+
+
+def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtractor | None, cfg: EvalConfig, *,
+                        name: str = "ReMoS", callback: Callable[[int, int], None] | None = None) -> dict:
+    """Table 2 rows (GT, the model, and the baselines) for `model` on the ground-truth `clips`."""
+    clips = list(clips)[: cfg.max_clips]
+    _check_clips(clips)
+    samples, sec = model_samples(model, clips, cfg, callback=callback)
+    rows = {"GT": ground_truth_row(clips, extractor, cfg)}
+    rows[name] = {**score(clips, samples, extractor, cfg), "seconds_per_clip": sec}
+    if cfg.baselines:
+        mean_n = model.mean.detach().cpu().numpy()
+        for bname, bs in baseline_samples(clips, mean_n).items():
+            rows[bname] = score(clips, bs, extractor, cfg)
+    return {"rows": rows, "clips": len(clips), "frames": int(sum(c.num_frames for c in clips)),
+            "config": dataclasses.asdict(cfg)}
+
+
+def evaluate_pairs(pairs: Sequence[PairClip], references: Sequence[PairClip], extractor: FeatureExtractor | None,
+                   cfg: EvalConfig, *, name: str = "samples") -> dict:
+    """Rows for pair files that already hold ``reactor_samples`` (or one ``reactor``), against references.
+
+    `references[i]` holds the ground-truth reactor of `pairs[i]` (the same actor).
+    """
+    samples = []
+    for p, r in zip(pairs, references, strict=True):
+        if r.reactor is None:
+            raise InputError("a reference clip has no reactor")
+        if p.actor.shape != r.actor.shape or not np.allclose(p.actor, r.actor, atol=1e-4):
+            raise InputError("a pair file's actor differs from its reference clip's actor; they must match")
+        s = p.reactor_samples if p.reactor_samples is not None else p.reactor
+        if s is None:
+            raise InputError("a pair file holds neither reactor_samples nor reactor")
+        samples.append(s if s.ndim == 4 else s[None])
+    refs = list(references)
+    rows = {"GT": ground_truth_row(refs, extractor, cfg), name: score(refs, samples, extractor, cfg)}
+    return {"rows": rows, "clips": len(refs), "config": dataclasses.asdict(cfg)}

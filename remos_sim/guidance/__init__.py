@@ -1,0 +1,53 @@
+"""Guidance terms for sampling (Eq. 11): objectives on the reactor's body that nudge each X^(0).
+
+A term has a ``name``, a scale ``gamma`` and ``objective(reactor_body, ctx, t) -> scalar``, where
+`reactor_body` is the (B, W, J_B, 3) X_B^(0) estimate of one window in normalized coordinates [m]
+(Sec. 5.1: the actor's root at the origin at every frame) and `ctx` the window's actor and frame.
+:func:`remos_sim.sampling.synthesize` turns terms into the sampler's hook, stepping in these
+coordinates as Eq. 11 does: X_B^(0) <- X_B^(0) - gamma * grad G. The paper's spatial guidance lives in
+``spatial.py``; the contact-feedback guidance plugs in the same way (``contact.py``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Protocol, runtime_checkable
+
+from torch import Tensor
+
+from remos_sim.skeleton import Skeleton
+
+
+@dataclasses.dataclass(frozen=True)
+class GuidanceContext:
+    """What a term may read about the window being sampled.
+
+    Attributes:
+      actor: (B, W, J, 3) the actor's normalized joints [m] (fingers relative to their wrist).
+      root_w: (B, W, 3) the actor's root in the world frame [m]; world joints are normalized + root_w
+        (body joints; fingers also need their wrist added).
+      skeleton: the skeleton of both persons.
+      start: the window's first frame in the clip.
+      fps: frames per second of the clip [1/s].
+    """
+
+    actor: Tensor
+    root_w: Tensor
+    skeleton: Skeleton
+    start: int
+    fps: float
+
+
+@runtime_checkable
+class GuidanceTerm(Protocol):
+    name: str
+    gamma: float
+
+    def objective(self, reactor_body: Tensor, ctx: GuidanceContext, t: Tensor) -> Tensor:
+        """A differentiable scalar G of the (B, W, J_B, 3) reactor body estimate [m]."""
+        ...
+
+
+from remos_sim.guidance.spatial import SpatialGuidance  # noqa: E402
+
+__all__ = ["GuidanceContext", "GuidanceTerm", "SpatialGuidance"]

@@ -1,0 +1,448 @@
+"""Contact-feedback guidance: the reactor is sampled with the simulator in the loop (Eq. 11).
+
+At the denoising steps of a schedule, the current body estimate X_B^(0) of the reactor (with the
+actor) is tracked on the MuJoCo humanoids (:func:`remos_sim.physics.tracker.track_arrays`), and the
+simulation's contact statistics shape a differentiable objective G of X_B^(0):
+
+  - inter-person penetration: ``1/2 sum w_ij max(0, r_i + r_j - d_ij)^2`` over actor x reactor
+    capsule pairs, ``w_ij = 1 + min(max_pair_boost, force_ij / force_scale + depth_ij / depth_scale)``
+    where the simulation found the pair in contact (else 1);
+  - hand contact consistency: a reactor hand that the interaction mask (Eq. 4) says interacts but the
+    simulation shows not touching is pulled onto the actor, ``1/2 max(0, d_hand)^2``; a hand that
+    touches where the mask expects none is pushed off to `push_margin`;
+  - ground: ``1/2 sum_c max(0, -bottom_c)^2`` and floating ``1/2 max(0, lowest - 5 mm)^2`` per frame,
+    foot skating ``1/2 |dx_foot|^2`` of foot capsule ends in ground contact;
+  - projection (PhysDiff-style): where tracking needed a residual root force above
+    `residual_threshold`, ``1/2 c_n |X_n - X_sim,n|^2`` pulls the estimate toward the simulated pose;
+  - bones: ``1/2 sum (|bone_n| - mean_n |bone_n|)^2`` (the mean held fixed) keeps the joints the
+    terms above move on one rigid skeleton across the window.
+
+Every term is a half squared violation in metres, so its gradient is the violation itself and an
+Eq. 11 step with ``gamma * weight = 0.3`` removes about 30 % of an isolated violation. Skating couples
+neighbouring frames (a discrete Laplacian over the foot path), so keep ``gamma * w_skating <= 0.3``.
+Between simulation steps the kinematic terms are evaluated every step with the last statistics.
+Without a simulation (``simulate=False``) the statistics come from the capsules themselves (no
+forces, no residual).
+
+The term plugs into :func:`remos_sim.sampling.synthesize` like the spatial guidance
+(:class:`remos_sim.guidance.GuidanceTerm`): ``objective(reactor_body, ctx, t)`` on the (B, W, J_B, 3)
+normalized body estimate; world joints are normalized + ``ctx.root_w``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from typing import Literal
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from remos_sim.capsules import body_capsules
+from remos_sim.errors import InputError
+from remos_sim.guidance import capsule_terms
+from remos_sim.guidance.capsule_terms import TorchCapsules
+from remos_sim.motion.masks import DEFAULT_THRESHOLD, hand_interaction
+from remos_sim.motion.normalize import fingers_from_wrist
+from remos_sim.skeleton import SMPLH22, Skeleton
+
+WEIGHT_NAMES = ("penetration", "hand_pull", "hand_push", "ground", "floating", "skating", "projection",
+                "bones")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ContactGuidanceConfig:
+    """Attributes:
+      gamma: the Eq. 11 scale of the whole term; the weights below are relative to it.
+      start_t: the kinematic terms act at denoising steps t <= start_t (t in [0, T), T = 500 by default).
+      sim_at: the simulation runs at the first step with t <= each of these (a few late steps);
+        empty: never (kinematic statistics only).
+      simulate: False: contact statistics from the capsules, no MuJoCo (cheap; no forces, no residual).
+      w_penetration, w_hand_pull, w_hand_push, w_ground, w_floating, w_skating, w_projection: term weights.
+      w_bones: weight of the bone-length term, which keeps the guided joints on a rigid skeleton.
+      force_scale: [N] contact force that doubles a simulated contact pair's penetration weight.
+      depth_scale: [m] simulated penetration depth that doubles it.
+      max_pair_boost: cap of that extra weight, so a pair weighs at most ``1 + max_pair_boost`` (keeps
+        the Eq. 11 step stable: ``gamma * w_penetration * (1 + max_pair_boost)`` should stay <= 1).
+      residual_threshold: [N] reactor residual root force above which the projection term pulls.
+      contact_tol: [m] a hand within this surface distance of the actor touches it.
+      push_margin: [m] where an unexpected hand contact is pushed to.
+      mask_threshold: [m] the Eq. 4 hand-interaction threshold.
+      float_tol: [m] floating tolerance (SPEC: 5 mm).
+      foot_contact_height: [m] a foot capsule end whose bottom is below this is on the ground.
+      inner_steps: K > 1: each guided step descends G in K gradient steps of size gamma (the terms,
+        bones included, balance each other) and the Eq. 11 step lands on the result: the objective
+        is then ``|X - X_K|^2 / (2 gamma)``. 1: one plain Eq. 11 step on G.
+      backend: ``warp`` (the Warp kernels) or ``torch`` (the reference implementation).
+      threads: parallel simulations of the B samples.
+    """
+
+    gamma: float = 1.0
+    start_t: int = 150
+    sim_at: tuple[int, ...] = (40, 5)
+    simulate: bool = True
+    w_penetration: float = 0.5
+    w_hand_pull: float = 0.05
+    w_hand_push: float = 0.2
+    w_ground: float = 0.5
+    w_floating: float = 0.1
+    w_skating: float = 0.2
+    w_projection: float = 0.3
+    w_bones: float = 0.3
+    force_scale: float = 100.0
+    depth_scale: float = 0.01
+    max_pair_boost: float = 1.0
+    residual_threshold: float = 100.0
+    contact_tol: float = 0.01
+    push_margin: float = 0.02
+    mask_threshold: float = DEFAULT_THRESHOLD
+    float_tol: float = 0.005
+    foot_contact_height: float = 0.02
+    inner_steps: int = 1
+    backend: Literal["warp", "torch"] = "warp"
+    threads: int = 2
+
+    def __post_init__(self) -> None:
+        for name in ("gamma", "w_penetration", "w_hand_pull", "w_hand_push", "w_ground", "w_floating",
+                     "w_skating", "w_projection", "w_bones"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0:
+                raise InputError(f"contact guidance: {name} must be a finite number >= 0, got {v}")
+        for name in ("force_scale", "depth_scale", "residual_threshold", "max_pair_boost"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"contact guidance: {name} must be > 0, got {getattr(self, name)}")
+        if self.backend not in ("warp", "torch"):
+            raise InputError(f"contact guidance: backend must be 'warp' or 'torch', got {self.backend!r}")
+        if any(int(s) != s or s < 0 for s in self.sim_at) or self.start_t < 0:
+            raise InputError(f"contact guidance: start_t and sim_at must be steps >= 0, got {self.start_t}, "
+                             f"{self.sim_at}")
+        object.__setattr__(self, "sim_at", tuple(sorted({int(s) for s in self.sim_at}, reverse=True)))
+        if self.threads < 1 or self.inner_steps < 1:
+            raise InputError(f"contact guidance: threads and inner_steps must be >= 1, got {self.threads}, "
+                             f"{self.inner_steps}")
+
+    @classmethod
+    def from_weights(cls, weights: Mapping[str, float] | None = None, **kwargs) -> ContactGuidanceConfig:
+        """A config with term weights given by name (``{"penetration": 0.8, "skating": 0}``)."""
+        weights = dict(weights or {})
+        bad = sorted(set(weights) - set(WEIGHT_NAMES))
+        if bad:
+            raise InputError(f"contact guidance: unknown weight(s) {bad}; the terms are "
+                             f"{', '.join(WEIGHT_NAMES)}")
+        return cls(**kwargs, **{f"w_{k}": float(v) for k, v in weights.items()})
+
+    @property
+    def weights(self) -> dict[str, float]:
+        return {k: getattr(self, f"w_{k}") for k in WEIGHT_NAMES}
+
+    @property
+    def active(self) -> bool:
+        """False where the term cannot change anything (gamma or every weight zero)."""
+        return self.gamma > 0 and any(w > 0 for w in self.weights.values())
+
+
+@dataclasses.dataclass(frozen=True)
+class ContactFeedback:
+    """Contact statistics of one window, from the simulation (or from the capsules).
+
+    Attributes:
+      pair_weight: (B, W, Ca, Cb) extra penetration weight of actor x reactor capsule pairs the
+        simulation found in contact (``force / force_scale + depth / depth_scale``, capped at
+        ``max_pair_boost``), 0 elsewhere.
+      hand_contact: (B, W, 2) bool, the reactor's (left, right) hand touches the actor.
+      residual: (B, W) reactor residual root force [N] (0 without a simulation).
+      reactor_sim_w: (B, W, J_B, 3) simulated reactor body joints, world [m]; None without a simulation.
+      valid: (B, W) bool, frames where the simulation is stable and tracked (no fall).
+      t: the denoising step the statistics were made at.
+      simulated: whether they come from MuJoCo.
+    """
+
+    pair_weight: Tensor
+    hand_contact: Tensor
+    residual: Tensor
+    reactor_sim_w: Tensor | None
+    valid: Tensor
+    t: int
+    simulated: bool
+
+
+def body_skeleton(skeleton: Skeleton) -> Skeleton:
+    """The skeleton of the body joints alone (smplh52 -> smplh22); body joints must come first."""
+    if not skeleton.has_hands:
+        return skeleton
+    body = skeleton.body_indices
+    if not np.array_equal(body, np.arange(len(body))):
+        raise InputError(f"skeleton {skeleton.name!r}: the body joints must come before the finger joints")
+    names = tuple(skeleton.joint_names[j] for j in body)
+    if names == SMPLH22.joint_names:
+        return SMPLH22
+    return Skeleton.from_names(f"{skeleton.name}_body", names, [skeleton.parents[j] for j in body])
+
+
+Simulator = Callable[[np.ndarray, np.ndarray, Skeleton, float], object]
+
+
+def _track(actor_w: np.ndarray, reactor_w: np.ndarray, skeleton: Skeleton, fps: float):
+    from remos_sim.physics.tracker import track_arrays
+
+    return track_arrays([actor_w, reactor_w], skeleton, fps)
+
+
+class ContactGuidance:
+    """The contact-feedback guidance term (see the module doc); a :class:`~remos_sim.guidance.GuidanceTerm`.
+
+    Holds the statistics of the last simulation of each window between denoising steps; a new
+    sampling run (the step t rising again) starts afresh. `simulator` (tests, other engines)
+    replaces MuJoCo tracking: ``simulator(actor_w (W, J_B, 3), reactor_w (W, J_B, 3), skeleton, fps)``
+    returns an object with the fields of :class:`remos_sim.physics.tracker.TrackResult` that are read
+    here (``sim_positions``, ``residual_wrench``, ``contacts``, ``unstable_frame``, ``input_positions``).
+    """
+
+    name = "contact"
+
+    def __init__(
+        self, config: ContactGuidanceConfig | None = None, *, simulator: Simulator | None = None
+    ) -> None:
+        self.config = config or ContactGuidanceConfig()
+        self.gamma = self.config.gamma
+        self._simulator = simulator or _track
+        self._state: dict[tuple[int, int], dict] = {}
+        self._lock = threading.Lock()
+        self.sim_calls = 0  # simulations run (windows x samples), for reports
+        self.sim_seconds = 0.0
+
+    # The terms ------------------------------------------------------------------------------------
+
+    def _mod(self):
+        if self.config.backend == "warp":
+            from remos_sim.guidance import warp_kernels
+
+            return warp_kernels
+        return capsule_terms
+
+    def terms(
+        self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton, feedback: ContactFeedback | None = None
+    ) -> dict[str, Tensor]:
+        """The unweighted terms of G, each a scalar (summed over samples and frames) [m^2].
+
+        Args:
+          reactor_w, actor_w: (B, W, J_B, 3) world body joints [m] (`actor_w` may broadcast).
+          skeleton: the body skeleton of both.
+          feedback: contact statistics; None: from the capsules (kinematic).
+        """
+        cfg, mod = self.config, self._mod()
+        caps = _capsules(skeleton, reactor_w.device)
+        r = caps.radius
+        eb0, eb1 = caps.endpoints(reactor_w)
+        ea0, ea1 = caps.endpoints(actor_w.detach())
+        ea0, ea1 = ea0.expand_as(eb0), ea1.expand_as(eb1)
+        out: dict[str, Tensor] = {}
+        sd = mod.pair_signed_distance(ea0, ea1, r, eb0, eb1, r)  # (B, W, Ca, Cb) [m]
+        d_hand = capsule_terms.hand_partner_distance(sd, caps.hands, hands_first=False)  # (B, W, 2)
+        if feedback is None:  # kinematic statistics: every overlap weighs 1, hands touch within contact_tol
+            w_pair = None
+            touch = d_hand.detach() < cfg.contact_tol
+        else:
+            w_pair = 1.0 + feedback.pair_weight.to(eb0)
+            touch = feedback.hand_contact.to(d_hand.device)
+        depth = torch.relu(-sd)
+        pen = depth**2 if w_pair is None else w_pair * depth**2
+        out["penetration"] = 0.5 * pen.sum()
+        # Hand consistency (Eq. 4 masks against the contacts).
+        with torch.no_grad():
+            expect = hand_interaction(reactor_w, actor_w.expand_as(reactor_w), skeleton, cfg.mask_threshold)
+        pull = (expect & ~touch).to(d_hand.dtype)
+        push = (~expect & touch).to(d_hand.dtype)
+        out["hand_pull"] = 0.5 * (pull * torch.relu(d_hand) ** 2).sum()
+        out["hand_push"] = 0.5 * (push * torch.relu(cfg.push_margin - d_hand) ** 2).sum()
+        # Ground, floating, skating of the reactor.
+        g_pen, g_float = mod.ground_terms(eb0, eb1, r, float_tol=cfg.float_tol, power=2.0)
+        out["ground"] = 0.5 * g_pen.sum()
+        out["floating"] = 0.5 * g_float.sum()
+        skate = mod.foot_skating(eb0, eb1, r, caps.feet, contact_height=cfg.foot_contact_height, power=2.0)
+        out["skating"] = 0.5 * skate.sum()
+        # Projection toward the simulated pose where tracking needed a large residual force.
+        if feedback is not None and feedback.reactor_sim_w is not None:
+            thr = cfg.residual_threshold
+            c = ((feedback.residual.to(eb0) - thr) / thr).clamp(0.0, 1.0) * feedback.valid.to(eb0)
+            diff = reactor_w.to(eb0) - feedback.reactor_sim_w.to(eb0)
+            out["projection"] = 0.5 * (c[..., None, None] * diff**2).sum()
+        else:
+            out["projection"] = eb0.new_zeros(())
+        bones = torch.as_tensor(skeleton.bones, device=reactor_w.device)
+        length = (reactor_w[..., bones[:, 1], :] - reactor_w[..., bones[:, 0], :]).to(eb0).norm(dim=-1)
+        out["bones"] = 0.5 * ((length - length.detach().mean(-2, keepdim=True)) ** 2).sum()
+        return out
+
+    def energy(self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
+               feedback: ContactFeedback | None = None) -> Tensor:
+        """G = sum of weighted terms, a scalar [m^2]; see :meth:`terms`."""
+        terms = self.terms(reactor_w, actor_w, skeleton, feedback)
+        weights = self.config.weights
+        return sum(weights[k] * v for k, v in terms.items() if weights[k] > 0) + 0.0 * reactor_w.sum()
+
+    # Statistics -----------------------------------------------------------------------------------
+
+    def simulate(self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton, fps: float, t: int = -1
+                 ) -> ContactFeedback:
+        """Tracks each of the B (reactor, actor) windows in MuJoCo and reads its contact statistics.
+
+        Args:
+          reactor_w, actor_w: (B, W, J_B, 3) world body joints [m]; skeleton: their body skeleton.
+        """
+        import time
+
+        cfg = self.config
+        caps = body_capsules(skeleton)
+        index = {n: i for i, n in enumerate(caps.names)}
+        hands = _capsules(skeleton, "cpu").hands
+        side_of = {int(c): s for s in (0, 1) for c in hands[s]}
+        R = reactor_w.detach().cpu().double().numpy()
+        A = actor_w.detach().expand_as(reactor_w).cpu().double().numpy()
+        B, W = R.shape[:2]
+        C = len(caps)
+        t0 = time.perf_counter()
+        run = lambda b: self._simulator(A[b], R[b], skeleton, fps)  # noqa: E731
+        if cfg.threads > 1 and B > 1:
+            with ThreadPoolExecutor(max_workers=cfg.threads) as ex:
+                results = list(ex.map(run, range(B)))
+        else:
+            results = [run(b) for b in range(B)]
+        self.sim_calls += B
+        self.sim_seconds += time.perf_counter() - t0
+        pair_w = np.zeros((B, W, C, C))
+        hand = np.zeros((B, W, 2), dtype=bool)
+        residual = np.zeros((B, W))
+        sim = np.zeros((B, W, skeleton.num_joints, 3))
+        valid = np.ones((B, W), dtype=bool)
+        for b, res in enumerate(results):
+            sim[b] = res.sim_positions[1]
+            residual[b] = np.linalg.norm(res.residual_wrench[1, :, :3], axis=-1)
+            if res.unstable_frame >= 0:
+                valid[b, res.unstable_frame:] = False
+            dev = np.linalg.norm(res.sim_positions[1] - res.input_positions[1], axis=-1).mean(-1)
+            valid[b] &= dev < 0.5  # a fall: the simulated pose is no target
+            rec = res.contacts
+            for n, p1, p2, depth, force in zip(rec.frame, rec.part1, rec.part2, rec.depth, rec.force,
+                                               strict=True):
+                ia = _person_capsule(str(p1), "actor", index)
+                ib = _person_capsule(str(p2), "reactor", index)
+                if ia is None or ib is None or not valid[b, n]:
+                    continue
+                pair_w[b, n, ia, ib] += max(float(force), 0.0) / cfg.force_scale
+                pair_w[b, n, ia, ib] += max(float(depth), 0.0) / cfg.depth_scale
+                if ib in side_of:
+                    hand[b, n, side_of[ib]] = True
+        np.minimum(pair_w, cfg.max_pair_boost, out=pair_w)  # an unstable contact's force is no weight
+        dev = reactor_w.device
+        return ContactFeedback(
+            pair_weight=torch.as_tensor(pair_w, device=dev), hand_contact=torch.as_tensor(hand, device=dev),
+            residual=torch.as_tensor(residual, device=dev), reactor_sim_w=torch.as_tensor(sim, device=dev),
+            valid=torch.as_tensor(valid, device=dev), t=t, simulated=True,
+        )
+
+    # The GuidanceTerm protocol ---------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Forget the statistics of every window (a new sampling run does this by itself)."""
+        with self._lock:
+            self._state.clear()
+
+    def feedback_for(self, key: tuple[int, int], reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
+                     fps: float, t: int) -> ContactFeedback | None:
+        """The statistics to use at step t for window `key`: refreshed at the steps of `sim_at`."""
+        cfg = self.config
+        if not cfg.simulate:
+            return None  # the kinematic statistics are made fresh at every step
+        with self._lock:
+            st = self._state.get(key)
+            if st is None or t > st["last_t"]:  # a new run over this window
+                st = {"last_t": t, "done": set(), "feedback": None}
+                self._state[key] = st
+            st["last_t"] = t
+            due = [s for s in cfg.sim_at if t <= s and s not in st["done"]]
+            st["done"].update(due)
+        if due:
+            fb = self.simulate(reactor_w, actor_w, skeleton, fps, t)
+            with self._lock:
+                st["feedback"] = fb
+        return st["feedback"]
+
+    def objective(self, reactor_body: Tensor, ctx, t: Tensor) -> Tensor:
+        """G of the (B, W, J_B, 3) normalized reactor body estimate [m] (Eq. 11 takes its gradient)."""
+        step = int(t.max()) if t.numel() else 0
+        zero = 0.0 * reactor_body.sum()
+        if not self.config.active or step > self.config.start_t:
+            return zero
+        sk = body_skeleton(ctx.skeleton)
+        J_B = reactor_body.shape[-2]
+        if J_B != sk.num_joints:
+            raise InputError(f"contact guidance: the body estimate has {J_B} joints, skeleton "
+                             f"{sk.name!r} has {sk.num_joints} body joints")
+        root = ctx.root_w[..., None, :].to(reactor_body.dtype)
+        reactor_w = reactor_body + root
+        actor_w = ctx.actor[..., :J_B, :].to(reactor_body.dtype) + root
+        key = (int(ctx.start), int(reactor_body.shape[0]))
+        fb = self.feedback_for(key, reactor_w.detach(), actor_w.detach(), sk, float(ctx.fps), step)
+        if self.config.inner_steps == 1:
+            return self.energy(reactor_w, actor_w, sk, fb).to(reactor_body.dtype) + zero
+        target = self.descend(reactor_w.detach(), actor_w.detach(), sk, fb)
+        return ((reactor_w - target) ** 2).sum() / (2.0 * self.gamma) + zero
+
+    def descend(self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
+                feedback: ContactFeedback | None = None, steps: int | None = None) -> Tensor:
+        """`steps` (default `inner_steps`) gradient steps of size gamma on G from `reactor_w` (no graph)."""
+        x = reactor_w.detach()
+        for _ in range(steps or self.config.inner_steps):
+            with torch.enable_grad():
+                z = x.clone().requires_grad_(True)
+                (g,) = torch.autograd.grad(self.energy(z, actor_w, skeleton, feedback), z)
+            x = x - self.gamma * g.to(x.dtype)
+        return x
+
+    def hand_objective(self, reactor_hands: Tensor, reactor_body: Tensor, ctx, t: Tensor) -> Tensor:
+        """G for the hand stage: the (B, W, J_H, 3) finger estimate (relative to their wrists, Sec. 5.1)
+        with the generated (B, W, J_B, 3) normalized body held fixed.
+
+        The kinematic terms on the full capsule table (palms and finger phalanges): finger penetration
+        into the actor, the hand pull/push of the masks, fingers below the ground. The simulation
+        statistics of the body stage do not apply (the humanoids track the body).
+        """
+        step = int(t.max()) if t.numel() else 0
+        zero = 0.0 * reactor_hands.sum()
+        sk = ctx.skeleton
+        if not self.config.active or step > self.config.start_t or not sk.has_hands:
+            return zero
+        body_skeleton(sk)  # checks that the body joints come first
+        x = torch.cat([reactor_body.detach().to(reactor_hands.dtype), reactor_hands], dim=-2)
+        root = ctx.root_w[..., None, :].to(reactor_hands.dtype)
+        reactor_w = fingers_from_wrist(x, sk) + root
+        actor_w = fingers_from_wrist(ctx.actor.to(reactor_hands.dtype), sk) + root
+        return self.energy(reactor_w, actor_w, sk, None).to(reactor_hands.dtype) + zero
+
+def _person_capsule(part: str, person: str, index: dict[str, int]) -> int | None:
+    """The capsule index of ``person:<capsule>`` (a foot's sole counts as its foot); None otherwise."""
+    who, _, name = part.partition(":")
+    if who != person:
+        return None
+    return index.get(name)
+
+
+_CAPS: dict[tuple[str, str], TorchCapsules] = {}
+
+
+def _capsules(skeleton: Skeleton, device) -> TorchCapsules:
+    key = (skeleton.name + "/" + ",".join(skeleton.joint_names), str(device))
+    if key not in _CAPS:
+        _CAPS[key] = TorchCapsules.from_skeleton(skeleton, device=device)
+    return _CAPS[key]
+
+
+def contact_terms(config: ContactGuidanceConfig | None = None, **kwargs) -> list[ContactGuidance]:
+    """The guidance terms for `synthesize`: ``[ContactGuidance]``, or ``[]`` where it is inactive
+    (zero weights), so that zero weights sample exactly as without guidance."""
+    term = ContactGuidance(config, **kwargs)
+    return [term] if term.config.active else []

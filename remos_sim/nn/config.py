@@ -1,0 +1,129 @@
+"""Model configuration: frozen keyword-only dataclasses that round-trip through JSON.
+
+The configuration stores the skeleton (name, joint names, parents), so a checkpoint rebuilds the
+body/hand partition of the data it was trained on and is tied to no particular skeleton.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Literal
+
+from remos_sim.errors import CheckpointError
+from remos_sim.skeleton import Skeleton, resolve_skeleton
+
+ATTENTIONS = ("costxa", "spatial-temporal")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class DenoiserConfig:
+    """One transformer decoder stage (body or hands).
+
+    Attributes:
+      d_model: token width.
+      layers: decoder blocks (self-attention, cross-attention, timestep projection, feed-forward).
+      heads: attention heads; must divide `d_model`.
+      ff_mult: feed-forward width as a multiple of `d_model`.
+      dropout: dropout rate inside the blocks (training only).
+      attention: ``costxa`` (Eq. 6, all N*J x N*J token pairs at once) or ``spatial-temporal``
+        (the ``no-costxa`` ablation: per-frame cross-attention over joints, then per-joint over frames).
+      encoder_layers: self-attention blocks of the actor encoder.
+    """
+
+    d_model: int = 64
+    layers: int = 2
+    heads: int = 4
+    ff_mult: int = 2
+    dropout: float = 0.0
+    attention: Literal["costxa", "spatial-temporal"] = "costxa"
+    encoder_layers: int = 1
+
+    def __post_init__(self) -> None:
+        if self.d_model < 1 or self.layers < 1 or self.heads < 1 or self.ff_mult < 1 or self.encoder_layers < 0:
+            raise CheckpointError(f"denoiser sizes must be positive, got {self}")
+        if self.d_model % self.heads:
+            raise CheckpointError(f"d_model ({self.d_model}) must be a multiple of heads ({self.heads})")
+        if self.attention not in ATTENTIONS:
+            raise CheckpointError(f"attention must be one of {ATTENTIONS}, got {self.attention!r}")
+        if not 0.0 <= self.dropout < 1.0:
+            raise CheckpointError(f"dropout must be in [0, 1), got {self.dropout}")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ModelConfig:
+    """The whole cascade.
+
+    Attributes:
+      skeleton, joint_names, parents: the skeleton of the training data (`resolve_skeleton` rebuilds it).
+      window: frames per window N the model sees (clips longer than it are synthesized window by window).
+      body, hands: the two stages. `hands` is unused for a skeleton without finger joints.
+      cascade: False for the ``no-cascade`` ablation: one transformer (`body` config) over all J joints.
+      diffusion: False for the ``no-diffusion`` ablation: the same transformer as a direct regressor,
+        called with t = 0 and z_t = 0.
+      mask_threshold: [m] wrist-to-other-body distance below which a hand interacts (Eq. 4 masks).
+      T, beta_start, beta_end: the linear beta schedule (Sec. 5.1; see diffusion.schedule).
+    """
+
+    skeleton: str
+    joint_names: tuple[str, ...]
+    parents: tuple[int, ...]
+    window: int = 20
+    body: DenoiserConfig = dataclasses.field(default_factory=DenoiserConfig)
+    hands: DenoiserConfig = dataclasses.field(default_factory=DenoiserConfig)
+    cascade: bool = True
+    diffusion: bool = True
+    mask_threshold: float = 0.25
+    T: int = 500
+    beta_start: float = 1e-4
+    beta_end: float = 0.02
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "joint_names", tuple(str(n) for n in self.joint_names))
+        object.__setattr__(self, "parents", tuple(int(p) for p in self.parents))
+        if len(self.joint_names) != len(self.parents):
+            raise CheckpointError(
+                f"joint_names ({len(self.joint_names)}) and parents ({len(self.parents)}) differ in length"
+            )
+        if self.window < 2:
+            raise CheckpointError(f"window must be at least 2 frames, got {self.window}")
+        if self.T < 2 or not 0 < self.beta_start < self.beta_end < 1:
+            raise CheckpointError(
+                f"schedule needs T >= 2 and 0 < beta_start < beta_end < 1, got {self.T}, "
+                f"{self.beta_start}, {self.beta_end}"
+            )
+
+    @classmethod
+    def for_skeleton(cls, skeleton: Skeleton, **kwargs: Any) -> ModelConfig:
+        """A configuration for `skeleton`; other fields from `kwargs`."""
+        return cls(skeleton=skeleton.name, joint_names=skeleton.joint_names, parents=skeleton.parents, **kwargs)
+
+    def resolve_skeleton(self) -> Skeleton:
+        return resolve_skeleton(self.skeleton, self.joint_names, self.parents)
+
+    def replace(self, **changes: Any) -> ModelConfig:
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-safe dict (tuples become lists)."""
+        d = dataclasses.asdict(self)
+        d["joint_names"] = list(self.joint_names)
+        d["parents"] = list(self.parents)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ModelConfig:
+        """The inverse of :meth:`to_dict`; unknown or missing keys raise CheckpointError."""
+        if not isinstance(d, dict):
+            raise CheckpointError(f"model config must be a JSON object, got {type(d).__name__}")
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise CheckpointError(f"model config has unknown keys {unknown}; known: {sorted(known)}")
+        try:
+            kw = dict(d)
+            for stage in ("body", "hands"):
+                if stage in kw:
+                    kw[stage] = DenoiserConfig(**kw[stage])
+            return cls(**kw)
+        except TypeError as e:
+            raise CheckpointError(f"model config is malformed: {e}") from None

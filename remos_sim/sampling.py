@@ -1,0 +1,310 @@
+"""Synthesis: an actor clip and a ReMoS model to S sampled reactions in world coordinates.
+
+The clip is normalized once (Sec. 5.1; the normalization is per frame, so windows need no
+re-normalization), standardized with the model's statistics, and synthesized window by window:
+each window of W frames starts `overlap` frames before the end of the last one (the final window
+sits flush with the clip's end) and its frames already synthesized are known keyframes (the
+in-betweening of Eq. D.2), so every window continues the last with no seam. The body stage runs over
+all windows first; the hand stage follows with masks (Eq. 4) from the generated body. Body-only clips
+or checkpoints skip the hand stage: the fingers are then the model's mean finger pose.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from remos_sim.diffusion import (
+    GradientGuidance,
+    Known,
+    NoiseSchedule,
+    SamplerConfig,
+    combine,
+    regress,
+    sample,
+    timesteps,
+)
+from remos_sim.errors import InputError, SkeletonError
+from remos_sim.guidance import GuidanceContext, GuidanceTerm
+from remos_sim.motion.augment import swap_roles
+from remos_sim.motion.clip import PairClip
+from remos_sim.motion.normalize import denormalize, fingers_to_wrist, normalize
+from remos_sim.nn.cascade import ReMoS
+
+__all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan", "check_actor", "swap_roles"]
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SampleConfig:
+    """Attributes:
+      sampler: ``ddim`` (fast, `steps` steps) or ``ddpm`` (all T steps).
+      steps: DDIM steps (10-50).
+      eta: DDIM noise (0: deterministic given the start noise).
+      samples: S reactions per actor, drawn as one batch.
+      overlap: frames each window shares with the one before (known keyframes for it).
+    """
+
+    sampler: str = "ddim"
+    steps: int = 25
+    eta: float = 0.0
+    samples: int = 1
+    overlap: int = 5
+
+    def __post_init__(self) -> None:
+        try:
+            self.sampler_config()
+        except ValueError as e:
+            raise InputError(str(e)) from None
+        if self.samples < 1:
+            raise InputError(f"samples must be >= 1, got {self.samples}")
+        if self.overlap < 1:
+            raise InputError(f"overlap must be >= 1 frame, got {self.overlap}")
+
+    def sampler_config(self) -> SamplerConfig:
+        return SamplerConfig(kind=self.sampler, steps=self.steps, eta=self.eta)  # type: ignore[arg-type]
+
+
+@dataclasses.dataclass(frozen=True)
+class Edit:
+    """Known reactor joints (App. D.4), in the world frame.
+
+    Attributes:
+      reactor_w: (N, J, 3) the known values [m] (entries outside `mask` are ignored).
+      mask: (N, J) bool, True where the joint is known at that frame.
+    """
+
+    reactor_w: np.ndarray
+    mask: np.ndarray
+
+    def __post_init__(self) -> None:
+        r, m = np.asarray(self.reactor_w, dtype=np.float32), np.asarray(self.mask, dtype=bool)
+        if r.ndim != 3 or r.shape[2] != 3 or m.shape != r.shape[:2]:
+            raise InputError(f"an edit needs reactor (N, J, 3) and mask (N, J), got {r.shape} and {m.shape}")
+        if not np.isfinite(r[m]).all():
+            raise InputError("known reactor values hold NaN or infinity")
+        object.__setattr__(self, "reactor_w", r)
+        object.__setattr__(self, "mask", m)
+
+    @classmethod
+    def controlled_joints(cls, reactor_w: np.ndarray, skeleton, joints: Sequence[str | int]) -> Edit:
+        """Pose completion (Eq. D.1): the named joints are known on every frame."""
+        idx = [j if isinstance(j, int) else skeleton.index(j) for j in joints]
+        mask = np.zeros(np.shape(reactor_w)[:2], dtype=bool)
+        mask[:, idx] = True
+        return cls(reactor_w, mask)
+
+    @classmethod
+    def keyframes(cls, reactor_w: np.ndarray, frames: Sequence[int]) -> Edit:
+        """In-betweening (Eq. D.2): every joint of the given frames is known."""
+        N = np.shape(reactor_w)[0]
+        bad = [f for f in frames if not 0 <= f < N]
+        if bad:
+            raise InputError(f"keyframes {bad} are outside the clip's frames 0..{N - 1}")
+        mask = np.zeros(np.shape(reactor_w)[:2], dtype=bool)
+        mask[list(frames)] = True
+        return cls(reactor_w, mask)
+
+    def __or__(self, other: Edit) -> Edit:
+        return Edit(np.where(other.mask[..., None], other.reactor_w, self.reactor_w), self.mask | other.mask)
+
+
+def window_plan(num_frames: int, window: int, overlap: int) -> list[int]:
+    """Start frames: 0, then each `window - overlap` later, the last flush with the clip's end."""
+    if num_frames < window:
+        raise InputError(f"the clip has {num_frames} frames, shorter than the model's window of {window}")
+    if not 1 <= overlap < window:
+        raise InputError(f"overlap must be in [1, {window - 1}] frames, got {overlap}")
+    starts = [0]
+    while starts[-1] + window < num_frames:
+        starts.append(min(starts[-1] + window - overlap, num_frames - window))
+    return starts
+
+
+def check_actor(actor_w: np.ndarray, model: ReMoS) -> np.ndarray:
+    """The actor as (N, J, 3) float32 after checking it fits the model."""
+    a = np.asarray(actor_w)
+    J = model.skeleton.num_joints
+    if a.ndim != 3 or a.shape[2] != 3:
+        raise InputError(f"actor must have shape (N, J, 3), got {a.shape}")
+    if a.shape[1] != J:
+        raise SkeletonError(
+            f"the actor has {a.shape[1]} joints; the checkpoint's skeleton {model.skeleton.name!r} has {J}"
+        )
+    if not np.isfinite(a).all():
+        raise InputError("the actor holds NaN or infinite values")
+    if a.shape[0] < model.window:
+        raise InputError(f"the clip has {a.shape[0]} frames, shorter than the model's window of {model.window}")
+    return a.astype(np.float32)
+
+
+def _guidance_hook(model: ReMoS, part: Tensor | slice, terms: Sequence[GuidanceTerm], ctx: GuidanceContext):
+    """Eq. 11 in normalized coordinates [m]: X_B <- X_B - gamma grad G, for the body entries of z0."""
+    part_all = isinstance(part, slice)
+
+    def hook(z0: Tensor, t: Tensor) -> Tensor:
+        zb = z0[..., model.body_idx, :] if part_all else z0
+        x = model.destandardize(zb, "body")
+        for term in terms:
+            objective = lambda xb, tt, term=term: term.objective(xb, ctx, tt)  # noqa: E731
+            x = GradientGuidance(gamma=term.gamma, objective=objective)(x, t)
+        zb = model.standardize(x, "body")
+        if not part_all:
+            return zb
+        out = z0.clone()
+        out[..., model.body_idx, :] = zb
+        return out
+
+    return hook
+
+
+def synthesize(
+    actor_w: np.ndarray,
+    model: ReMoS,
+    config: SampleConfig = SampleConfig(),
+    *,
+    guidance: Sequence[GuidanceTerm] = (),
+    edit: Edit | None = None,
+    seed: int | None = 0,
+    generator: torch.Generator | None = None,
+    body_only: bool = False,
+    fps: float = 20.0,
+    callback: Callable[[int, int], None] | None = None,
+) -> np.ndarray:
+    """Samples reactions to an actor.
+
+    Args:
+      actor_w: (N, J, 3) the actor's world joints [m], on the model's skeleton; N >= model.window.
+      model: a ReMoS model (put in eval mode here).
+      config: sampler, steps, samples S, window overlap.
+      guidance: Eq. 11 terms applied to the body stage at every step.
+      edit: known reactor joints/frames (App. D.4), returned exactly.
+      seed, generator: the noise source; `generator` wins over `seed`. Same seed, same output.
+      body_only: skip the hand stage (the clip has no real finger motion).
+      fps: the clip's frame rate, passed to guidance terms.
+      callback: progress, called as callback(done, total) after each denoising step.
+    Returns:
+      (S, N, J, 3) float32 world joints [m] of the sampled reactors.
+    """
+    actor_w = check_actor(actor_w, model)
+    sk = model.skeleton
+    N, J, _ = actor_w.shape
+    W, S = model.window, config.samples
+    if edit is not None and edit.reactor_w.shape != actor_w.shape:
+        raise InputError(f"edit reactor must have the actor's shape {actor_w.shape}, got {edit.reactor_w.shape}")
+    starts = window_plan(N, W, config.overlap)
+    model = model.eval()
+    device = model.mean.device
+    if generator is None:
+        generator = torch.Generator(device=device)
+        generator.manual_seed(0 if seed is None else int(seed))
+    schedule = NoiseSchedule.from_config(model.config)
+    sconf = config.sampler_config()
+    n_steps = len(timesteps(schedule, sconf)) if model.config.diffusion else 1
+    norm = normalize(actor_w, None, sk)
+    actor_n = torch.as_tensor(norm.actor, device=device)  # (N, J, 3) [m]
+    root_w = torch.as_tensor(norm.root_w, device=device)  # (N, 3)
+    za = model.standardize(actor_n)  # (N, J, 3)
+    known_z = known_m = None
+    if edit is not None:
+        rn = fingers_to_wrist(edit.reactor_w - norm.root_w[:, None, :], sk)
+        known_z = model.standardize(torch.as_tensor(rn, device=device))
+        known_m = torch.as_tensor(edit.mask, device=device)[..., None]  # (N, J, 1)
+
+    do_hands = model.has_hands and model.config.cascade and not body_only
+    stages = 2 if do_hands else 1
+    total = stages * len(starts) * n_steps
+    done = [0]
+
+    def step_cb(i: int, n: int) -> None:
+        done[0] += 1
+        if callback is not None:
+            callback(done[0], total)
+
+    def run_stage(part, num_j: int, make_denoiser, terms) -> Tensor:
+        out = torch.zeros(S, N, num_j, 3, device=device)
+        filled = torch.zeros(N, dtype=torch.bool, device=device)
+        for s in starts:
+            sl = slice(s, s + W)
+            denoiser = make_denoiser(sl)
+            mask = filled[sl].clone()[None, :, None, None].expand(S, W, num_j, 1)
+            known = Known(out[:, sl].clone(), mask) if bool(filled[sl].any()) else None
+            if known_z is not None:
+                km = known_m[sl][:, part].expand(W, num_j, 1)[None].expand(S, W, num_j, 1)
+                if bool(km.any()):
+                    known = combine(known, Known(known_z[sl][:, part][None].expand(S, W, num_j, 3), km))
+            hooks = ()
+            if terms:
+                ctx = GuidanceContext(actor=actor_n[sl][None].expand(S, W, J, 3),
+                                      root_w=root_w[sl][None].expand(S, W, 3), skeleton=sk, start=s, fps=fps)
+                hooks = (_guidance_hook(model, part, terms, ctx),)
+            shape = (S, W, num_j, 3)
+            if model.config.diffusion:
+                z0 = sample(denoiser, shape, schedule, sconf, generator=generator, hooks=hooks, known=known,
+                            device=device, callback=step_cb)
+            else:
+                z0 = regress(denoiser, shape, hooks=hooks, known=known, device=device)
+                step_cb(1, 1)
+            out[:, sl] = z0
+            filled[sl] = True
+        return out
+
+    z = torch.zeros(S, N, J, 3, device=device)  # standardized; hands stay 0 (the mean pose) if skipped
+    with torch.no_grad():
+        if model.config.cascade:
+            bidx, hidx = model.body_idx, model.hand_idx
+
+            def body_den(sl):
+                mem = model.encode_actor("body", za[sl][:, bidx][None].expand(S, W, -1, 3))
+                return lambda zt, t: model.denoise_body(zt, t, None, memory=mem)
+
+            zb = run_stage(bidx, len(bidx), body_den, guidance)
+            z[:, :, bidx] = zb
+            if do_hands:
+                xb_full = model.destandardize(z)  # (S, N, J, 3); only body joints are read for masks
+                mask_a, mask_r = model.masks(actor_n[None].expand(S, N, J, 3), xb_full)  # (S, N, J_H)
+
+                def hand_den(sl):
+                    mem = model.encode_actor("hands", za[sl][:, hidx][None].expand(S, W, -1, 3))
+                    cond, ma, mr = zb[:, sl], mask_a[:, sl], mask_r[:, sl]
+                    return lambda zt, t: model.denoise_hands(zt, t, None, cond, ma, mr, memory=mem)
+
+                z[:, :, hidx] = run_stage(hidx, len(hidx), hand_den, ())
+        else:
+
+            def joint_den(sl):
+                mem = model.encode_actor("joint", za[sl][None].expand(S, W, J, 3))
+                return lambda zt, t: model.denoise_joint(zt, t, None, memory=mem)
+
+            z = run_stage(slice(None), J, joint_den, guidance)
+        x = model.destandardize(z)
+        out_w = denormalize(x, root_w[None].expand(S, N, 3), sk).cpu().numpy().astype(np.float32)
+    if edit is not None:  # known values come back exactly (not up to float rounding of the transforms)
+        out_w = np.where(edit.mask[None, :, :, None], edit.reactor_w[None], out_w)
+    return out_w
+
+
+def synthesize_clip(
+    clip: PairClip,
+    model: ReMoS,
+    config: SampleConfig = SampleConfig(),
+    *,
+    swap: bool = False,
+    **kwargs: Any,
+) -> np.ndarray:
+    """:func:`synthesize` for a clip: checks its skeleton against the model's, skips the hand stage for
+    body-only clips; with `swap`, the clip's reactor plays the actor (and the result is the new reactor)."""
+    if swap:
+        clip = swap_roles(clip)
+    want = model.skeleton
+    if clip.skeleton.joint_names != want.joint_names or clip.skeleton.parents != want.parents:
+        raise SkeletonError(
+            f"the clip's skeleton {clip.skeleton.name!r} ({clip.skeleton.num_joints} joints) does not match the "
+            f"checkpoint's {want.name!r} ({want.num_joints} joints)"
+        )
+    body_only = bool(kwargs.pop("body_only", False)) or clip.body_only
+    return synthesize(clip.actor, model, config, body_only=body_only, fps=clip.fps, **kwargs)

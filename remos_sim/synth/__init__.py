@@ -1,0 +1,31 @@
+"""The procedural two-person interaction generator (``smplh52`` with articulated fingers).
+
+``generate_clip(family, seed, config)`` makes one :class:`~remos_sim.motion.clip.PairClip`;
+``generate_dataset(out_dir, n_clips, ...)`` writes train/val/test splits from disjoint seed
+ranges. Each clip's ``meta_json`` holds its family, seed, per-person parameters and the planned
+contacts (docs/formats.md, "synthetic clips' meta_json").
+"""
+
+from remos_sim.synth.generate import (
+    FAMILIES,
+    SPLIT_FRACTIONS,
+    SPLIT_SEEDS,
+    SynthConfig,
+    check_families,
+    generate_clip,
+    generate_dataset,
+    min_seconds,
+    split_plan,
+)
+
+__all__ = [
+    "FAMILIES",
+    "SPLIT_FRACTIONS",
+    "SPLIT_SEEDS",
+    "SynthConfig",
+    "check_families",
+    "generate_clip",
+    "generate_dataset",
+    "min_seconds",
+    "split_plan",
+]

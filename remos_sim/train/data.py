@@ -1,0 +1,126 @@
+"""The training set as tensors of windows, with mirror/swap augmentation and a resumable batch order.
+
+Windows are cut from the clips in the world frame and normalized per batch (Sec. 5.1) after the
+augmentation, so a swapped pair is normalized about its new actor. The batch of step k depends only
+on (seed, k): the epoch's permutation comes from a generator seeded with (seed, epoch) and the
+augmentation from one seeded with (seed, k). A resumed run therefore sees exactly the batches an
+uninterrupted run sees, with no generator state to carry.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from remos_sim.errors import InputError
+from remos_sim.motion.augment import mirror_joints
+from remos_sim.motion.clip import PairClip
+from remos_sim.motion.dataset import make_windows
+from remos_sim.motion.normalize import normalize
+from remos_sim.skeleton import Skeleton
+
+
+@dataclasses.dataclass(frozen=True)
+class Batch:
+    """One batch in the normalized frame of Sec. 5.1.
+
+    Attributes:
+      actor_n, reactor_n: (B, N, J, 3) [m], actor root at the origin, fingers relative to the wrist.
+      root_w: (B, N, 3) the actor's world root [m].
+    """
+
+    actor_n: torch.Tensor
+    reactor_n: torch.Tensor
+    root_w: torch.Tensor
+
+
+def _seed(*parts: int) -> int:
+    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1, dtype=np.uint64)[0] >> 1)
+
+
+class WindowData:
+    """All windows of a split (world frame) and the batch for each training step."""
+
+    def __init__(self, clips: Sequence[PairClip], *, window: int, stride: int, mirror: bool = True,
+                 swap: bool = True) -> None:
+        if not clips:
+            raise InputError("the training set is empty")
+        self.skeleton: Skeleton = clips[0].skeleton
+        w = make_windows(clips, window, stride)
+        self.actor_w = torch.from_numpy(w["actor"])  # (M, W, J, 3)
+        self.reactor_w = torch.from_numpy(w["reactor"])
+        self.window = window
+        self.mirror = mirror
+        self.swap = swap
+        self._mirror_idx = torch.as_tensor(self.skeleton.mirror, dtype=torch.long)
+
+    def __len__(self) -> int:
+        return int(self.actor_w.shape[0])
+
+    def steps_per_epoch(self, batch_size: int) -> int:
+        return max(1, len(self) // batch_size)
+
+    def indices(self, step: int, batch_size: int, seed: int) -> torch.Tensor:
+        """(B,) window indices of `step`: the step's slice of its epoch's permutation."""
+        spe = self.steps_per_epoch(batch_size)
+        epoch, k = divmod(step, spe)
+        g = torch.Generator().manual_seed(_seed(seed, 1, epoch))
+        perm = torch.randperm(len(self), generator=g)
+        if len(self) < batch_size:  # a tiny set: cycle through it
+            perm = perm.repeat(-(-batch_size // len(self)))
+        return perm[k * batch_size : (k + 1) * batch_size]
+
+    def batch(self, step: int, batch_size: int, seed: int) -> Batch:
+        """The augmented, normalized batch of training step `step` (deterministic in (seed, step))."""
+        idx = self.indices(step, batch_size, seed)
+        a, r = self.actor_w[idx].clone(), self.reactor_w[idx].clone()
+        g = torch.Generator().manual_seed(_seed(seed, 2, step))
+        u = torch.rand(2, len(idx), generator=g)
+        if self.swap:
+            s = u[0] < 0.5
+            a[s], r[s] = r[s].clone(), a[s].clone()
+        if self.mirror:
+            m = u[1] < 0.5
+            a[m] = mirror_joints(a[m], self.skeleton)
+            r[m] = mirror_joints(r[m], self.skeleton)
+        n = normalize(a, r, self.skeleton)
+        return Batch(actor_n=n.actor, reactor_n=n.reactor, root_w=n.root_w)
+
+    def all_normalized(self) -> Batch:
+        """Every window, not augmented (for standardization statistics and validation)."""
+        n = normalize(self.actor_w, self.reactor_w, self.skeleton)
+        return Batch(actor_n=n.actor, reactor_n=n.reactor, root_w=n.root_w)
+
+
+def standardization(data: WindowData, *, chunk: int = 2048) -> tuple[torch.Tensor, torch.Tensor]:
+    """(J, 3) mean and std [m] of the normalized reactor over all windows and their mirror images.
+
+    The mirror images are included because training mirrors half the batches; swap augmentation
+    makes the reactor's statistics those of both persons, so the actor's windows are included too
+    when swapping is on. Two passes in float64 over chunks of windows (memory stays small).
+    """
+    sk = data.skeleton
+
+    def variants():
+        for i in range(0, len(data), chunk):
+            a, r = data.actor_w[i : i + chunk], data.reactor_w[i : i + chunk]
+            xs = [normalize(a, r, sk).reactor]
+            if data.swap:
+                xs.append(normalize(r, a, sk).reactor)
+            if data.mirror:
+                xs += [mirror_joints(x, sk) for x in list(xs)]
+            for x in xs:
+                yield x.double().reshape(-1, sk.num_joints, 3)
+
+    n, total = 0, torch.zeros(sk.num_joints, 3, dtype=torch.float64)
+    for x in variants():
+        n += x.shape[0]
+        total += x.sum(0)
+    mean = total / n
+    sq = torch.zeros_like(mean)
+    for x in variants():
+        sq += ((x - mean) ** 2).sum(0)
+    return mean.float(), (sq / max(1, n - 1)).sqrt().float()

@@ -1,0 +1,375 @@
+"""The ReMoS trainer (Sec. 3.3, App. A): both stages, Adam with a step LR schedule, resumable runs.
+
+Body and hand stages are trained separately as in the paper: each has its own loss (Eq. 8 on its own
+joints), its own diffusion step t and noise, and the hand stage is conditioned on the ground-truth
+reactor body (teacher forcing; at sampling it gets the generated body). They share one Adam with one
+parameter group per stage: Adam is per-parameter and the stages share no parameter, so this is
+exactly two optimizers stepped together; gradient clipping is per group too.
+
+Every step is a pure function of (seed, step) and the restored state: the batch order and the
+augmentation come from :class:`~remos_sim.train.data.WindowData`, and the torch RNG (noise, t,
+dropout) is reseeded from (seed, step) before each step. A run killed and re-run with the same
+command continues from its last checkpoint and ends with the weights of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import math
+import os
+import re
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from remos_sim.errors import InputError
+from remos_sim.fileio import write_text_atomic
+from remos_sim.motion.dataset import load_split
+from remos_sim.train.data import Batch, WindowData, _seed, standardization
+from remos_sim.train.losses import LossWeights, stage_losses
+from remos_sim.train.state import last_checkpoint, load_state, save_state
+
+ABLATIONS = ("no-costxa", "no-reaction-loss", "no-cascade", "no-diffusion")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TrainConfig:
+    """Everything a training run is made of (the run directory stores it as JSON).
+
+    Attributes:
+      window, stride: frames per training window and the step between window starts.
+      d_model, layers, heads, ff_mult, dropout, encoder_layers: the size of each stage's denoiser.
+      mask_threshold: [m] of the hand-interaction masks (Eq. 4).
+      ablation: None or one of ABLATIONS (flags of the same model and loss, never a copy).
+      batch_size, lr: Adam's batch and base learning rate.
+      lr_step_epochs, lr_gamma: StepLR: multiply the LR by `lr_gamma` every `lr_step_epochs` epochs
+        (the paper: 5 epochs, 0.99).
+      grad_clip: per-stage gradient norm clip (0: none).
+      foot_after_epoch: epoch from which L_foot counts (the paper: 100 epochs of a much longer run).
+      weights: the loss weights of Eq. 8 and Eq. 10 (the paper's by default).
+      mirror, swap: augmentation by left/right mirroring and actor/reactor swap.
+      seed: fixes initialization, batch order, augmentation, noise and dropout.
+      bf16: bfloat16 autocast of the forward passes (CPU or GPU).
+      max_steps: total optimizer steps of the run (None: until `time_limit`).
+      time_limit: [s] wall time of this invocation after which it checkpoints and stops (None: none).
+      checkpoint_every: steps between checkpoints; keep: checkpoints kept.
+      val_windows: validation windows evaluated at each checkpoint (0: none).
+    """
+
+    window: int = 20
+    stride: int = 5
+    d_model: int = 64
+    layers: int = 2
+    heads: int = 4
+    ff_mult: int = 2
+    dropout: float = 0.0
+    encoder_layers: int = 1
+    mask_threshold: float = 0.25
+    ablation: str | None = None
+    batch_size: int = 32
+    lr: float = 5e-4
+    lr_step_epochs: float = 5.0
+    lr_gamma: float = 0.99
+    grad_clip: float = 1.0
+    foot_after_epoch: float = 5.0
+    weights: LossWeights = dataclasses.field(default_factory=LossWeights)
+    mirror: bool = True
+    swap: bool = True
+    seed: int = 0
+    bf16: bool = False
+    max_steps: int | None = None
+    time_limit: float | None = None
+    checkpoint_every: int = 200
+    keep: int = 3
+    val_windows: int = 256
+
+    def __post_init__(self) -> None:
+        if self.ablation is not None and self.ablation not in ABLATIONS:
+            raise InputError(f"ablation must be one of {', '.join(ABLATIONS)}, got {self.ablation!r}")
+        for name in ("window", "stride", "batch_size", "checkpoint_every", "keep"):
+            if getattr(self, name) < 1:
+                raise InputError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.max_steps is not None and self.max_steps < 0:
+            raise InputError(f"max_steps must be >= 0, got {self.max_steps}")
+        if self.max_steps is None and self.time_limit is None:
+            raise InputError("give max_steps or time_limit (or both) so the run ends")
+        if not self.lr > 0:
+            raise InputError(f"lr must be positive, got {self.lr}")
+
+    # What must not change when a run is resumed (the length limits may).
+    def identity(self) -> dict:
+        d = self.to_dict()
+        for k in ("max_steps", "time_limit", "checkpoint_every", "keep"):
+            d.pop(k)
+        return d
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        d = dict(d)
+        d["weights"] = LossWeights(**d.get("weights", {}))
+        return cls(**d)
+
+    def model_config(self, skeleton):
+        """The ModelConfig of this run for `skeleton`, with the ablation applied."""
+        from remos_sim.nn.config import DenoiserConfig, ModelConfig
+
+        stage = dict(d_model=self.d_model, layers=self.layers, heads=self.heads, ff_mult=self.ff_mult,
+                     dropout=self.dropout, encoder_layers=self.encoder_layers)
+        body = DenoiserConfig(**stage, attention="spatial-temporal" if self.ablation == "no-costxa" else "costxa")
+        return ModelConfig.for_skeleton(
+            skeleton, window=self.window, body=body, hands=DenoiserConfig(**stage),
+            cascade=self.ablation != "no-cascade", diffusion=self.ablation != "no-diffusion",
+            mask_threshold=self.mask_threshold,
+        )
+
+    @property
+    def loss_weights(self) -> LossWeights:
+        if self.ablation == "no-reaction-loss":
+            return dataclasses.replace(self.weights, r=0.0)
+        return self.weights
+
+
+def parse_duration(text: str) -> float:
+    """Seconds from ``3600``, ``90s``, ``90m``, ``1.5h``."""
+    m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*([smh]?)\s*", str(text))
+    if not m:
+        raise InputError(f"a duration must look like 3600, 90s, 90m or 1.5h; got {text!r}")
+    return float(m.group(1)) * {"": 1, "s": 1, "m": 60, "h": 3600}[m.group(2)]
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainResult:
+    """What a call of :func:`train` did."""
+
+    run_dir: Path
+    start_step: int
+    step: int
+    seconds: float
+    stopped_by: str  # "max_steps" or "time_limit"
+    checkpoint: Path | None
+    last: dict
+
+
+class _Stepper:
+    """The loss of one training step for a model, its schedule and the data."""
+
+    def __init__(self, model, schedule, cfg: TrainConfig, train_hands: bool) -> None:
+        self.model, self.schedule, self.cfg = model, schedule, cfg
+        self.skel = model.skeleton
+        self.train_hands = train_hands
+        self.weights = cfg.loss_weights
+
+    def _noisy(self, z0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(z_t, t) of Eq. 1 for clean z0 (B, N, K, 3), t uniform in [0, T); zeros and t = 0 without diffusion."""
+        B = z0.shape[0]
+        if not self.model.config.diffusion:
+            return torch.zeros_like(z0), torch.zeros(B, dtype=torch.long)
+        t = torch.randint(0, self.model.config.T, (B,))
+        return self.schedule.q_sample(z0, t, torch.randn_like(z0)), t
+
+    def _autocast(self):
+        if self.cfg.bf16:
+            return torch.autocast(device_type="cpu", dtype=torch.bfloat16)
+        return contextlib.nullcontext()
+
+    def losses(self, b: Batch, *, foot_on: bool) -> dict[str, torch.Tensor]:
+        m, sk = self.model, self.skel
+        z = m.standardize(b.reactor_n)
+        za = m.standardize(b.actor_n)
+        out: dict[str, torch.Tensor] = {}
+        common = dict(weights=self.weights, foot_on=foot_on)
+        if not m.config.cascade:
+            z_t, t = self._noisy(z)
+            with self._autocast():
+                pred = m.denoise_joint(z_t, t, za)
+            pred_n = m.destandardize(pred.float())
+            ls = stage_losses(pred_n, b.reactor_n, b.actor_n, b.root_w, sk, np.arange(sk.num_joints), **common)
+            out.update({f"joint/{k}": v for k, v in ls.items()})
+            out["loss"] = ls["loss"]
+            return out
+        bi, hi = sk.body_indices, sk.hand_indices
+        z_t, t = self._noisy(z[..., bi, :])
+        with self._autocast():
+            pred = m.denoise_body(z_t, t, za[..., bi, :])
+        pred_n = b.reactor_n.clone()
+        pred_n[..., bi, :] = m.destandardize(pred.float(), "body")
+        ls = stage_losses(pred_n, b.reactor_n, b.actor_n, b.root_w, sk, bi, **common)
+        out.update({f"body/{k}": v for k, v in ls.items()})
+        total = ls["loss"]
+        if self.train_hands:
+            mask_a, mask_r = m.masks(b.actor_n, b.reactor_n)
+            z_t, t = self._noisy(z[..., hi, :])
+            with self._autocast():
+                pred = m.denoise_hands(z_t, t, za[..., hi, :], z[..., bi, :], mask_a, mask_r)
+            pred_n = b.reactor_n.clone()
+            pred_n[..., hi, :] = m.destandardize(pred.float(), "hands")
+            lh = stage_losses(pred_n, b.reactor_n, b.actor_n, b.root_w, sk, hi, **common)
+            out.update({f"hands/{k}": v for k, v in lh.items()})
+            total = total + lh["loss"]
+        out["loss"] = total
+        return out
+
+
+def _param_groups(model) -> list[dict]:
+    groups = []
+    for name in ("body", "hands", "joint"):
+        stage = getattr(model, name, None)
+        if stage is not None:
+            groups.append({"params": list(stage.parameters()), "name": name})
+    seen = {id(p) for g in groups for p in g["params"]}
+    rest = [p for p in model.parameters() if id(p) not in seen]
+    if rest:
+        groups.append({"params": rest, "name": "other"})
+    return groups
+
+
+def _truncate_log(path: Path, step: int) -> None:
+    """Drops log lines past `step` (steps a killed run did after its last checkpoint)."""
+    if not path.is_file():
+        return
+    keep = [ln for ln in path.read_text().splitlines() if ln.strip() and json.loads(ln).get("step", 0) <= step]
+    write_text_atomic(path, "".join(ln + "\n" for ln in keep), overwrite=True)
+
+
+def _val_batch(val: WindowData | None, n: int, seed: int) -> Batch | None:
+    if val is None or n == 0:
+        return None
+    b = val.all_normalized()
+    g = torch.Generator().manual_seed(_seed(seed, 4))
+    idx = torch.randperm(len(val), generator=g)[:n]
+    return Batch(actor_n=b.actor_n[idx], reactor_n=b.reactor_n[idx], root_w=b.root_w[idx])
+
+
+def train(
+    config: TrainConfig,
+    data_dir: str | os.PathLike,
+    run_dir: str | os.PathLike,
+    *,
+    on_step: Callable[[int, dict], None] | None = None,
+    command: str | None = None,
+) -> TrainResult:
+    """Trains (or resumes) a run.
+
+    Args:
+      config: the run's configuration; a resumed run must have the same, except the length limits.
+      data_dir: a data set folder with ``train/`` (and optionally ``val/``) pair files.
+      run_dir: the run directory (created; resumed from ``last.json`` where it has one).
+      on_step: called after every step with (step, log record), e.g. for a progress bar.
+      command: the command line, recorded in the run's config and checkpoints.
+
+    Raises:
+      InputError: bad data or a run directory that holds another configuration.
+    """
+    from remos_sim.diffusion.schedule import NoiseSchedule
+    from remos_sim.nn.cascade import build_model
+
+    t_start = time.monotonic()
+    run = Path(run_dir)
+    train_clips = load_split(data_dir, "train")
+    skel = train_clips[0].skeleton
+    try:
+        val_clips = load_split(data_dir, "val")
+    except InputError:
+        val_clips = []
+    data = WindowData(train_clips, window=config.window, stride=config.stride, mirror=config.mirror,
+                      swap=config.swap)
+    val = WindowData(val_clips, window=config.window, stride=config.window, mirror=False, swap=False) \
+        if val_clips else None
+    train_hands = skel.has_hands and not all(c.body_only for c in train_clips)
+
+    mcfg = config.model_config(skel)
+    torch.manual_seed(config.seed)
+    model = build_model(mcfg)
+    mean, std = standardization(data)
+    model.set_standardization(mean, std)
+    schedule = NoiseSchedule.from_config(mcfg)
+    groups = _param_groups(model)
+    opt = torch.optim.Adam(groups, lr=config.lr)
+    spe = data.steps_per_epoch(config.batch_size)
+    sched = torch.optim.lr_scheduler.StepLR(opt, step_size=max(1, round(config.lr_step_epochs * spe)),
+                                            gamma=config.lr_gamma)
+
+    run_cfg = {"train": config.to_dict(), "model": mcfg.to_dict(), "data": str(Path(data_dir).resolve()),
+               "train_windows": len(data), "steps_per_epoch": spe, "train_hands": train_hands,
+               "command": command}
+    cfg_path = run / "train_config.json"
+    ck = last_checkpoint(run) if run.is_dir() else None
+    step = 0
+    if ck is not None:
+        old = json.loads(cfg_path.read_text()) if cfg_path.is_file() else {}
+        old_train = TrainConfig.from_dict(old["train"]).identity() if "train" in old else None
+        if old_train != config.identity() or old.get("model") != mcfg.to_dict():
+            raise InputError(f"{run} holds a run with another configuration; resume it with the same options "
+                             f"or choose another -o folder")
+        step = load_state(ck, model=model, optimizer=opt, scheduler=sched)
+        _truncate_log(run / "log.jsonl", step)
+    elif run.is_dir() and any(run.iterdir()):
+        raise InputError(f"{run} exists and holds no checkpoint to resume; choose an empty or new folder")
+    run.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(cfg_path, json.dumps(run_cfg, indent=2), overwrite=True)
+    start_step = step
+    val_b = _val_batch(val, config.val_windows, config.seed)
+    stepper = _Stepper(model, schedule, config, train_hands)
+    meta = {"train_config": config.to_dict(), "train_hands": train_hands, "data": run_cfg["data"],
+            "command": command}
+    max_steps = config.max_steps if config.max_steps is not None else math.inf
+    stopped_by = "max_steps"
+    last: dict[str, Any] = {}
+    ckpt = ck
+    t_loop = time.monotonic()
+    with (run / "log.jsonl").open("a") as log:
+        while step < max_steps:
+            if config.time_limit is not None and time.monotonic() - t_start >= config.time_limit:
+                stopped_by = "time_limit"
+                break
+            model.train()
+            torch.manual_seed(_seed(config.seed, 3, step))
+            b = data.batch(step, config.batch_size, config.seed)
+            out = stepper.losses(b, foot_on=step >= config.foot_after_epoch * spe)
+            opt.zero_grad(set_to_none=True)
+            out["loss"].backward()
+            if not torch.isfinite(out["loss"]):
+                raise FloatingPointError(f"training loss became {out['loss'].item()} at step {step}")
+            if config.grad_clip > 0:
+                for g in opt.param_groups:
+                    torch.nn.utils.clip_grad_norm_(g["params"], config.grad_clip)
+            opt.step()
+            sched.step()
+            step += 1
+            last = {"step": step, "lr": opt.param_groups[0]["lr"], "time": round(time.monotonic() - t_loop, 3),
+                    **{k: round(float(v.detach()), 7) for k, v in out.items()}}
+            if step % config.checkpoint_every == 0 or step >= max_steps:
+                if val_b is not None:
+                    last["val_loss"] = round(validation_loss(stepper, val_b, config.seed), 7)
+                ckpt = save_state(run, step=step, model=model, optimizer=opt, scheduler=sched, meta=meta,
+                                  keep=config.keep)
+            log.write(json.dumps(last) + "\n")
+            log.flush()
+            if on_step is not None:
+                on_step(step, last)
+    if ckpt is None or not str(ckpt).endswith(f"step_{step:06d}"):
+        ckpt = save_state(run, step=step, model=model, optimizer=opt, scheduler=sched, meta=meta, keep=config.keep)
+    return TrainResult(run_dir=run, start_step=start_step, step=step, seconds=time.monotonic() - t_start,
+                       stopped_by=stopped_by, checkpoint=ckpt, last=last)
+
+
+@torch.no_grad()
+def validation_loss(stepper: _Stepper, b: Batch, seed: int) -> float:
+    """The total loss on a fixed validation batch with fixed noise (eval mode; the RNG is put back)."""
+    rng = torch.get_rng_state()
+    stepper.model.eval()
+    try:
+        torch.manual_seed(_seed(seed, 5))
+        return float(stepper.losses(b, foot_on=False)["loss"])
+    finally:
+        stepper.model.train()
+        torch.set_rng_state(rng)

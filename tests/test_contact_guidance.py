@@ -1,0 +1,369 @@
+"""The contact-feedback guidance term: it separates interpenetrating pairs (with and without MuJoCo in
+the loop), zero weights sample exactly as unguided, each term lowers its own objective, and the
+simulation runs at the steps of its schedule."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from remos_sim.errors import InputError
+from remos_sim.guidance import GuidanceContext
+from remos_sim.guidance import capsule_terms as ct
+from remos_sim.guidance.contact import (
+    ContactFeedback,
+    ContactGuidance,
+    ContactGuidanceConfig,
+    body_skeleton,
+    contact_terms,
+)
+from remos_sim.motion.normalize import normalize
+from remos_sim.skeleton import SMPLH22, SMPLH52
+
+ZERO = {f"w_{k}": 0.0 for k in ("penetration", "hand_pull", "hand_push", "ground", "floating", "skating",
+                                "projection", "bones")}
+
+
+def _standing(W: int = 8, seed: int = 0) -> np.ndarray:
+    """(W, 22, 3) a plausible standing/walking person (smplh22), feet on the ground, walking along +x."""
+    rest = np.array([
+        [0.0, 0.0, 0.95], [0.0, 0.09, 0.88], [0.0, -0.09, 0.88], [0.0, 0.0, 1.05], [0.0, 0.1, 0.5],
+        [0.0, -0.1, 0.5], [0.0, 0.0, 1.18], [-0.02, 0.1, 0.09], [-0.02, -0.1, 0.09], [0.0, 0.0, 1.3],
+        [0.1, 0.1, 0.03], [0.1, -0.1, 0.03], [0.0, 0.0, 1.5], [0.0, 0.08, 1.42], [0.0, -0.08, 1.42],
+        [0.02, 0.0, 1.62], [0.0, 0.18, 1.42], [0.0, -0.18, 1.42], [0.0, 0.2, 1.15], [0.0, -0.2, 1.15],
+        [0.05, 0.2, 0.9], [0.05, -0.2, 0.9],
+    ])  # fmt: skip
+    rng = np.random.default_rng(seed)
+    frames = rest[None] + np.linspace(0, 0.3, W)[:, None, None] * np.array([1.0, 0.0, 0.0])
+    frames = frames + rng.normal(scale=0.005, size=frames.shape)
+    return frames.astype(np.float32)
+
+
+def _context(actor_w: np.ndarray, reactor_w: np.ndarray, skeleton=SMPLH22, fps: float = 20.0):
+    """The guidance context of one window and the normalized reactor (1, W, J, 3)."""
+    n = normalize(actor_w, reactor_w, skeleton)
+    ctx = GuidanceContext(actor=torch.as_tensor(n.actor)[None], root_w=torch.as_tensor(n.root_w)[None],
+                          skeleton=skeleton, start=0, fps=fps)
+    return ctx, torch.as_tensor(n.reactor)[None].clone()
+
+
+def _penetration(x_n: torch.Tensor, ctx: GuidanceContext) -> float:
+    """Summed inter-person penetration depth [m] of a normalized reactor (B, W, J_B, 3)."""
+    sk = body_skeleton(ctx.skeleton)
+    caps = ct.TorchCapsules.from_skeleton(sk)
+    J = sk.num_joints
+    root = ctx.root_w[..., None, :].double()
+    a = ctx.actor[..., :J, :].double() + root
+    r = x_n.double() + root
+    return float(ct.penetration(*caps.endpoints(a), caps.radius, *caps.endpoints(r), caps.radius).sum())
+
+
+def _guide(term: ContactGuidance, x: torch.Tensor, ctx, steps) -> torch.Tensor:
+    """Eq. 11 at each step t of `steps`, as the sampler's hook applies it."""
+    from remos_sim.diffusion import GradientGuidance
+
+    for t in steps:
+        hook = GradientGuidance(gamma=term.gamma, objective=lambda z, tt: term.objective(z, ctx, tt))
+        x = hook(x, torch.tensor([t]))
+    return x
+
+
+@pytest.mark.parametrize("backend", ["warp", "torch"])
+def test_interpenetrating_pair_is_separated_kinematic(backend):
+    actor = _standing()
+    reactor = actor + np.array([0.1, 0.04, 0.0], dtype=np.float32)  # a copy standing inside the actor
+    ctx, x = _context(actor, reactor)
+    before = _penetration(x, ctx)
+    assert before > 1.0  # deep: many capsule pairs overlap by centimetres at every frame
+    term = ContactGuidance(ContactGuidanceConfig(simulate=False, backend=backend))
+    out = _guide(term, x, ctx, range(150, -1, -10))
+    after = _penetration(out, ctx)
+    assert after < 0.02 * before
+    # The reactor is moved, not teleported: mean displacement about the overlap it had to undo.
+    shift = float((out - x).norm(dim=-1).mean())
+    assert 0.02 < shift < 0.3
+
+
+def test_interpenetrating_pair_is_separated_with_mujoco_in_the_loop():
+    actor = _standing(W=6)
+    reactor = actor + np.array([0.12, 0.0, 0.0], dtype=np.float32)
+    ctx, x = _context(actor, reactor)
+    before = _penetration(x, ctx)
+    term = ContactGuidance(ContactGuidanceConfig(sim_at=(100, 20), threads=1))
+    out = _guide(term, x, ctx, range(150, -1, -10))
+    assert term.sim_calls == 2  # once at each step of the schedule
+    assert _penetration(out, ctx) < 0.05 * before
+
+
+def test_simulated_statistics_name_the_overlapping_pairs():
+    actor = _standing(W=6)
+    reactor = actor + np.array([0.15, 0.0, 0.0], dtype=np.float32)
+    aw, rw = (torch.as_tensor(v, dtype=torch.float64)[None] for v in (actor, reactor))
+    term = ContactGuidance(ContactGuidanceConfig(threads=1))
+    fb = term.simulate(rw, aw, SMPLH22, fps=20.0, t=5)
+    assert fb.simulated and fb.reactor_sim_w.shape == rw.shape and fb.residual.shape == (1, 6)
+    assert (fb.pair_weight > 0).any()
+    # Pairs the simulation reports in contact are (nearly) touching kinematically too: the names map
+    # onto the same capsule table.
+    caps = ct.TorchCapsules.from_skeleton(SMPLH22)
+    eb = caps.endpoints(fb.reactor_sim_w)
+    sd = ct.pair_signed_distance(*caps.endpoints(aw), caps.radius, *eb, caps.radius)
+    assert float(sd[fb.pair_weight > 0].median()) < 0.05
+
+
+def test_zero_weights_sample_exactly_as_unguided():
+    from remos_sim.nn import DenoiserConfig, ModelConfig, build_model
+    from remos_sim.sampling import SampleConfig, synthesize
+
+    tiny = DenoiserConfig(d_model=16, layers=1, heads=2, ff_mult=2)
+    torch.manual_seed(0)
+    model = build_model(ModelConfig.for_skeleton(SMPLH22, window=8, body=tiny, hands=tiny)).eval()
+    actor = _standing(W=10)
+    n = normalize(actor, actor + np.float32(0.1), SMPLH22)
+    # A model whose mean reaction stands inside the actor: unguided samples interpenetrate.
+    model.set_standardization(torch.as_tensor(n.reactor.mean(0)), torch.full((22, 3), 0.02))
+    cfg = SampleConfig(steps=8, overlap=2)
+    base = synthesize(actor, model, cfg, seed=3)
+    zero_cfg = ContactGuidanceConfig(simulate=False, **ZERO)
+    assert contact_terms(zero_cfg) == []
+    assert np.array_equal(synthesize(actor, model, cfg, seed=3, guidance=contact_terms(zero_cfg)), base)
+    # A zero-weight term in the loop anyway has an exactly zero gradient.
+    ctx, x = _context(actor[:8], base[0, :8])
+    x = x.requires_grad_(True)
+    (g,) = torch.autograd.grad(ContactGuidance(zero_cfg).objective(x, ctx, torch.tensor([0])), x)
+    assert torch.count_nonzero(g) == 0
+    # And with weights the same sampler separates the pair.
+    guided = synthesize(actor, model, cfg, seed=3,
+                        guidance=contact_terms(ContactGuidanceConfig(simulate=False, start_t=499)))
+    pen = [_penetration(_context(actor, s[0])[1], _context(actor, s[0])[0]) for s in (base, guided)]
+    assert pen[0] > 0.5 and pen[1] < 0.2 * pen[0]
+
+
+def _rich_setup():
+    """A pair with every term non-zero: overlap, a hand reaching, a sunk foot, a floating frame, sliding."""
+    actor = _standing(W=8, seed=1)
+    reactor = actor + np.array([0.2, 0.02, 0.0], dtype=np.float32)
+    # The right hand 4 cm off the actor's chest: the mask expects contact, there is none.
+    reactor[:, 21] = actor[:, 9] + np.array([0.22, -0.05, 0.0], dtype=np.float32)
+    reactor[2:4, :, 2] -= 0.03  # sunk into the ground
+    reactor[6, :, 2] += 0.05  # floating
+    reactor[:, [8, 11], 0] += np.linspace(0, 0.1, 8, dtype=np.float32)[:, None]  # right foot sliding
+    return actor, reactor
+
+
+TERMS = ["penetration", "hand_pull", "ground", "floating", "skating", "projection", "bones"]
+
+
+@pytest.mark.parametrize("term_name", TERMS)
+def test_each_term_lowers_its_own_objective(term_name):
+    actor, reactor = _rich_setup()
+    ctx, x = _context(actor, reactor)
+    default = getattr(ContactGuidanceConfig(), f"w_{term_name}")
+    weights = dict(ZERO, **{f"w_{term_name}": default})
+    term = ContactGuidance(ContactGuidanceConfig(simulate=False, **weights))
+    sk = body_skeleton(ctx.skeleton)
+    root = ctx.root_w[..., None, :]
+    actor_w = ctx.actor + root
+    feedback = None
+    if term_name == "projection":  # a simulated pose 5 cm lower that needed 300 N of residual force
+        feedback = ContactFeedback(
+            pair_weight=torch.zeros(1, 8, 23, 23, dtype=torch.float64),
+            hand_contact=torch.zeros(1, 8, 2, dtype=bool),
+            residual=torch.full((1, 8), 300.0), reactor_sim_w=(x + root) - torch.tensor([0.0, 0.0, 0.05]),
+            valid=torch.ones(1, 8, dtype=bool), t=0, simulated=True,
+        )
+
+    def G(z):
+        return term.energy(z + root, actor_w, sk, feedback)
+
+    z = x.double().requires_grad_(True)
+    g0 = G(z)
+    assert float(g0.detach()) > 0, term_name
+    (grad,) = torch.autograd.grad(g0, z)
+    for gamma in (1.0, 0.3, 0.1):  # Eq. 11 steps at the default weight and smaller lower G (no overshoot)
+        assert float(G(z.detach() - gamma * grad)) < float(g0.detach()), (term_name, gamma)
+
+
+def test_weights_scale_the_step_as_documented():
+    """A half squared violation: its gradient is the violation, so gamma * w = 1 removes a lone overlap."""
+    actor, reactor = _rich_setup()
+    ctx, x = _context(actor, reactor)
+    root = ctx.root_w[..., None, :]
+    term = ContactGuidance(ContactGuidanceConfig(simulate=False, **dict(ZERO, w_floating=1.0)))
+    z = x.double().requires_grad_(True)
+    G = term.energy(z + root, ctx.actor + root, SMPLH22)
+    (grad,) = torch.autograd.grad(G, z)
+    caps = ct.TorchCapsules.from_skeleton(SMPLH22)
+    e0, e1 = caps.endpoints((z - grad).detach() + root)
+    _, flt = ct.ground_terms(e0, e1, caps.radius)
+    assert float(flt[0, 6]) < 1e-3  # the 5 cm floating frame lands within a millimetre of the tolerance
+
+
+def test_simulation_follows_the_schedule_and_resets_per_run():
+    actor = _standing(W=4)
+    ctx, x = _context(actor, actor + np.float32(0.5))
+    calls = []
+
+    from remos_sim.physics.tracker import track_arrays
+
+    def simulator(a, r, sk, fps):
+        calls.append(len(a))
+        return track_arrays([a, r], sk, fps)
+
+    cfg = ContactGuidanceConfig(start_t=200, sim_at=(120, 30), threads=1)
+    term = ContactGuidance(cfg, simulator=simulator)
+    ddim = [499, 400, 300, 200, 150, 100, 50, 0]  # sim at 100 (first <= 120) and 0 (first <= 30)
+    for t in ddim:
+        term.objective(x.clone().requires_grad_(True), ctx, torch.tensor([t]))
+    assert len(calls) == 2 and calls[0] == 4
+    for t in ddim:  # a second sampling run over the same window simulates afresh
+        term.objective(x.clone().requires_grad_(True), ctx, torch.tensor([t]))
+    assert len(calls) == 4
+
+
+def test_config_checks_and_body_skeleton():
+    with pytest.raises(InputError, match="w_penetration"):
+        ContactGuidanceConfig(w_penetration=-1.0)
+    with pytest.raises(InputError, match="backend"):
+        ContactGuidanceConfig(backend="jax")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="sim_at"):
+        ContactGuidanceConfig(sim_at=(-3,))
+    assert ContactGuidanceConfig(sim_at=(5, 40, 5)).sim_at == (40, 5)
+    assert not ContactGuidanceConfig(gamma=0.0).active
+    assert body_skeleton(SMPLH52) is SMPLH22 and body_skeleton(SMPLH22) is SMPLH22
+    assert dataclasses.replace(ContactGuidanceConfig(), w_skating=0.0).w_skating == 0.0
+
+
+def test_cmu_window_contact_guidance(cmu_pair, tmp_path, cli):
+    """On the real CMU pair (hand shake): guidance keeps the reactor near its capture (no drift) while
+    the inter-person penetration does not grow."""
+    out = tmp_path / "pair.npz"
+    code, _, err = cli("convert", *cmu_pair, "-o", out, "--fps", "20")
+    assert code == 0, err
+    from remos_sim.motion.clip import load_pair
+
+    clip = load_pair(out)
+    s = 24
+    ctx, x = _context(clip.actor[s:s + 12], clip.reactor[s:s + 12], clip.skeleton)
+    term = ContactGuidance(ContactGuidanceConfig(sim_at=(20,), threads=1))
+    before = _penetration(x, ctx)
+    y = _guide(term, x, ctx, range(150, -1, -25))
+    assert _penetration(y, ctx) <= before + 1e-6
+    assert float((y - x).norm(dim=-1).mean()) < 0.03  # [m]: a real capture needs little correction
+
+
+def test_hand_objective_moves_fingers_out_of_the_partner_and_leaves_the_body():
+    """The hand stage (smplh52): fingers pushed into the actor's chest come out; body joints keep still."""
+    from remos_sim.skeleton import FINGERS
+
+    actor22 = _standing(W=6)
+    J = SMPLH52.num_joints
+
+    def with_fingers(body, reach):
+        full = np.zeros((body.shape[0], J, 3), np.float32)
+        full[:, :22] = body
+        for side, sign in ((0, 1.0), (1, -1.0)):
+            w = body[:, SMPLH52.wrists[side]]
+            for k, f in enumerate(FINGERS):
+                for seg in (1, 2, 3):
+                    j = SMPLH52.index(f"{'left' if side == 0 else 'right'}_{f}{seg}")
+                    off = [reach * seg / 3, sign * 0.01 * (k - 2), -0.01 * seg]
+                    full[:, j] = w + np.array(off, np.float32)
+        return full
+
+    actor = with_fingers(actor22, 0.03)
+    reactor_body = actor22 + np.array([0.3, 0.0, 0.0], np.float32)
+    # The reactor's right hand reaches its fingers 12 cm into the actor's chest.
+    reactor_body[:, 21] = actor22[:, 9] + np.array([0.2, -0.02, 0.0], np.float32)
+    reactor = with_fingers(reactor_body, -0.12)
+    ctx, x = _context(actor, reactor, SMPLH52)
+    hands, body = x[..., 22:, :], x[..., :22, :]
+    caps = ct.TorchCapsules.from_skeleton(SMPLH52)
+
+    def finger_pen(h):
+        from remos_sim.motion.normalize import fingers_from_wrist
+
+        root = ctx.root_w[..., None, :].double()
+        r = fingers_from_wrist(torch.cat([body, h], -2).double(), SMPLH52) + root
+        a = fingers_from_wrist(ctx.actor.double(), SMPLH52) + root
+        sd = ct.pair_signed_distance(*caps.endpoints(a), caps.radius, *caps.endpoints(r), caps.radius)
+        fingers = [i for i, p in enumerate(caps.part) if p == "finger"]
+        return float(torch.relu(-sd[..., fingers]).sum())
+
+    term = ContactGuidance(ContactGuidanceConfig(simulate=False))
+    before = finger_pen(hands)
+    assert before > 0.05
+    h = hands.clone()
+    for t in range(150, -1, -10):
+        z = h.clone().requires_grad_(True)
+        zb = body.clone().requires_grad_(True)
+        g_h, g_b = torch.autograd.grad(term.hand_objective(z, zb, ctx, torch.tensor([t])), (z, zb),
+                                       allow_unused=True)
+        assert g_b is None or torch.count_nonzero(g_b) == 0  # the body is held fixed
+        h = h - term.gamma * g_h
+    assert finger_pen(h) < 0.1 * before
+
+
+def _tiny_checkpoint_and_pair(tmp_path):
+    """A tiny smplh22 checkpoint whose mean reaction stands inside the actor, and a pair file."""
+    from remos_sim.motion.clip import PairClip, save_pair
+    from remos_sim.nn import DenoiserConfig, ModelConfig, build_model, save_model
+
+    tiny = DenoiserConfig(d_model=16, layers=1, heads=2, ff_mult=2)
+    torch.manual_seed(0)
+    model = build_model(ModelConfig.for_skeleton(SMPLH22, window=8, body=tiny, hands=tiny))
+    actor = _standing(W=12)
+    n = normalize(actor, actor + np.float32(0.1), SMPLH22)
+    model.set_standardization(torch.as_tensor(n.reactor.mean(0)), torch.full((22, 3), 0.02))
+    ckpt = save_model(tmp_path / "ckpt", model.eval())
+    pair = tmp_path / "pair.npz"
+    save_pair(PairClip(actor=actor, skeleton=SMPLH22, fps=20.0, body_only=True, reactor=actor + 0.3), pair)
+    return ckpt, pair
+
+
+def test_sample_verb_with_contact_guidance(tmp_path, cli):
+    ckpt, pair = _tiny_checkpoint_and_pair(tmp_path)
+    from remos_sim.motion.clip import load_pair
+
+    outs = {}
+    for mode, extra in (("none", ()), ("contact", ("--contact-no-sim",)), ("all", ("--contact-sim-at", "5"))):
+        out = tmp_path / f"{mode}.npz"
+        code, _, err = cli("sample", "--actor", pair, "-o", out, "--checkpoint", ckpt, "--steps", "6",
+                           "--guidance", mode, "--quiet", *extra)
+        assert code == 0, err
+        outs[mode] = load_pair(out)
+    pen = {}
+    for mode, clip in outs.items():
+        ctx, x = _context(clip.actor, clip.reactor)
+        pen[mode] = _penetration(x, ctx)
+    assert pen["contact"] < 0.3 * pen["none"] and pen["all"] < 0.3 * pen["none"]
+    rec = outs["all"].meta["history"][-1]
+    assert rec["guidance"] == "all" and rec["contact_guidance"]["sim_at"] == [5]
+
+
+def test_sample_verb_rejects_bad_contact_options(tmp_path, cli):
+    ckpt, pair = _tiny_checkpoint_and_pair(tmp_path)
+    out = tmp_path / "out.npz"
+    for bad in (("--contact-weights", "bogus=1"), ("--contact-weights", "penetration"),
+                ("--contact-weights", "skating=-1"), ("--contact-sim-at", "a,b")):
+        code, _, err = cli("sample", "--actor", pair, "-o", out, "--checkpoint", ckpt,
+                           "--guidance", "contact", "--quiet", *bad)
+        assert code == 2, (bad, err)
+        assert err.startswith("error:") and err.count("\n") == 1 and "Traceback" not in err
+        assert not out.exists()
+
+
+def test_inner_steps_land_on_the_descended_estimate():
+    actor, reactor = _rich_setup()
+    ctx, x = _context(actor, reactor)
+    term = ContactGuidance(ContactGuidanceConfig(simulate=False, inner_steps=3))
+    root = ctx.root_w[..., None, :]
+    out = _guide(term, x, ctx, [0])
+    target = term.descend(x + root, ctx.actor + root, SMPLH22) - root
+    torch.testing.assert_close(out, target.to(out.dtype), atol=1e-5, rtol=0)
+    G = lambda z: float(term.energy(z.double() + root, ctx.actor + root, SMPLH22))  # noqa: E731
+    one = _guide(ContactGuidance(ContactGuidanceConfig(simulate=False)), x, ctx, [0])
+    assert G(out) < G(one) < G(x)

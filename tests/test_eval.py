@@ -1,0 +1,229 @@
+"""Evaluation metrics against references, the baselines, the feature extractor and the eval verb."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from test_train_helpers import make_clip, make_dataset
+
+from remos_sim.eval import baselines, metrics
+from remos_sim.eval.evaluate import EvalConfig, score
+from remos_sim.eval.features import load_extractor, save_extractor, train_extractor
+from remos_sim.eval.table import markdown_table, text_table
+from remos_sim.skeleton import SMPLH52
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def test_mpjpe_and_mpjve_hand_example():
+    gt = np.zeros((3, 2, 3))
+    pred = gt.copy()
+    pred[:, 0, 0] = 0.01  # joint 0 off by 10 mm in every frame, joint 1 exact -> MPJPE 5 mm, MPJVE 0
+    assert metrics.mpjpe(pred, gt) == pytest.approx(5.0, abs=1e-9)
+    assert metrics.mpjve(pred, gt) == pytest.approx(0.0, abs=1e-9)
+    pred[2, 1, 2] = 0.004  # one velocity of joint 1 off by 4 mm: 1 of 4 velocities
+    assert metrics.mpjve(pred, gt) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_frechet_distance_of_gaussians_closed_form():
+    # diagonal covariances: ||mu1-mu2||^2 + sum (s1 + s2 - 2 sqrt(s1 s2))
+    mu1, mu2 = np.array([0.0, 1.0]), np.array([1.0, 3.0])
+    c1, c2 = np.diag([1.0, 4.0]), np.diag([9.0, 1.0])
+    expect = 1 + 4 + (1 + 9 - 2 * 3) + (4 + 1 - 2 * 2)
+    assert metrics.frechet_distance(mu1, c1, mu2, c2) == pytest.approx(expect, abs=1e-9)
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(4000, 3))
+    assert metrics.fid(a, a) == pytest.approx(0.0, abs=1e-9)
+    assert metrics.fid(a + 2.0, a) == pytest.approx(12.0, abs=1e-6)  # mean shift only
+
+
+def test_diversity_and_multimodality():
+    rng = np.random.default_rng(0)
+    e = rng.normal(size=(2000, 8))
+    # E||x - y|| for x, y ~ N(0, I_8): sqrt(2) * E chi_8 = sqrt(2) * 2.7360
+    assert metrics.diversity(e, pairs=20000) == pytest.approx(np.sqrt(2) * 2.7360, rel=0.02)
+    emb = np.zeros((3, 2, 1))
+    emb[:, 1, 0] = [1.0, 2.0, 3.0]  # per actor, the two samples are 1, 2, 3 apart
+    mm, ci = metrics.multimodality(emb)
+    assert mm == pytest.approx(2.0) and ci == pytest.approx(1.96 * 1.0 / np.sqrt(3))
+
+
+def test_mirrored_actor_baseline_is_a_reflection_onto_the_reactor_root():
+    clip = make_clip(0, frames=5)
+    sk = clip.skeleton
+    out = baselines.mirrored_actor(clip.actor, clip.reactor[:, 0], sk)
+    np.testing.assert_allclose(out[:, 0, :2], clip.reactor[:, 0, :2], atol=1e-5)  # root onto the reactor's
+    np.testing.assert_allclose(out[:, 0, 2], clip.actor[:, 0, 2], atol=1e-6)  # heights kept
+    # a reflection keeps every bone length
+    np.testing.assert_allclose(sk.bone_lengths(out), sk.bone_lengths(clip.actor)[:, _mirror_bones(sk)], atol=1e-5)
+    # the mirrored actor's left wrist lies where the actor's right wrist's mirror image is
+    lw, rw = sk.index("left_wrist"), sk.index("right_wrist")
+    d_l = np.linalg.norm(out[:, lw] - clip.actor[:, 0], axis=-1)
+    d_r = np.linalg.norm(clip.actor[:, rw] - out[:, 0], axis=-1)
+    np.testing.assert_allclose(d_l, d_r, atol=1e-5)
+
+
+def _mirror_bones(sk):
+    child_to_bone = {int(c): i for i, (_, c) in enumerate(sk.bones)}
+    return [child_to_bone[sk.mirror[int(c)]] for _, c in sk.bones]
+
+
+def test_mean_pose_baseline_follows_the_actor_root():
+    clip = make_clip(1, frames=6)
+    mean_n = np.zeros((SMPLH52.num_joints, 3))
+    mean_n[:, 1] = 1.0
+    out = baselines.mean_pose(clip.actor, mean_n, SMPLH52)
+    np.testing.assert_allclose(out[:, 0], clip.actor[:, 0] + [0, 1.0, 0], atol=1e-6)
+
+
+def test_score_is_zero_for_the_ground_truth_and_grows_with_error(tmp_path):
+    clips = [make_clip(i, frames=40, family=("slow", "fast")[i % 2]) for i in range(6)]
+    net_b, _ = train_extractor(clips, "body", steps=20, batch=8, window=20)
+    net_h, _ = train_extractor(clips, "hands", steps=20, batch=8, window=20)
+    save_extractor(tmp_path / "fx", SMPLH52, {"body": net_b, "hands": net_h}, meta={})
+    ex = load_extractor(tmp_path / "fx")
+    cfg = EvalConfig(feature_window=20, feature_stride=10)
+    exact = score(clips, [c.reactor[None] for c in clips], ex, cfg)
+    assert exact["mpjpe"] == pytest.approx(0.0, abs=1e-6) and exact["mpjve"] == pytest.approx(0.0, abs=1e-6)
+    # few windows for 32 dimensions: the covariances are singular and sqrtm is good to ~1e-6 there
+    assert exact["fid_body"] == pytest.approx(0.0, abs=1e-4) and exact["fid_hands"] == pytest.approx(0.0, abs=1e-4)
+    twice = score(clips, [np.stack([c.reactor, c.reactor]) for c in clips], ex, cfg)
+    assert twice["multimodality"] == pytest.approx(0.0)
+    noisy = score(clips, [np.stack([c.reactor + 0.05, c.reactor - 0.05]) for c in clips], ex, cfg)
+    assert noisy["mpjpe"] == pytest.approx(50 * np.sqrt(3), rel=1e-4)
+    assert noisy["fid_body"] > exact["fid_body"] and noisy["fid_hands"] is not None
+    assert noisy["multimodality"] > 0
+    table = text_table({"rows": {"GT": {"diversity": 1.0}, "x": noisy}})
+    assert "MPJPE" in table and "86.6" in table
+    assert markdown_table({"rows": {"x": noisy}}).count("|") > 8
+
+
+def test_extractor_round_trip_and_corrupt_file(tmp_path):
+    clips = [make_clip(i, frames=40, family=("slow", "fast")[i % 2]) for i in range(4)]
+    net, _ = train_extractor(clips, "body", steps=5, batch=4, window=20)
+    save_extractor(tmp_path / "fx", SMPLH52, {"body": net}, meta={})
+    ex = load_extractor(tmp_path / "fx")
+    a = ex.embed(clips[0].actor, clips[0].reactor, "body", window=20, stride=10)
+    with torch.no_grad():
+        from remos_sim.eval.features import reactor_features_input
+
+        x = reactor_features_input(clips[0].actor, clips[0].reactor, SMPLH52, "body")
+        b = net(torch.from_numpy(np.stack([x[s : s + 20] for s in (0, 10, 20)]))).numpy()
+    np.testing.assert_array_equal(a, b)
+    (tmp_path / "fx" / "body.safetensors").write_bytes(b"not a file")
+    from remos_sim.errors import CheckpointError
+
+    with pytest.raises(CheckpointError):
+        load_extractor(tmp_path / "fx")
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A tiny checkpoint (2 steps) and a tiny extractor on a tiny data set."""
+    from remos_sim.train.trainer import TrainConfig, train
+
+    torch.set_num_threads(1)
+    root = tmp_path_factory.mktemp("ev")
+    data = make_dataset(root / "data", train=4, val=1, test=2, frames=20)
+    res = train(TrainConfig(d_model=16, layers=1, heads=2, batch_size=4, window=10, stride=10, max_steps=2),
+                data, root / "run")
+    from remos_sim.motion.dataset import load_split
+
+    clips = load_split(data, "train")
+    nets = {p: train_extractor(clips, p, steps=5, batch=4, window=10)[0] for p in ("body", "hands")}
+    save_extractor(root / "fx", SMPLH52, nets, meta={})
+    return data, res.checkpoint, root / "fx"
+
+
+def test_eval_cli_writes_table2_json(trained, tmp_path, cli):
+    data, ckpt, fx = trained
+    out = tmp_path / "res.json"
+    code, stdout, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--features", fx, "--samples", "2",
+                            "--steps", "3", "-o", out, "--quiet")
+    assert code == 0, err
+    res = json.loads(out.read_text())
+    assert list(res["rows"]) == ["GT", "ReMoS", "Mean pose", "Mirrored actor"]
+    for row in ("ReMoS", "Mean pose", "Mirrored actor"):
+        for k in ("mpjpe", "mpjve", "fid_body", "fid_hands", "diversity"):
+            assert np.isfinite(res["rows"][row][k]), (row, k)
+    assert "MPJPE (mm)" in stdout and "Mirrored actor" in stdout
+    # the same seed gives the same numbers
+    code, _, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--features", fx, "--samples", "2",
+                       "--steps", "3", "-o", tmp_path / "res2.json", "--quiet", "--no-baselines")
+    assert code == 0, err
+    res2 = json.loads((tmp_path / "res2.json").read_text())
+    assert res2["rows"]["ReMoS"]["mpjpe"] == res["rows"]["ReMoS"]["mpjpe"]
+    # an existing output is not overwritten
+    code, _, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--features", fx, "-o", out)
+    assert code == 2 and "already exists" in err
+
+
+def test_eval_pairs_of_samples(trained, tmp_path, cli):
+    from remos_sim.motion.clip import load_pair, save_pair
+
+    data, ckpt, fx = trained
+    ref = sorted((data / "test").glob("*.npz"))[0]
+    c = load_pair(ref)
+    save_pair(c.replace(reactor_samples=np.stack([c.reactor + 0.01, c.reactor])), tmp_path / ref.name)
+    code, out, err = cli("eval", "--pairs", tmp_path / ref.name, "--data", data, "--features", fx,
+                         "-o", tmp_path / "p.json", "--quiet")
+    assert code == 0, err
+    row = json.loads((tmp_path / "p.json").read_text())["rows"]["samples"]
+    assert row["mpjpe"] == pytest.approx(0.5 * 10 * np.sqrt(3), rel=1e-3)
+    assert row["mpjpe_best"] == pytest.approx(0.0, abs=1e-3)
+
+
+def _one_line_error(code, err):
+    assert code == 2, err
+    assert err.startswith("error:") and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_eval_bad_input(trained, tmp_path, cli):
+    from remos_sim.motion.clip import load_pair, save_pair
+    from remos_sim.skeleton import SMPLH22
+
+    data, ckpt, fx = trained
+    # a missing and a corrupt checkpoint
+    _one_line_error(*cli("eval", "--checkpoint", tmp_path / "nope", "--data", data, "--features", fx)[::2])
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "config.json").write_text("{not json")
+    (bad / "model.safetensors").write_bytes(b"xx")
+    _one_line_error(*cli("eval", "--checkpoint", bad, "--data", data, "--features", fx)[::2])
+    # a data set on another skeleton (22 body joints against the 52-joint checkpoint)
+    c = load_pair(sorted((data / "test").glob("*.npz"))[0])
+    body = c.replace(actor=c.actor[:, :22], reactor=c.reactor[:, :22], skeleton=SMPLH22, body_only=True)
+    save_pair(body, tmp_path / "d22" / "test" / "a.npz")
+    code, _, err = cli("eval", "--checkpoint", ckpt, "--data", tmp_path / "d22", "--no-features")
+    _one_line_error(code, err)
+    assert "does not match" in err
+    # a clip shorter than the model's window
+    short = c.replace(actor=c.actor[:5], reactor=c.reactor[:5])
+    save_pair(short, tmp_path / "ds" / "test" / "a.npz")
+    code, _, err = cli("eval", "--checkpoint", ckpt, "--data", tmp_path / "ds", "--no-features")
+    _one_line_error(code, err)
+    assert "window" in err
+    # NaN in a clip
+    arrays = dict(np.load(sorted((data / "test").glob("*.npz"))[0]))
+    arrays["actor"][3, 2, 1] = np.nan
+    (tmp_path / "dn" / "test").mkdir(parents=True)
+    np.savez(tmp_path / "dn" / "test" / "a.npz", **arrays)
+    code, _, err = cli("eval", "--checkpoint", ckpt, "--data", tmp_path / "dn", "--no-features")
+    _one_line_error(code, err)
+    assert "NaN" in err
+    # a missing feature extractor
+    _one_line_error(*cli("eval", "--checkpoint", ckpt, "--data", data, "--features", tmp_path / "nofx")[::2])
+
+
+def test_paths_exist():
+    assert Path(__file__).resolve().parents[1].joinpath("remos_sim", "eval", "metrics.py").is_file()

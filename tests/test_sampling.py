@@ -1,0 +1,237 @@
+"""Synthesis of reactions: windows, seeds, editing, body-only clips, and the ``sample`` verb."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from test_nn_poses import moving_person
+
+from remos_sim.errors import InputError, SkeletonError
+from remos_sim.motion.clip import PairClip, load_pair, save_pair
+from remos_sim.motion.normalize import normalize
+from remos_sim.nn import DenoiserConfig, ModelConfig, build_model, load_model, save_model
+from remos_sim.sampling import Edit, SampleConfig, synthesize, synthesize_clip, window_plan
+from remos_sim.skeleton import SMPLH22, SMPLH52
+
+W = 8
+TINY = DenoiserConfig(d_model=32, layers=1, heads=2, ff_mult=2)
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def toy_clip(N: int = 20, skeleton=SMPLH52, body_only: bool = False) -> PairClip:
+    actor = moving_person(N, skeleton=skeleton)
+    reactor = moving_person(N, y=0.6, face_back=True, phase=0.5, skeleton=skeleton)
+    return PairClip(actor=actor, reactor=reactor, skeleton=skeleton, fps=20.0, body_only=body_only)
+
+
+def toy_model(skeleton=SMPLH52, **kw):
+    """An untrained model whose standardization is fitted to the toy clip (outputs near a plausible pose)."""
+    torch.manual_seed(0)
+    model = build_model(ModelConfig.for_skeleton(skeleton, window=W, body=TINY, hands=TINY, **kw))
+    n = normalize(toy_clip(40, skeleton).actor, toy_clip(40, skeleton).reactor, skeleton)
+    model.set_standardization(torch.as_tensor(n.reactor.mean(0)), torch.full((skeleton.num_joints, 3), 0.05))
+    return model.eval()
+
+
+@pytest.fixture(scope="module")
+def model():
+    return toy_model()
+
+
+@pytest.fixture(scope="module")
+def ckpt(tmp_path_factory, model):
+    return save_model(tmp_path_factory.mktemp("ckpt") / "m", model, meta={"steps": 0})
+
+
+def test_window_plan_covers_the_clip_with_overlap():
+    for N in (8, 9, 20, 33):
+        starts = window_plan(N, W, 3)
+        assert starts[0] == 0 and starts[-1] == N - W
+        for a, b in zip(starts, starts[1:], strict=False):
+            assert a < b and b + 3 <= a + W  # each window shares at least 3 frames with the last
+    with pytest.raises(InputError, match="shorter than the model's window of 8"):
+        window_plan(7, W, 3)
+
+
+def test_synthesize_shapes_and_seeds(model):
+    actor = toy_clip(20).actor
+    cfg = SampleConfig(steps=5, samples=3)
+    a = synthesize(actor, model, cfg, seed=1)
+    assert a.shape == (3, 20, 52, 3) and a.dtype == np.float32 and np.isfinite(a).all()
+    assert np.array_equal(a, synthesize(actor, model, cfg, seed=1))
+    assert not np.array_equal(a, synthesize(actor, model, cfg, seed=2))
+    assert not np.array_equal(a[0], a[1])  # samples differ
+    # fingers stay attached to their wrists: world finger = wrist + normalized offset
+    assert np.abs(a[..., 22:, :] - a[..., SMPLH52.hand_wrist, :]).max() < 0.5
+
+
+def test_saved_and_reloaded_checkpoint_samples_bit_identically(model, ckpt):
+    actor = toy_clip(12).actor
+    cfg = SampleConfig(steps=4, samples=2)
+    loaded, _ = load_model(ckpt)
+    assert np.array_equal(synthesize(actor, model, cfg, seed=5), synthesize(actor, loaded, cfg, seed=5))
+
+
+@pytest.mark.parametrize("sampler", ["ddim", "ddpm"])
+def test_editing_returns_controlled_joints_and_keyframes_exactly(model, sampler):
+    if sampler == "ddpm":  # all T steps: a shorter schedule keeps the test fast
+        model = toy_model(T=50)
+    clip = toy_clip(20)
+    edit = Edit.controlled_joints(clip.reactor, SMPLH52, ["right_wrist", "left_index2"]) | Edit.keyframes(
+        clip.reactor, [0, 13, 19]
+    )
+    out = synthesize(clip.actor, model, SampleConfig(sampler=sampler, steps=5, samples=2), edit=edit)
+    for s in range(2):
+        assert np.array_equal(out[s][edit.mask], clip.reactor[edit.mask])
+        assert not np.allclose(out[s][~edit.mask], clip.reactor[~edit.mask])
+
+
+def test_body_only_skips_the_hand_stage(model):
+    clip = toy_clip(10, body_only=True)
+    out = synthesize_clip(clip, model, SampleConfig(steps=3))
+    offsets = out[0][:, 22:] - out[0][:, SMPLH52.hand_wrist]
+    np.testing.assert_allclose(offsets, np.broadcast_to(model.mean[22:].numpy(), offsets.shape), atol=1e-5)
+
+
+@pytest.mark.parametrize("kw", [{"cascade": False}, {"diffusion": False}])
+def test_ablation_variants_sample(kw):
+    m = toy_model(**kw)
+    out = synthesize(toy_clip(10).actor, m, SampleConfig(steps=3, samples=2))
+    assert out.shape == (2, 10, 52, 3) and np.isfinite(out).all()
+
+
+def test_body_only_skeleton_model():
+    m = toy_model(SMPLH22)
+    assert not m.has_hands
+    out = synthesize(toy_clip(10, SMPLH22).actor, m, SampleConfig(steps=3))
+    assert out.shape == (1, 10, 22, 3)
+
+
+def test_bad_actor_is_rejected(model):
+    with pytest.raises(SkeletonError, match="22 joints.*52"):
+        synthesize(toy_clip(10, SMPLH22).actor, model)
+    with pytest.raises(SkeletonError, match="does not match"):
+        synthesize_clip(toy_clip(10, SMPLH22), model)
+    with pytest.raises(InputError, match="shorter than the model's window"):
+        synthesize(toy_clip(5).actor, model)
+    bad = toy_clip(10).actor.copy()
+    bad[3, 4, 1] = np.nan
+    with pytest.raises(InputError, match="NaN"):
+        synthesize(bad, model)
+
+
+# The `sample` verb -------------------------------------------------------------------------------
+
+
+@pytest.fixture
+def pair_file(tmp_path):
+    return save_pair(toy_clip(20), tmp_path / "pair.npz")
+
+
+def test_cli_sample_writes_samples_and_provenance(cli, tmp_path, pair_file, ckpt):
+    out = tmp_path / "out.npz"
+    code, _, err = cli("sample", "--actor", pair_file, "-o", out, "--checkpoint", ckpt, "--samples", "2",
+                       "--steps", "4", "--seed", "7", "--quiet")
+    assert code == 0, err
+    clip = load_pair(out)
+    src = load_pair(pair_file)
+    assert clip.reactor_samples.shape == (2, 20, 52, 3)
+    assert np.array_equal(clip.reactor, clip.reactor_samples[0])
+    assert np.array_equal(clip.actor, src.actor)
+    assert np.array_equal(clip.extras["reactor_reference"], src.reactor)
+    rec = clip.meta["history"][-1]
+    assert rec["verb"] == "sample" and rec["seed"] == 7 and rec["sampler"] == "ddim" and rec["steps"] == 4
+    assert rec["checkpoint"] == str(ckpt) and rec["guidance"] == "spatial"
+    # the same seed gives the same file contents
+    out2 = tmp_path / "out2.npz"
+    assert cli("sample", "--actor", pair_file, "-o", out2, "--checkpoint", ckpt, "--samples", "2",
+               "--steps", "4", "--seed", "7", "--quiet")[0] == 0
+    assert np.array_equal(load_pair(out2).reactor_samples, clip.reactor_samples)
+
+
+def test_cli_sample_editing(cli, tmp_path, pair_file, ckpt):
+    out = tmp_path / "out.npz"
+    code, _, err = cli("sample", "--actor", pair_file, "-o", out, "--checkpoint", ckpt, "--steps", "3",
+                       "--keyframes", "0,19", "--control-joints", "left_wrist", "--quiet")
+    assert code == 0, err
+    got, src = load_pair(out).reactor, load_pair(pair_file).reactor
+    assert np.array_equal(got[[0, 19]], src[[0, 19]])
+    assert np.array_equal(got[:, SMPLH52.index("left_wrist")], src[:, SMPLH52.index("left_wrist")])
+
+
+def _bad_run(cli, out, *argv):
+    code, _, err = cli("sample", "-o", out, "--quiet", *argv)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:"), err
+    assert "Traceback" not in err
+    assert not out.exists()
+    return lines[0]
+
+
+def test_cli_sample_bad_input(cli, tmp_path, pair_file, ckpt):
+    out = tmp_path / "out.npz"
+    body = save_pair(toy_clip(20, SMPLH22), tmp_path / "body.npz")
+    assert "smplh22" in _bad_run(cli, out, "--actor", body, "--checkpoint", ckpt)
+    short = save_pair(toy_clip(5), tmp_path / "short.npz")
+    assert "shorter than the model's window of 8" in _bad_run(cli, out, "--actor", short, "--checkpoint", ckpt)
+    nan = tmp_path / "nan.npz"
+    arrays = dict(np.load(pair_file))
+    arrays["actor"] = arrays["actor"].copy()
+    arrays["actor"][2, 3, 0] = np.nan
+    np.savez(nan, **arrays)
+    assert "NaN" in _bad_run(cli, out, "--actor", nan, "--checkpoint", ckpt)
+    assert "no checkpoint" in _bad_run(cli, out, "--actor", pair_file, "--checkpoint", tmp_path / "none")
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "config.json").write_text((ckpt / "config.json").read_text())
+    (broken / "model.safetensors").write_bytes(b"not a tensor file")
+    assert "safetensors" in _bad_run(cli, out, "--actor", pair_file, "--checkpoint", broken)
+    (broken / "config.json").write_text(json.dumps({"format": "other"}))
+    assert "format" in _bad_run(cli, out, "--actor", pair_file, "--checkpoint", broken)
+    actor_only = save_pair(toy_clip(20).replace(reactor=None), tmp_path / "actor_only.npz")
+    assert "reactor" in _bad_run(cli, out, "--actor", actor_only, "--checkpoint", ckpt, "--keyframes", "0")
+    assert "no joint 'wrist'" in _bad_run(cli, out, "--actor", pair_file, "--checkpoint", ckpt,
+                                         "--control-joints", "wrist")
+    assert "outside" in _bad_run(cli, out, "--actor", pair_file, "--checkpoint", ckpt, "--keyframes", "25")
+    out.write_bytes(b"x")
+    code, _, err = cli("sample", "--actor", pair_file, "-o", out, "--checkpoint", ckpt, "--quiet")
+    assert code == 2 and "already exists" in err and out.read_bytes() == b"x"
+
+
+def test_each_window_continues_the_last_through_known_overlap_frames(model, monkeypatch):
+    """Windows after the first get the frames already synthesized as known keyframes (Eq. D.2), and
+    return them unchanged: the clip has no seam."""
+    import remos_sim.sampling as sampling
+
+    calls = []
+    real = sampling.sample
+
+    def spy(denoiser, shape, schedule, config, **kw):
+        out = real(denoiser, shape, schedule, config, **kw)
+        calls.append((kw.get("known"), out))
+        return out
+
+    monkeypatch.setattr(sampling, "sample", spy)
+    N, overlap = 20, 3
+    starts = window_plan(N, W, overlap)  # [0, 5, 10, 12]
+    synthesize(toy_clip(N).actor, model, SampleConfig(steps=3, overlap=overlap))
+    body_calls = calls[: len(starts)]
+    assert body_calls[0][0] is None
+    for k in range(1, len(starts)):
+        known, out = body_calls[k]
+        shared = starts[k - 1] + W - starts[k]  # frames shared with the previous window
+        frames_known = known.mask[0, :, 0, 0]
+        assert frames_known[:shared].all() and not frames_known[shared:].any()
+        prev_out = body_calls[k - 1][1]
+        assert torch.equal(out[:, :shared], prev_out[:, W - shared:])

@@ -1,0 +1,264 @@
+"""The synthetic interaction generator: geometry checks on generated clips, determinism, the data
+set layout, and that the data is not trivial (a copied, mirrored or frozen reactor is far off)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from remos_sim.capsules import body_capsules
+from remos_sim.motion.clip import load_pair
+from remos_sim.skeleton import SMPLH52
+from remos_sim.synth import FAMILIES, SynthConfig, generate_clip, split_plan
+from remos_sim.synth import checks
+from remos_sim.synth.body import sample_body
+from remos_sim.synth.fingers import contact_curl, finger_joints, finger_segments
+from remos_sim.synth.geometry import segment_distance
+from remos_sim.synth.scene import CONTACT_PARTS
+from remos_sim.synth.ik import two_bone_ik
+
+SEEDS = (0, 1, 2)
+MARGIN = 3  # frames (0.15 s at 20 fps) around a planned contact for the approach and the release
+
+
+@pytest.fixture(scope="module")
+def clips():
+    return {(f, s): generate_clip(f, s) for f in FAMILIES for s in SEEDS}
+
+
+def test_seven_families_registered():
+    assert set(FAMILIES) == {"handshake", "high_five", "push", "dance", "spar", "pull", "shadow_walk"}
+
+
+def test_clip_layout_and_meta(clips):
+    for (fam, seed), c in clips.items():
+        assert c.skeleton is SMPLH52 and not c.body_only and c.fps == 20.0
+        assert c.actor.shape == c.reactor.shape == (80, 52, 3)
+        assert c.meta["family"] == fam and c.meta["seed"] == seed
+        for who in ("actor", "reactor"):
+            assert 1.50 <= c.meta["params"][who]["height_m"] <= 1.95
+        for ct in c.meta["contacts"]:
+            assert set(ct) == {"hand", "other", "start", "end", "kind"}
+            assert 0 <= ct["start"] < ct["end"] <= 80
+            assert ct["hand"].split(":")[0] != ct["other"].split(":")[0]
+    with_contacts = {f for (f, _), c in clips.items() if c.meta["contacts"]}
+    assert with_contacts == set(FAMILIES) - {"shadow_walk"}
+
+
+def test_same_seed_same_arrays_different_seed_different_clip():
+    a, b = generate_clip("handshake", 7), generate_clip("handshake", 7)
+    assert np.array_equal(a.actor, b.actor) and np.array_equal(a.reactor, b.reactor)
+    assert a.meta["contacts"] == b.meta["contacts"]
+    c = generate_clip("handshake", 8)
+    assert np.abs(a.actor - c.actor).mean() > 0.05 and np.abs(a.reactor - c.reactor).mean() > 0.05
+
+
+def test_bone_lengths_constant(clips):
+    for c in clips.values():
+        for x in (c.actor, c.reactor):
+            bl = SMPLH52.bone_lengths(x.astype(np.float64))
+            assert np.abs(bl - bl[0]).max() < 1e-4
+
+
+def test_feet_planted_on_the_ground(clips):
+    moved = 0.0
+    for c in clips.values():
+        for x in (c.actor, c.reactor):
+            assert checks.foot_sliding(x).max() < 0.005  # [m per frame] while in ground contact
+            toes = x[:, list(SMPLH52.toes), 2]
+            # The ball of the foot rests at the foot capsule's radius: its capsule touches z = 0.
+            assert abs(toes.min() - 0.04) < 1e-4
+            moved = max(moved, np.linalg.norm(x[-1, 0, :2] - x[0, 0, :2]))
+    assert moved > 0.5  # people do walk
+
+
+def test_no_penetration_outside_planned_contacts(clips):
+    for (fam, _), c in clips.items():
+        body = checks.penetration_outside_contacts(c.actor, c.reactor, c.meta["contacts"], margin=MARGIN)
+        assert body.max() <= 0.01, fam
+        full = checks.penetration_outside_contacts(c.actor, c.reactor, c.meta["contacts"], fingers=True, margin=MARGIN)
+        # Finger capsules too; the sparring fists may graze a guard (see the notes).
+        assert full.max() <= (0.035 if fam == "spar" else 0.01), fam
+
+
+def test_hands_touch_during_contacts_and_not_outside(clips):
+    for (fam, _), c in clips.items():
+        near = np.zeros((c.num_frames, 2, 2), dtype=bool)
+        for ct in c.meta["contacts"]:
+            d = checks.contact_distance(c.actor, c.reactor, ct)
+            assert d[ct["start"] : ct["end"]].max() < 0.02, (fam, ct)
+            who, hand = ct["hand"].split(":")
+            k = ("left", "right").index(hand.split("_")[0])
+            near[max(0, ct["start"] - MARGIN - 1) : ct["end"] + MARGIN + 1, ("actor", "reactor").index(who), k] = True
+            if ct["other"].endswith("_hand"):
+                who2, hand2 = ct["other"].split(":")
+                k2 = ("left", "right").index(hand2.split("_")[0])
+                near[max(0, ct["start"] - MARGIN - 1) : ct["end"] + MARGIN + 1, ("actor", "reactor").index(who2), k2] = True
+        h = checks.hand_to_partner(c.actor, c.reactor)
+        assert h[~near].min() > (0.0 if fam == "spar" else 0.02), fam
+
+
+def test_fingers_move_and_close_on_a_grasp(clips):
+    for (fam, _), c in clips.items():
+        for x in (c.actor, c.reactor):
+            for k in range(2):
+                w = SMPLH52.wrists[k]
+                fingers = np.flatnonzero(SMPLH52.hand_wrist == w) + len(SMPLH52.body_indices)
+                d = np.linalg.norm(x[:, fingers] - x[:, [w]], axis=-1)  # (N, 15) [m], rotation-free
+                assert d.max(0).max() - d.min(0).min() > 0.0, fam
+        for ct in c.meta["contacts"]:
+            if ct["kind"] != "grasp":
+                continue
+            # A grasping hand's fingers rest on the partner's hand: touching, not passing through.
+            who, hand = ct["hand"].split(":")
+            x, y = (c.actor, c.reactor) if who == "actor" else (c.reactor, c.actor)
+            side = hand.split("_")[0]
+            part = checks._names_idx(CONTACT_PARTS[ct["other"].split(":")[1]])
+            mid = (ct["start"] + ct["end"]) // 2
+            per_finger = [
+                checks.surface_distance(x[mid : mid + 1], y[mid : mid + 1],
+                                        checks._names_idx([f"{side}_{f}2", f"{side}_{f}3", f"{side}_{f}_tip"]), part).min()
+                for f in ("index", "middle", "pinky", "ring", "thumb")
+            ]
+            assert sum(-0.005 < d < 0.006 for d in per_finger) >= 3, (fam, ct, per_finger)
+
+
+def _mpjpe(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(a - b, axis=-1).mean())
+
+
+def test_trivial_reactors_are_far_from_the_real_one(clips):
+    """A reactor that copies the actor (placed at the real reactor's mean position), mirrors it across
+    the plane between them, or holds its own mean pose is far from the generated reactor."""
+    errs = {"copy": [], "mirror": [], "hold": []}
+    mirror = np.asarray(SMPLH52.mirror)
+    for c in clips.values():
+        a, r = c.actor.astype(np.float64), c.reactor.astype(np.float64)
+        shift = r[:, 0].mean(0) - a[:, 0].mean(0)
+        shift[2] = 0.0
+        errs["copy"].append(_mpjpe(a + shift, r))
+        mid = 0.5 * (a[:, 0].mean(0) + r[:, 0].mean(0))
+        n = np.append((r[:, 0].mean(0) - a[:, 0].mean(0))[:2], 0.0)
+        n /= np.linalg.norm(n)
+        refl = a - 2.0 * ((a - mid) @ n)[..., None] * n
+        errs["mirror"].append(_mpjpe(refl[:, mirror], r))
+        errs["hold"].append(_mpjpe(np.broadcast_to(r.mean(0), r.shape), r))
+    means = {k: float(np.mean(v)) for k, v in errs.items()}
+    # Oracle placements included, the best trivial reactor is still off by more than 10 cm per joint.
+    assert min(means.values()) > 0.10, means
+
+
+def test_segment_distance_matches_dense_sampling():
+    rng = np.random.default_rng(3)
+    p0, p1, q0, q1 = (rng.normal(size=(500, 3)) for _ in range(4))
+    p1[:50] = p0[:50]  # point-like segments
+    q1[50:100] = q0[50:100] + 1e-3 * rng.normal(size=(50, 3))
+    q1[100:150] = q0[100:150] + (p1 - p0)[100:150]  # parallel
+    d = segment_distance(p0, p1, q0, q1)
+    s = np.linspace(0, 1, 401)
+    P = p0[:, None] + s[None, :, None] * (p1 - p0)[:, None]
+    Q = q0[:, None] + s[None, :, None] * (q1 - q0)[:, None]
+    ref = np.linalg.norm(P[:, :, None] - Q[:, None], axis=-1).min((1, 2))
+    # The closed form is never above the sampled minimum, and below it by at most the sampling step.
+    assert np.all(d <= ref + 1e-12) and np.all(ref - d < 0.02)
+
+
+def test_two_bone_ik_exact_lengths_and_reach():
+    rng = np.random.default_rng(0)
+    root = rng.normal(size=(1000, 3))
+    target = root + rng.normal(size=(1000, 3)) * 0.4
+    pole = rng.normal(size=(1000, 3))
+    mid, end = two_bone_ik(root, target, pole, 0.3, 0.25)
+    np.testing.assert_allclose(np.linalg.norm(mid - root, axis=-1), 0.3, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(end - mid, axis=-1), 0.25, atol=1e-12)
+    dist = np.linalg.norm(target - root, axis=-1)
+    ok = (dist < 0.999 * 0.55) & (dist > 0.06)
+    np.testing.assert_allclose(end[ok], target[ok], atol=1e-12)
+    # The middle joint bends toward the pole side of the limb.
+    u = (target - root) / dist[:, None]
+    v = pole - np.sum(pole * u, -1, keepdims=True) * u
+    assert np.all(np.sum((mid - root) * v, -1)[ok] > 0)
+
+
+def test_contact_curl_touches_without_passing_through():
+    """Fingers closing over a bar in front of the palm stop on its surface."""
+    body = sample_body(np.random.default_rng(1))
+    M = 16
+    wrist = np.zeros((M, 3))
+    frame = np.broadcast_to(np.eye(3), (M, 3, 3))  # e1 = x along the hand, e3 = z palm normal
+    radius = 0.02
+    zs = np.linspace(0.035, 0.08, M)  # a bar across the fingers (along y), above the palm
+    bar_a = np.stack([np.full(M, 0.13), np.full(M, -0.2), zs], -1)[:, None]
+    bar_b = np.stack([np.full(M, 0.13), np.full(M, 0.2), zs], -1)[:, None]
+    want = np.full((M, 5), 1.0)
+    spread = np.zeros(M)
+    curl = contact_curl(wrist, frame, body, want, spread, bar_a, bar_b, np.array([radius]), gap=0.0)
+    j = finger_joints(wrist, frame, body, curl, spread)
+    s, e, r = finger_segments(j)
+    d = segment_distance(s[:, :4, :, None], e[:, :4, :, None], bar_a[:, None, None], bar_b[:, None, None])[..., 0]
+    sd = (d - r[None, :4] - radius).min(-1)  # (M, 4) long fingers' surface distance to the bar
+    stopped = curl[:, :4] < 1.0
+    assert stopped.any()
+    assert np.all(sd[stopped] > -2e-3) and np.all(sd[stopped] < 4e-3)  # resting on the bar
+    assert np.all(curl[:, :4] > 0.05)  # and they did close
+
+
+def test_split_seed_ranges_disjoint():
+    plan = split_plan(100, FAMILIES, seed=3)
+    by = {sp: {s for p, _, s in plan if p == sp} for sp in ("train", "val", "test")}
+    assert [len(by[k]) for k in ("train", "val", "test")] == [80, 10, 10]
+    assert all(0 <= s < 1_000_000 for s in by["train"])
+    assert all(1_000_000 <= s < 2_000_000 for s in by["val"])
+    assert all(2_000_000 <= s < 3_000_000 for s in by["test"])
+
+
+def test_cli_writes_dataset(cli, tmp_path):
+    out = tmp_path / "ds"
+    code, _, err = cli("synth", "-o", out, "--clips", "6", "--seconds", "3", "--families", "handshake", "push",
+                       "--workers", "1", "--quiet", "--preview", tmp_path / "p.png")
+    assert code == 0, err
+    index = json.loads((out / "dataset.json").read_text())
+    assert index["clips"] == {"train": 4, "val": 1, "test": 1} and index["skeleton"] == "smplh52"
+    files = sorted(p.name for p in (out / "train").glob("*.npz"))
+    assert files == sorted(index["files"]["train"]) and files[0].startswith(("handshake_", "push_"))
+    clip = load_pair(out / "val" / index["files"]["val"][0])
+    assert clip.meta["family"] in ("handshake", "push") and clip.num_frames == 60
+    assert (tmp_path / "p.png").stat().st_size > 1000
+    # An existing data set is not overwritten without --overwrite.
+    code, _, err = cli("synth", "-o", out, "--clips", "6", "--seconds", "3", "--families", "handshake", "--quiet")
+    assert code == 2 and err.startswith("error:") and "--overwrite" in err
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (("--families", "tango"), "unknown family"),
+        (("--clips", "0"), "positive"),
+        (("--seconds", "1.0", "--families", "handshake"), "at least"),
+        (("--fps", "0"), "fps"),
+    ],
+)
+def test_cli_bad_arguments(cli, tmp_path, args, words):
+    out = tmp_path / "bad"
+    code, _, err = cli("synth", "-o", out, "--quiet", *args)
+    assert code == 2 and err.startswith("error:") and words in err and "Traceback" not in err
+    assert not out.exists() or not any(out.rglob("*.npz"))
+
+
+def test_cli_preview(cli, tmp_path):
+    png = tmp_path / "sheet.png"
+    code, out, err = cli("synth-preview", "-o", png, "--families", "high_five", "dance", "--frames", "3")
+    assert code == 0, err
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    code, _, err = cli("synth-preview", "-o", png, "--families", "nope")
+    assert code == 2 and err.startswith("error:")
+
+
+def test_capsule_table_is_the_shared_one():
+    # The generator measures with the project's capsule table, not a private copy.
+    from remos_sim.synth.scene import CONTACT_PARTS
+
+    names = set(body_capsules(SMPLH52).names)
+    assert all(set(v) <= names for v in CONTACT_PARTS.values())

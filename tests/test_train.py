@@ -1,0 +1,153 @@
+"""The trainer: it learns, it resumes exactly, its data order is reproducible, bad input is one error line."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from test_train_helpers import make_dataset
+
+from remos_sim.motion.dataset import load_split
+from remos_sim.nn import load_model
+from remos_sim.train.data import WindowData, standardization
+from remos_sim.train.trainer import TrainConfig, parse_duration, train
+
+TINY = dict(d_model=16, layers=1, heads=2, batch_size=4, window=10, stride=10, val_windows=4)
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """One torch thread: on a shared 2-core machine, two threads per test are many times slower."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory) -> Path:
+    return make_dataset(tmp_path_factory.mktemp("tiny") / "data", train=3, val=1, test=1, frames=20)
+
+
+def _log(run: Path) -> list[dict]:
+    return [json.loads(ln) for ln in (run / "log.jsonl").read_text().splitlines()]
+
+
+def test_tiny_model_overfits_a_tiny_set(tmp_path):
+    d = make_dataset(tmp_path / "one", train=1, val=0, test=0, frames=10)
+    cfg = TrainConfig(**{**TINY, "d_model": 32}, max_steps=150, lr=3e-3, mirror=False, swap=False,
+                      checkpoint_every=1000)
+    train(cfg, d, tmp_path / "run")
+    losses = [r["loss"] for r in _log(tmp_path / "run")]
+    first, last = sum(losses[:5]) / 5, sum(losses[-5:]) / 5
+    assert last < first / 10, (first, last)
+
+
+class _Crash(Exception):
+    pass
+
+
+def test_resume_after_a_crash_matches_an_uninterrupted_run(data_dir, tmp_path):
+    cfg = TrainConfig(**TINY, max_steps=6, checkpoint_every=3, dropout=0.1)
+    straight = train(cfg, data_dir, tmp_path / "a")
+
+    def crash(step, rec):
+        if step == 5:  # dies after step 5; its last checkpoint is step 3
+            raise _Crash
+
+    with pytest.raises(_Crash):
+        train(cfg, data_dir, tmp_path / "b", on_step=crash)
+    assert json.loads((tmp_path / "b" / "last.json").read_text())["step"] == 3
+    resumed = train(cfg, data_dir, tmp_path / "b")
+    assert resumed.start_step == 3 and resumed.step == 6
+    ma, _ = load_model(straight.checkpoint)
+    mb, _ = load_model(resumed.checkpoint)
+    sa, sb = ma.state_dict(), mb.state_dict()
+    assert sa.keys() == sb.keys()
+    for k in sa:
+        assert torch.equal(sa[k], sb[k]), k  # bit-identical
+    # the log holds each step once, with the same losses
+    la, lb = _log(tmp_path / "a"), _log(tmp_path / "b")
+    assert [r["step"] for r in lb] == [1, 2, 3, 4, 5, 6]
+    assert [r["loss"] for r in la] == [r["loss"] for r in lb]
+
+
+def test_a_finished_run_resumed_with_more_steps_continues(data_dir, tmp_path):
+    short = TrainConfig(**TINY, max_steps=2, checkpoint_every=100)
+    train(short, data_dir, tmp_path / "r")
+    res = train(TrainConfig(**TINY, max_steps=4, checkpoint_every=100), data_dir, tmp_path / "r")
+    assert (res.start_step, res.step) == (2, 4)
+    assert len(_log(tmp_path / "r")) == 4
+    # a different model is not silently resumed
+    from remos_sim.errors import InputError
+
+    with pytest.raises(InputError, match="another configuration"):
+        train(TrainConfig(**{**TINY, "d_model": 8}, max_steps=6), data_dir, tmp_path / "r")
+
+
+def test_time_limit_stops_with_a_checkpoint(data_dir, tmp_path):
+    res = train(TrainConfig(**TINY, time_limit=0.0), data_dir, tmp_path / "t")
+    assert res.stopped_by == "time_limit" and res.step == 0
+    assert (res.checkpoint / "model.safetensors").is_file()
+
+
+@pytest.mark.parametrize("ablation", ["no-cascade", "no-diffusion", "no-costxa", "no-reaction-loss"])
+def test_ablations_are_flags_of_the_same_trainer(data_dir, tmp_path, ablation):
+    res = train(TrainConfig(**TINY, max_steps=1, ablation=ablation), data_dir, tmp_path / ablation)
+    model, meta = load_model(res.checkpoint)
+    rec = _log(tmp_path / ablation)[0]
+    if ablation == "no-cascade":
+        assert model.joint is not None and model.body is None and "joint/loss" in rec
+    else:
+        assert model.body is not None and "hands/loss" in rec
+    assert model.config.diffusion == (ablation != "no-diffusion")
+    assert (model.config.body.attention == "spatial-temporal") == (ablation == "no-costxa")
+    assert meta["train_config"]["ablation"] == ablation
+
+
+def test_batches_depend_only_on_seed_and_step(data_dir):
+    clips = load_split(data_dir, "train")
+    a = WindowData(clips, window=10, stride=5)
+    b = WindowData(clips, window=10, stride=5)
+    ba, bb = a.batch(7, 4, seed=1), b.batch(7, 4, seed=1)
+    assert torch.equal(ba.reactor_n, bb.reactor_n) and torch.equal(ba.actor_n, bb.actor_n)
+    assert not torch.equal(a.batch(8, 4, seed=1).reactor_n, ba.reactor_n)
+    # one epoch visits every window once
+    spe = a.steps_per_epoch(4)
+    seen = torch.cat([a.indices(s, 4, seed=1) for s in range(spe)])
+    assert len(set(seen.tolist())) == len(seen) == spe * 4
+
+
+def test_standardization_matches_numpy(data_dir):
+    import numpy as np
+
+    from remos_sim.motion.normalize import normalize
+
+    clips = load_split(data_dir, "train")
+    d = WindowData(clips, window=10, stride=10, mirror=False, swap=False)
+    mean, std = standardization(d)
+    x = np.concatenate([normalize(c.actor, c.reactor, c.skeleton).reactor for c in clips]).astype(np.float64)
+    np.testing.assert_allclose(mean.numpy(), x.mean(0), atol=1e-6)
+    np.testing.assert_allclose(std.numpy(), x.std(0, ddof=1), atol=1e-6)
+
+
+def test_parse_duration():
+    assert parse_duration("90m") == 5400 and parse_duration("1.5h") == 5400 and parse_duration("30") == 30
+
+
+def test_cli_train_and_bad_input(data_dir, tmp_path, cli):
+    code, out, err = cli("train", "--data", data_dir, "-o", tmp_path / "run", "--max-steps", "2", "--d-model", "16",
+                         "--layers", "1", "--heads", "2", "--batch-size", "4", "--window", "10", "--quiet")
+    assert code == 0, err
+    assert "trained steps 0..2" in out
+    cfg = json.loads((tmp_path / "run" / "train_config.json").read_text())
+    assert cfg["model"]["body"]["d_model"] == 16
+    code, out, err = cli("train", "--data", tmp_path / "missing", "-o", tmp_path / "r2", "--max-steps", "1")
+    assert code == 2 and err.startswith("error:") and len(err.strip().splitlines()) == 1
+    code, out, err = cli("train", "--data", data_dir, "-o", tmp_path / "r3", "--max-steps", "1", "--window", "50")
+    assert code == 2 and "frames a window needs" in err
+    assert not (tmp_path / "r3" / "last.json").exists()
+    code, out, err = cli("train", "--data", data_dir, "-o", tmp_path / "r4", "--time-limit", "soon")
+    assert code == 2 and err.startswith("error:")
