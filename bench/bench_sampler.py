@@ -61,7 +61,7 @@ def main() -> None:
     ap.add_argument("--data", default=None, help="data set folder (its test split); default: generated clips")
     ap.add_argument("--clips", type=int, default=4)
     ap.add_argument("--frames", type=int, default=40, help="frames per clip (40 = 2 s at 20 fps)")
-    ap.add_argument("--fast-steps", type=int, default=25)
+    ap.add_argument("--fast-steps", type=int, nargs="+", default=[25], help="DDIM step counts (first: the headline)")
     ap.add_argument("--guidance", choices=("none", "spatial"), default="spatial")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (default 1; see the notes)")
     ap.add_argument("--seed", type=int, default=0)
@@ -77,10 +77,9 @@ def main() -> None:
     clips = load_clips(args.data, args.clips, args.frames)
     sk = model.skeleton
     guidance = [SpatialGuidance(threshold=model.config.mask_threshold)] if args.guidance == "spatial" else []
-    samplers = {
-        "ddpm": SampleConfig(sampler="ddpm"),
-        f"ddim-{args.fast_steps}": SampleConfig(sampler="ddim", steps=args.fast_steps),
-    }
+    samplers = {"ddpm": SampleConfig(sampler="ddpm")}
+    for k in args.fast_steps:
+        samplers[f"ddim-{k}"] = SampleConfig(sampler="ddim", steps=k)
     rss0 = peak_rss_mb()
     # warm-up (first-call allocations, kernel selection) outside the timings
     synthesize_clip(clips[0], model, SampleConfig(steps=2), guidance=guidance, seed=args.seed)
@@ -103,7 +102,7 @@ def main() -> None:
             "mpjpe_body_mm": float(np.mean(err_b)),
             "mpjpe_hands_mm": float(np.mean(err_h)) if err_h else None,
         }
-    ddpm, fast = rows["ddpm"], rows[f"ddim-{args.fast_steps}"]
+    ddpm, fast = rows["ddpm"], rows[f"ddim-{args.fast_steps[0]}"]
     result = {
         "checkpoint": str(args.checkpoint),
         "checkpoint_meta": {k: meta.get(k) for k in ("steps", "wall_time_s", "data") if k in meta},

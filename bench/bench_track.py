@@ -1,12 +1,20 @@
 """Tracking speed on the real CMU pair: real-time factor of tracking vs bare mj_step of the same scene,
-and the speed-up of a batch of 16 clips on 2 threads.
+and the speed-up of a batch of 16 clips on 2 worker processes vs 1, side by side on the same clips.
 
-    python bench/bench_track.py [--pair PAIR.npz]   (default: converts ../shared/data/cmu_pairs at 20 fps)
+    python bench/bench_track.py [--pair PAIR.npz] [--batch 16] [--repeats 3] [--loop-repeats 5]
+    (default pair: converts ../shared/data/cmu_pairs at 20 fps)
+
+The machine's load average is printed before and after: on shared cores the batch speed-up is bounded
+by the CPU the other processes leave. CPU seconds are printed too (this process for serial, the workers
+for parallel): equal CPU totals mean the parallel path adds no work, so its wall-time speed-up on idle
+cores is about the worker count.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -24,6 +32,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--pair", help="pair file (default: the CMU pair, converted at 20 fps)")
     ap.add_argument("--batch", type=int, default=16)
+    ap.add_argument("--repeats", type=int, default=3, help="serial/parallel batch pairs to run")
+    ap.add_argument("--loop-repeats", type=int, default=5, help="tracking runs; the fastest loop is reported")
     args = ap.parse_args()
     if args.pair is None:
         from remos_sim.cli import main as cli
@@ -33,17 +43,26 @@ def main() -> None:
     clip = load_pair(args.pair)
     cfg = TrackConfig()
     track(clip, cfg)  # warm up
-    t0 = time.perf_counter()
-    r = track(clip, cfg)
-    total = time.perf_counter() - t0
+    runs = []
+    for _ in range(max(1, args.loop_repeats)):  # best of N: the machine is shared
+        t0 = time.perf_counter()
+        r = track(clip, cfg)
+        runs.append((r.wall_seconds, time.perf_counter() - t0, r))
+    _, total, r = min(runs, key=lambda x: x[0])
+    total = min(x[1] for x in runs)
     # bare mj_step of the same scene, same number of steps, from the same start state
     m = mujoco.MjModel.from_xml_string(r.scene_xml)
     d = mujoco.MjData(m)
-    d.qpos[:] = np.concatenate(list(r.target_qpos[:, 0]))
     nsteps = round(r.sim_seconds / m.opt.timestep)
-    t0 = time.perf_counter()
-    mujoco.mj_step(m, d, nstep=nsteps)
-    bare = time.perf_counter() - t0
+    bare = np.inf
+    for _ in range(max(1, args.loop_repeats)):
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = np.concatenate(list(r.target_qpos[:, 0]))
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=nsteps)
+        bare = min(bare, time.perf_counter() - t0)
+    print(f"best of {len(runs)} runs; tracking loop RTF of each run: "
+          + ", ".join(f"{r.sim_seconds / w:.1f}" for w, _, _ in runs))
     print(f"clip: {clip.num_frames} frames at {clip.fps:g} fps ({r.sim_seconds:.2f} s), "
           f"timestep {m.opt.timestep:.5f} s")
     print(f"{'':28s}{'wall [s]':>10s}{'x real time':>14s}")
@@ -57,13 +76,24 @@ def main() -> None:
               f"residual force {F.mean():.1f} N = {100 * F.mean() / (r.mass[i] * GRAVITY):.1f} % of body weight, "
               f"frames within 0.5 m {100 * (r.tracking_error_mm[i] < 500).mean():.0f} %")
     clips = [clip] * args.batch
-    t0 = time.perf_counter()
-    track_batch(clips, cfg, threads=1)
-    one = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    track_batch(clips, cfg, threads=2)
-    two = time.perf_counter() - t0
-    print(f"batch of {args.batch}: 1 thread {one:.2f} s, 2 threads {two:.2f} s, speed-up {one / two:.2f}")
+    print(f"load average before the batch: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    ratios = []
+    for rep in range(args.repeats):
+        c0 = time.process_time()
+        t0 = time.perf_counter()
+        track_batch(clips, cfg, threads=1)
+        one, cpu_one = time.perf_counter() - t0, time.process_time() - c0
+        ch0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        track_batch(clips, cfg, threads=2)
+        two = time.perf_counter() - t0
+        ch1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu_two = (ch1.ru_utime + ch1.ru_stime) - (ch0.ru_utime + ch0.ru_stime)
+        ratios.append(one / two)
+        print(f"batch of {args.batch} [{rep + 1}/{args.repeats}]: 1 process {one:.2f} s (CPU {cpu_one:.2f} s), "
+              f"2 processes {two:.2f} s (worker CPU {cpu_two:.2f} s), speed-up {one / two:.2f}")
+    print(f"batch speed-up, median of {args.repeats}: {float(np.median(ratios)):.2f} "
+          f"(load average after: {os.getloadavg()[0]:.2f})")
 
 
 if __name__ == "__main__":

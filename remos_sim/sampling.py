@@ -179,7 +179,7 @@ def synthesize(
 
     Args:
       actor_w: (N, J, 3) the actor's world joints [m], on the model's skeleton; N >= model.window.
-      model: a ReMoS model (put in eval mode here).
+      model: a ReMoS model (run in eval mode; its mode is restored afterwards).
       config: sampler, steps, samples S, window overlap.
       guidance: Eq. 11 terms applied to the body stage at every step.
       edit: known reactor joints/frames (App. D.4), returned exactly.
@@ -191,13 +191,23 @@ def synthesize(
       (S, N, J, 3) float32 world joints [m] of the sampled reactors.
     """
     actor_w = check_actor(actor_w, model)
-    sk = model.skeleton
-    N, J, _ = actor_w.shape
-    W, S = model.window, config.samples
+    N, W = actor_w.shape[0], model.window
     if edit is not None and edit.reactor_w.shape != actor_w.shape:
         raise InputError(f"edit reactor must have the actor's shape {actor_w.shape}, got {edit.reactor_w.shape}")
     starts = window_plan(N, W, config.overlap)
-    model = model.eval()
+    was_training = model.training
+    model.eval()
+    try:
+        return _synthesize(actor_w, model, config, starts, guidance, edit, seed, generator, body_only, fps, callback)
+    finally:
+        model.train(was_training)
+
+
+def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], guidance, edit, seed, generator,
+                body_only: bool, fps: float, callback) -> np.ndarray:
+    sk = model.skeleton
+    N, J, _ = actor_w.shape
+    W, S = model.window, config.samples
     device = model.mean.device
     if generator is None:
         generator = torch.Generator(device=device)

@@ -21,8 +21,10 @@ B, STEPS = 8, 3
 
 
 def _model():
+    # no bias before the BatchNorm: its true gradient is exactly 0 and Adam would turn float noise into
+    # full-size steps, different in every summation order
     torch.manual_seed(0)
-    return torch.nn.Sequential(torch.nn.Linear(6, 16), torch.nn.BatchNorm1d(16), torch.nn.ReLU(),
+    return torch.nn.Sequential(torch.nn.Linear(6, 16, bias=False), torch.nn.BatchNorm1d(16), torch.nn.ReLU(),
                                torch.nn.Linear(16, 3))
 
 

@@ -77,7 +77,7 @@ def test_eq11_step_lowers_g():
 
 def test_sampling_with_spatial_guidance_lowers_g():
     torch.manual_seed(0)
-    N = 12
+    N = 8  # one window
     actor_w = moving_person(N)
     reactor_w = moving_person(N, y=0.2, face_back=True, phase=0.3)
     n = normalize(actor_w, reactor_w, SMPLH52)

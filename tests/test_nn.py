@@ -234,3 +234,14 @@ def test_checkpoint_errors(tmp_path):
     )
     with pytest.raises(CheckpointError, match="shape"):
         load_model(d2)
+
+
+def test_load_model_follows_a_run_directory(tmp_path):
+    model = build_model(tiny_config())
+    save_model(tmp_path / "run" / "checkpoints" / "step_000010", model, meta={"step": 10})
+    (tmp_path / "run" / "last.json").write_text(json.dumps({"step": 10, "dir": "checkpoints/step_000010"}))
+    _, meta = load_model(tmp_path / "run")
+    assert meta == {"step": 10}
+    (tmp_path / "run" / "last.json").write_text("{}")
+    with pytest.raises(CheckpointError, match="last checkpoint"):
+        load_model(tmp_path / "run")

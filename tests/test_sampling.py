@@ -235,3 +235,9 @@ def test_each_window_continues_the_last_through_known_overlap_frames(model, monk
         assert frames_known[:shared].all() and not frames_known[shared:].any()
         prev_out = body_calls[k - 1][1]
         assert torch.equal(out[:, :shared], prev_out[:, W - shared:])
+
+
+def test_synthesize_restores_the_training_mode():
+    m = toy_model().train()
+    synthesize(toy_clip(8).actor, m, SampleConfig(steps=2))
+    assert m.training

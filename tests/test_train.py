@@ -151,3 +151,25 @@ def test_cli_train_and_bad_input(data_dir, tmp_path, cli):
     assert not (tmp_path / "r3" / "last.json").exists()
     code, out, err = cli("train", "--data", data_dir, "-o", tmp_path / "r4", "--time-limit", "soon")
     assert code == 2 and err.startswith("error:")
+
+
+def test_exported_model_samples_bit_identically_to_the_run_checkpoint(data_dir, tmp_path):
+    from remos_sim.motion.clip import load_pair
+    from remos_sim.sampling import SampleConfig, synthesize
+    from remos_sim.train.export import export_model, run_summary
+
+    res = train(TrainConfig(**TINY, max_steps=2), data_dir, tmp_path / "run")
+    out = export_model(tmp_path / "run", tmp_path / "ship")
+    assert sorted(p.name for p in out.iterdir()) == ["config.json", "model.safetensors"]
+    summary = run_summary(tmp_path / "run")
+    assert summary["steps"] == 2 and summary["train_seconds"] > 0
+    a, _ = load_model(res.checkpoint)
+    b, meta = load_model(out)
+    assert meta["steps"] == 2
+    actor = load_pair(sorted((data_dir / "test").glob("*.npz"))[0]).actor
+    cfg = SampleConfig(steps=3, samples=2)
+    xa = synthesize(actor, a, cfg, seed=5)
+    xb = synthesize(actor, b, cfg, seed=5)
+    assert xa.shape == (2, *actor.shape)
+    assert (xa == xb).all()
+    assert not (synthesize(actor, b, cfg, seed=6) == xb).all()

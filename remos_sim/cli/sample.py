@@ -117,19 +117,22 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from remos_sim.errors import InputError
+    from remos_sim.errors import CheckpointError, InputError
     from remos_sim.fileio import check_output
     from remos_sim.guidance import SpatialGuidance
     from remos_sim.motion.augment import swap_roles
     from remos_sim.motion.clip import load_pair, save_pair
-    from remos_sim.nn.checkpoint import load_model
+    from remos_sim.nn.checkpoint import load_model, resolve
     from remos_sim.sampling import Edit, SampleConfig, synthesize_clip
 
     check_output(args.output, overwrite=args.overwrite)
     clip = load_pair(args.actor)
     if args.swap:
         clip = swap_roles(clip)
-    ckpt = Path(args.checkpoint) if args.checkpoint else DEFAULT_CHECKPOINT
+    if args.checkpoint is None and not DEFAULT_CHECKPOINT.is_dir():
+        raise CheckpointError(f"the shipped checkpoint {DEFAULT_CHECKPOINT} is missing; pass --checkpoint DIR "
+                              "(a model directory or a training run directory)")
+    ckpt = resolve(args.checkpoint if args.checkpoint else DEFAULT_CHECKPOINT)
     model, meta = load_model(ckpt, device=args.device)
     config = SampleConfig(sampler=args.sampler, steps=args.steps, eta=args.eta, samples=args.samples,
                           overlap=args.overlap)

@@ -12,17 +12,32 @@ _FAMILIES = ("handshake", "high_five", "push", "dance", "spar", "pull", "shadow_
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder (gets train/, val/, test/, dataset.json)")
+    p.add_argument(
+        "-o", "--output", required=True, metavar="DIR", help="output folder (gets train/, val/, test/, dataset.json)"
+    )
     p.add_argument("--clips", type=int, default=100, help="number of clips in all (default 100)")
     p.add_argument("--seconds", type=float, default=4.0, help="clip length [s] (default 4)")
     p.add_argument("--fps", type=float, default=20.0, help="frame rate (default 20)")
-    p.add_argument("--families", nargs="+", default=None, metavar="FAMILY",
-                   help=f"interaction families to draw from, in turn (default all: {' '.join(_FAMILIES)})")
-    p.add_argument("--split", default="all", choices=("all", "train", "val", "test"),
-                   help="all: 80%% train, 10%% val, 10%% test (default); or every clip into one split")
+    p.add_argument(
+        "--families",
+        nargs="+",
+        default=None,
+        metavar="FAMILY",
+        help=f"interaction families to draw from, in turn (default all: {' '.join(_FAMILIES)})",
+    )
+    p.add_argument(
+        "--split",
+        default="all",
+        choices=("all", "train", "val", "test"),
+        help="all: 80%% train, 10%% val, 10%% test (default); or every clip into one split",
+    )
     p.add_argument("--workers", type=int, default=2, help="processes (default 2; clips depend only on their seed)")
-    p.add_argument("--preview", metavar="PNG", default=None,
-                   help="also draw the first clip of each family as stick figures into this PNG")
+    p.add_argument(
+        "--preview",
+        metavar="PNG",
+        default=None,
+        help="also draw the first clip of each family as stick figures into this PNG",
+    )
     add_seed(p)
     add_overwrite(p)
     add_quiet(p)
@@ -39,8 +54,14 @@ def run(args: argparse.Namespace) -> int:
     families = tuple(args.families) if args.families else FAMILIES
     config = SynthConfig(seconds=args.seconds, fps=args.fps)
     index = generate_dataset(
-        args.output, args.clips, config=config, families=families, seed=args.seed, split=args.split,
-        workers=args.workers, overwrite=args.overwrite,
+        args.output,
+        args.clips,
+        config=config,
+        families=families,
+        seed=args.seed,
+        split=args.split,
+        workers=args.workers,
+        overwrite=args.overwrite,
         progress=lambda it, total: progress(it, quiet=args.quiet, total=total, desc="synth"),
         record=provenance("synth", args=args_record(args)),
     )

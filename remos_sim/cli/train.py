@@ -30,6 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--foot-after-epoch", type=float, default=5.0, help="epoch from which L_foot counts")
     p.add_argument("--no-augment", action="store_true", help="no mirror / swap augmentation")
     p.add_argument("--bf16", action="store_true", help="bfloat16 autocast of the forward passes")
+    p.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda (default cpu)")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
     add_seed(p)
     add_quiet(p)
@@ -65,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
 
     command = "remos-sim " + " ".join(sys.argv[1:]) if sys.argv and "remos" in sys.argv[0] else None
     try:
-        res = train(config, args.data, args.output, on_step=on_step, command=command)
+        res = train(config, args.data, args.output, on_step=on_step, command=command, device=args.device)
     finally:
         if bar is not None:
             bar.close()

@@ -211,8 +211,9 @@ def wrap(model, *, sync_batchnorm: bool = True, find_unused_parameters: bool = T
     """`model` for data-parallel steps: ``wrapped(loss_fn, batch)`` runs ``loss_fn(model, batch)``.
 
     Without a process group it returns a plain (non-DDP) wrapper with the same call, so the trainer
-    has one code path. BatchNorm layers are converted in place to SyncBatchNorm first (the returned
-    wrapper's ``.module`` is the converted model; keep using that one for checkpoints).
+    has one code path. BatchNorm layers get the statistics of the global batch: ``SyncBatchNorm`` on
+    GPUs (a converted copy: take the model back with :func:`unwrap`), :func:`convert_global_batchnorm`
+    on the CPU (in place; parameter names unchanged).
 
     Args:
       find_unused_parameters: DDP's flag; True because the hand stage sits idle on body-only data.
@@ -222,11 +223,13 @@ def wrap(model, *, sync_batchnorm: bool = True, find_unused_parameters: bool = T
     step = _step_module_class()
     if not is_initialized():
         return step(model)
-    if sync_batchnorm:
-        model = torch.nn.SyncBatchNorm.convert_sync_batchnorm(model)
     device_ids = None
     if next(model.parameters()).is_cuda:
         device_ids = [torch.cuda.current_device()]
+        if sync_batchnorm:
+            model = torch.nn.SyncBatchNorm.convert_sync_batchnorm(model)
+    elif sync_batchnorm:  # torch's SyncBatchNorm is GPU-only
+        convert_global_batchnorm(model)
     return torch.nn.parallel.DistributedDataParallel(step(model), device_ids=device_ids,
                                                      find_unused_parameters=find_unused_parameters)
 
@@ -245,3 +248,49 @@ def broadcast_state(model) -> None:
         return
     for t in list(model.parameters()) + list(model.buffers()):
         dist.broadcast(t.data, src=0)
+
+
+def _global_bn_forward(self, x):
+    """BatchNorm over the batch of all ranks: the per-channel sums are all-reduced (with autograd)."""
+    import torch
+    import torch.nn.functional as F
+    from torch.distributed.nn.functional import all_reduce
+
+    if not self.training or not is_initialized():
+        return type(self).__mro__[1].forward(self, x)
+    C = x.shape[1]
+    dims = [d for d in range(x.ndim) if d != 1]
+    xd = x.double()  # float64 sums: the global mean and variance as accurate as one process's
+    n_local = torch.tensor([x.numel() / C], dtype=torch.float64)
+    stats = all_reduce(torch.cat([xd.sum(dims), (xd * xd).sum(dims), n_local]))
+    n = stats[-1]
+    mean = stats[:C] / n
+    var = (stats[C : 2 * C] / n - mean * mean).clamp_min(0.0)  # biased, as BatchNorm normalizes with
+    if self.track_running_stats and self.running_mean is not None:
+        with torch.no_grad():
+            self.num_batches_tracked += 1
+            m = self.momentum if self.momentum is not None else 1.0 / float(self.num_batches_tracked)
+            self.running_mean.mul_(1 - m).add_(m * mean.to(self.running_mean.dtype))
+            self.running_var.mul_(1 - m).add_(m * (var * n / (n - 1)).to(self.running_var.dtype))
+    shape = [1, C] + [1] * (x.ndim - 2)
+    y = ((xd - mean.view(shape)) / torch.sqrt(var.view(shape) + self.eps)).to(x.dtype)
+    if self.affine:
+        y = y * self.weight.view(shape) + self.bias.view(shape)
+    del F
+    return y
+
+
+def convert_global_batchnorm(model) -> int:
+    """Makes every BatchNorm layer of `model` use the global batch's statistics in training (in place:
+    the layer's class becomes a subclass with an all-reducing forward; parameters, buffers and
+    state-dict names stay). Returns the number of layers converted."""
+    import torch
+
+    n = 0
+    for mod in model.modules():
+        cls = type(mod)
+        if isinstance(mod, torch.nn.modules.batchnorm._BatchNorm) and not getattr(cls, "_remos_global", False):
+            mod.__class__ = type(f"Global{cls.__name__}", (cls,), {"forward": _global_bn_forward,
+                                                                   "_remos_global": True})
+            n += 1
+    return n

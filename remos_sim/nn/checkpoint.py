@@ -25,9 +25,18 @@ CONFIG = "config.json"
 
 
 def _model_dir(path: str | os.PathLike) -> Path:
-    """A checkpoint directory from the directory itself or either of its two files."""
+    """A checkpoint directory from the directory itself, either of its two files, or a training run
+    directory (its ``last.json`` names the latest checkpoint)."""
     p = Path(path)
-    return p.parent if p.name in (WEIGHTS, CONFIG) else p
+    if p.name in (WEIGHTS, CONFIG):
+        return p.parent
+    last = p / "last.json"
+    if not (p / CONFIG).exists() and last.is_file():
+        try:
+            return p / json.loads(last.read_text())["dir"]
+        except (json.JSONDecodeError, KeyError, TypeError, UnicodeDecodeError) as e:
+            raise CheckpointError(f"{last}: not a valid pointer to the last checkpoint ({e})") from None
+    return p
 
 
 def save_model(path: str | os.PathLike, model: ReMoS, *, meta: dict[str, Any] | None = None,
@@ -49,6 +58,11 @@ def save_model(path: str | os.PathLike, model: ReMoS, *, meta: dict[str, Any] | 
     doc = {"format": FORMAT, "model": model.config.to_dict(), "meta": meta or {}}
     write_text_atomic(d / CONFIG, json.dumps(doc, indent=2, default=str) + "\n", overwrite=overwrite)
     return d
+
+
+def resolve(path: str | os.PathLike) -> Path:
+    """The checkpoint directory that `path` names (see :func:`load_model`)."""
+    return _model_dir(path)
 
 
 def read_config(path: str | os.PathLike) -> tuple[ModelConfig, dict[str, Any]]:
@@ -73,7 +87,10 @@ def read_config(path: str | os.PathLike) -> tuple[ModelConfig, dict[str, Any]]:
 
 
 def load_model(path: str | os.PathLike, *, device: str | torch.device = "cpu") -> tuple[ReMoS, dict[str, Any]]:
-    """Loads a checkpoint directory; returns the model in eval mode and its meta dict.
+    """Loads a checkpoint; returns the model in eval mode and its meta dict.
+
+    `path` is a checkpoint directory, one of its two files, or a training run directory (the latest
+    checkpoint that its ``last.json`` names).
 
     Raises:
       CheckpointError: for a missing directory or file, a corrupt file, or weights that do not fit

@@ -400,10 +400,6 @@ def add_person(spec, geom: BodyGeometry, *, person: int, config: HumanoidConfig,
         is_foot = caps.part[c] == "foot"
         kw = dict(name=prefix + caps.names[c], mass=float(cap_mass[c]), friction=[config.friction, 0.005, 0.0001],
                   contype=foot_bit if is_foot else bit, conaffinity=_COLLIDE[foot_bit if is_foot else bit])
-        import os
-        if caps.part[c] in ("hand", "finger") and os.environ.get("HSOLREF"):
-            a_, b_, c_ = (float(v) for v in os.environ["HSOLREF"].split(","))
-            kw.update(solref=[a_, b_], solmix=c_)
         if np.linalg.norm(p1 - p0) < 1e-4:
             bodies[a].add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=[float(v) for v in p0],
                                size=[float(caps.radius[c]), 0, 0], **kw)

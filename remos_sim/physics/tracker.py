@@ -167,6 +167,7 @@ class _Person:
         geoms = set(self.layout.geom_ids.tolist())
         self.geoms = geoms
         self.edges = None  # friction pyramid of the ground normal, set by the tracker
+        self.nnls_lhs: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # per edge count: NNLS matrix and rhs
         self.is_mine = np.zeros(model.ngeom, dtype=bool)
         self.is_mine[list(geoms)] = True
         self.body_of_geom = np.asarray(model.geom_bodyid)
@@ -219,9 +220,14 @@ def _feedforward(m, d, pp: _Person, k: int, M: np.ndarray, cfg: TrackConfig, gro
         return tau[pp.joints], tau[r]
     A = np.concatenate(cols, axis=1)  # (nv_p, 4K) generalized force per unit edge force
     scale = pp.weight
-    reg = np.sqrt(cfg.force_reg) * np.eye(A.shape[1])
-    beta, _ = nnls(np.concatenate([A[r], reg]), np.concatenate([tau[r] / scale, np.zeros(A.shape[1])]),
-                   maxiter=200)
+    E = A.shape[1]
+    lhs = pp.nnls_lhs.get(E)
+    if lhs is None:  # [A_root; sqrt(reg) I] and its right-hand side, reused while the contact count holds
+        lhs = pp.nnls_lhs[E] = (np.zeros((6 + E, E)), np.zeros(6 + E))
+        lhs[0][6:] = np.sqrt(cfg.force_reg) * np.eye(E)
+    lhs[0][:6] = A[r]
+    lhs[1][:6] = tau[r] / scale
+    beta, _ = nnls(lhs[0], lhs[1], maxiter=200)
     tau = tau - A @ (beta * scale)
     return tau[pp.joints], tau[r]
 
@@ -253,9 +259,8 @@ def _hand_pairs(m, pps: Sequence[_Person], kinds: dict[int, str]) -> np.ndarray:
 def _unstable(d, max_qvel: float, badqacc0: int) -> bool:
     import mujoco
 
-    if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
-        return True
-    if np.abs(d.qvel).max() > max_qvel:
+    # one reduction each: a NaN fails `<=`, an infinity makes the sum non-finite
+    if not np.abs(d.qvel).max() <= max_qvel or not np.isfinite(d.qpos.sum()):
         return True
     return d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > badqacc0
 
@@ -404,12 +409,22 @@ def _track_one(args):
 
 def track_batch(clips: Sequence, config: TrackConfig | None = None, *, threads: int = 2,
                 processes: bool = True) -> list[TrackResult]:
-    """Tracks many clips on `threads` workers: processes by default (the per-step control is Python and
-    holds the GIL), or threads with ``processes=False``."""
+    """Tracks many clips on `threads` workers, results in the order of `clips`.
+
+    Processes by default: each worker tracks whole clips (only the clip goes in and the result comes
+    back), forked where the platform allows so workers start warm; the per-step control is Python and
+    holds the GIL, so ``processes=False`` (threads) does not scale. Every worker runs with one BLAS
+    thread (:mod:`remos_sim.physics.blas`).
+    """
     if threads <= 1 or len(clips) <= 1:
         return [track(c, config) for c in clips]
+    import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
-    pool = ProcessPoolExecutor if processes else ThreadPoolExecutor
-    with pool(max_workers=threads) as ex:
-        return list(ex.map(_track_one, [(c, config) for c in clips]))
+    jobs = [(c, config) for c in clips]
+    if not processes:
+        with ThreadPoolExecutor(max_workers=threads) as ex:
+            return list(ex.map(_track_one, jobs))
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    with ProcessPoolExecutor(max_workers=min(threads, len(clips)), mp_context=ctx) as ex:
+        return list(ex.map(_track_one, jobs))

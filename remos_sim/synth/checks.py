@@ -99,6 +99,8 @@ def foot_sliding(joints: np.ndarray, *, contact_height: float = 0.005) -> np.nda
         a, t = joints[:, SMPLH52.ankles[k]], joints[:, SMPLH52.toes[k]]
         on = t[:, 2] < t[:, 2].min() + contact_height
         both = on[1:] & on[:-1]
-        d = np.maximum(np.linalg.norm(np.diff(a[:, :2], axis=0), axis=-1), np.linalg.norm(np.diff(t[:, :2], axis=0), axis=-1))
+        d = np.maximum(
+            np.linalg.norm(np.diff(a[:, :2], axis=0), axis=-1), np.linalg.norm(np.diff(t[:, :2], axis=0), axis=-1)
+        )
         out[:, k] = np.where(both, d, 0.0)
     return out

@@ -20,9 +20,7 @@ _TIP = 0.8  # the fingertip capsule runs 0.8 of the middle phalanx past the last
 _FINGER_R = np.array([0.009, 0.009, 0.008, 0.0085, 0.011])  # capsules.py radii, smplh52 finger order
 
 
-def finger_joints(
-    wrist: np.ndarray, frame: np.ndarray, body: Body, curl: np.ndarray, spread: np.ndarray
-) -> np.ndarray:
+def finger_joints(wrist: np.ndarray, frame: np.ndarray, body: Body, curl: np.ndarray, spread: np.ndarray) -> np.ndarray:
     """(..., 5, 3, 3) knuckle, middle and distal joint of each finger, world [m].
 
     Args:
@@ -75,9 +73,9 @@ def contact_curl(
     other_r: np.ndarray,
     *,
     gap: float = 0.001,
-    steps: int = 8,
+    steps: int = 7,
     lowest: float = -0.3,
-    nearest: int = 16,
+    nearest: int = 12,
 ) -> np.ndarray:
     """(M, 5) the largest curl <= `max_curl` (M, 5) at which each finger stays `gap` [m] off the partner.
 
@@ -98,20 +96,26 @@ def contact_curl(
         other_a = np.take_along_axis(other_a, keep[..., None], 1)
         other_b = np.take_along_axis(other_b, keep[..., None], 1)
         other_r = other_r[keep][:, None, None, None, :]
+
+    def surface(c: np.ndarray) -> np.ndarray:
+        """(M, K, 5) signed surface distance minus `gap` of each finger at curls `c` (M, K, 5)."""
+        K = c.shape[1]
+        j = finger_joints(
+            np.broadcast_to(wrist[:, None], (M, K, 3)),
+            np.broadcast_to(frame[:, None], (M, K, 3, 3)),
+            body,
+            c,
+            np.broadcast_to(spread[:, None], (M, K)),
+        )
+        s, e, r = finger_segments(j)  # (M, K, 5, 3 segs, 3)
+        d = segment_distance(
+            s[..., None, :], e[..., None, :], other_a[:, None, None, None], other_b[:, None, None, None]
+        )
+        return (d - r[None, None, :, :, None] - other_r).min(axis=(-1, -2)) - gap
+
     frac = np.linspace(0.0, 1.0, steps)
     cand = lowest + (max_curl[:, None, :] - lowest) * frac[None, :, None]  # (M, K, 5), ascending
-    w = np.broadcast_to(wrist[:, None], (M, steps, 3))
-    fr = np.broadcast_to(frame[:, None], (M, steps, 3, 3))
-    sp = np.broadcast_to(spread[:, None], (M, steps))
-    j = finger_joints(w, fr, body, cand, sp)  # (M, K, 5, 3, 3)
-    s, e, r = finger_segments(j)  # (M, K, 5, 3 segs, 3)
-    d = segment_distance(
-        s[:, :, :, :, None, :],
-        e[:, :, :, :, None, :],
-        other_a[:, None, None, None, :, :],
-        other_b[:, None, None, None, :, :],
-    )  # (M, K, 5, 3, P)
-    sd = (d - r[None, None, :, :, None] - other_r).min(axis=(-1, -2)) - gap  # (M, K, 5)
+    sd = surface(cand)
     free = sd >= 0.0
     k_free = np.where(free.any(1), free.argmax(1), steps)  # (M, 5) first sample clear of the partner
     # First touching sample after the finger got clear: where closing further would pass through.
@@ -121,9 +125,15 @@ def contact_curl(
     out[k_free == steps] = lowest
     m_idx, f_idx = np.nonzero((k_hit < steps) & (k_free < steps))
     k1 = k_hit[m_idx, f_idx]
-    k0 = k1 - 1
-    s0, s1 = sd[m_idx, k0, f_idx], sd[m_idx, k1, f_idx]
-    c0, c1 = cand[m_idx, k0, f_idx], cand[m_idx, k1, f_idx]
-    t = s0 / np.maximum(s0 - s1, 1e-9)
-    out[m_idx, f_idx] = c0 + np.clip(t, 0.0, 1.0) * (c1 - c0)
+    s0, s1 = sd[m_idx, k1 - 1, f_idx], sd[m_idx, k1, f_idx]
+    c0, c1 = cand[m_idx, k1 - 1, f_idx], cand[m_idx, k1, f_idx]
+    for it in range(4):  # bisection, then a secant step, on the bracket [free, touching]
+        c = 0.5 * (c0 + c1) if it < 3 else c0 + np.clip(s0 / np.maximum(s0 - s1, 1e-9), 0.0, 1.0) * (c1 - c0)
+        trial = out.copy()
+        trial[m_idx, f_idx] = c
+        sc = surface(trial[:, None, :])[m_idx, 0, f_idx]
+        hit = sc < 0.0
+        c1, s1 = np.where(hit, c, c1), np.where(hit, sc, s1)
+        c0, s0 = np.where(hit, c0, c), np.where(hit, s0, sc)
+    out[m_idx, f_idx] = c0  # the free end of the bracket: resting on the partner, never through
     return out

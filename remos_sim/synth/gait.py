@@ -66,7 +66,9 @@ def plan_feet(
     fwd = np.stack([c, s], -1)
     left = np.stack([-s, c], -1)
     # (N, 2, 2) where each foot would ideally stand.
-    ideal = root_xy[:, None, :] + style.stance_fwd * fwd[:, None, :] + style.width * side[None, :, None] * left[:, None, :]
+    ideal = (
+        root_xy[:, None, :] + style.stance_fwd * fwd[:, None, :] + style.width * side[None, :, None] * left[:, None, :]
+    )
     swing_n = max(2, int(round(style.swing_s * fps)))
     ds_n = max(1, int(round(style.double_support_s * fps)))
     look = swing_n // 2 + 1

@@ -114,8 +114,14 @@ def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -
         "params": {**ctx.params, family: scene.params},
         "max_penetration_outside_contacts_m": round(depth, 5),
     }
-    clip = PairClip(actor=actor.astype(np.float32), reactor=reactor.astype(np.float32), skeleton=SMPLH52,
-                    fps=config.fps, body_only=False, meta=meta)
+    clip = PairClip(
+        actor=actor.astype(np.float32),
+        reactor=reactor.astype(np.float32),
+        skeleton=SMPLH52,
+        fps=config.fps,
+        body_only=False,
+        meta=meta,
+    )
     return clip.with_record("synth", family=family, seed=int(seed), seconds=config.seconds, fps=config.fps)
 
 
@@ -131,7 +137,9 @@ def _snap(c, actor: np.ndarray, reactor: np.ndarray):
     return dataclasses.replace(c, start=start, end=end)
 
 
-def split_plan(n_clips: int, families: Sequence[str], *, seed: int = 0, split: str = "all") -> list[tuple[str, str, int]]:
+def split_plan(
+    n_clips: int, families: Sequence[str], *, seed: int = 0, split: str = "all"
+) -> list[tuple[str, str, int]]:
     """(split, family, clip seed) of each clip of a data set, families taken in turn.
 
     `split` "all" divides `n_clips` into train/val/test by :data:`SPLIT_FRACTIONS` (at least one
@@ -234,8 +242,10 @@ def generate_dataset(
         "clips": {sp: sum(c.values()) for sp, c in counts.items()},
         "clips_per_family": counts,
         "seed": seed,
-        "seed_ranges": {sp: [SPLIT_SEEDS[sp][0] + seed * 10_000, SPLIT_SEEDS[sp][0] + seed * 10_000 + sum(c.values())]
-                        for sp, c in counts.items()},
+        "seed_ranges": {
+            sp: [SPLIT_SEEDS[sp][0] + seed * 10_000, SPLIT_SEEDS[sp][0] + seed * 10_000 + sum(c.values())]
+            for sp, c in counts.items()
+        },
         "split_seed_ranges": {k: list(v) for k, v in SPLIT_SEEDS.items()},
         "files": {sp: [clip_filename(f, s) for p, f, s in plan if p == sp] for sp in counts},
         **({"history": [record]} if record else {}),

@@ -82,7 +82,10 @@ class Person:
             # The ball of the foot keeps its planned offset from the (possibly clamped) ankle.
             J[:, IDX[f"{s}_foot"]] = ankle + (feet.toe_w[:, k] - feet.ankle_w[:, k])
         yaw = self.heading + self.twist
-        rot = [rot_z(self.heading + f * self.twist) @ rot_y(f * self.lean) @ rot_x(f * self.side_lean) for f in (1 / 3, 2 / 3, 1.0)]
+        rot = [
+            rot_z(self.heading + f * self.twist) @ rot_y(f * self.lean) @ rot_x(f * self.side_lean)
+            for f in (1 / 3, 2 / 3, 1.0)
+        ]
         self.R_torso = rot[2]
         x = pelvis
         for name, R in zip(("spine1", "spine2", "spine3"), rot, strict=True):
@@ -126,9 +129,7 @@ class Person:
         self.elbow_pole_w = np.zeros((N, 2, 3))
         self.palm_w = np.zeros((N, 2, 3))
         for k in range(2):
-            hang = np.stack(
-                [0.03 + swing[:, k], np.full(N, SIGN[k] * 0.05), np.full(N, -0.96 * b.arm)], -1
-            )
+            hang = np.stack([0.03 + swing[:, k], np.full(N, SIGN[k] * 0.05), np.full(N, -0.96 * b.arm)], -1)
             self.wrist_w[:, k] = self.shoulder(k) + self.local(hang)
             self.elbow_pole_w[:, k] = self.local([-0.8, SIGN[k] * 0.45, -0.2])
             self.palm_w[:, k] = self.local([0.0, -SIGN[k], 0.0])
@@ -137,8 +138,9 @@ class Person:
         self.curl = np.full((N, 2, 5), 0.3)
         self.spread = np.full((N, 2), 0.15)
 
-    def reach(self, k: int, target_w: np.ndarray, weight: np.ndarray, *, palm_w=None, hand_dir_w=None,
-              pole_w=None) -> None:
+    def reach(
+        self, k: int, target_w: np.ndarray, weight: np.ndarray, *, palm_w=None, hand_dir_w=None, pole_w=None
+    ) -> None:
         """Blends hand `k`'s wrist target (and palm normal, hand direction, elbow pole) toward world
         targets (N, 3) by `weight` (N,) in [0, 1]."""
         w = np.asarray(weight, dtype=np.float64)[:, None]
@@ -164,7 +166,9 @@ class Person:
     def build_arms(self) -> None:
         b, J = self.body, self.joints
         for k, s in enumerate(SIDES):
-            elbow, wrist = two_bone_ik(self.shoulder(k), self.wrist_w[:, k], self.elbow_pole_w[:, k], b.upper_arm, b.forearm)
+            elbow, wrist = two_bone_ik(
+                self.shoulder(k), self.wrist_w[:, k], self.elbow_pole_w[:, k], b.upper_arm, b.forearm
+            )
             J[:, IDX[f"{s}_elbow"]], J[:, IDX[f"{s}_wrist"]] = elbow, wrist
         self.hand_frame = self._hand_frames()
 

@@ -16,16 +16,19 @@ from remos_sim.capsules import body_capsules
 from remos_sim.skeleton import SMPLH52
 from remos_sim.synth.fingers import contact_curl
 from remos_sim.synth.geometry import segment_distance
-from remos_sim.synth.person import SIDES, Person
+from remos_sim.synth.person import FINGER_IDX, SIDES, Person
 
 
 def _fingers(side: str) -> tuple[str, ...]:
-    return tuple(f"{side}_{f}{k}" for f in ("index", "middle", "pinky", "ring", "thumb") for k in ("1", "2", "3", "_tip"))
+    return tuple(
+        f"{side}_{f}{k}" for f in ("index", "middle", "pinky", "ring", "thumb") for k in ("1", "2", "3", "_tip")
+    )
 
 
 # The capsules of a hand itself (the touching side of a contact): palm and fingers.
 HAND_CAPSULES = {side: (f"{side}_palm", *_fingers(side)) for side in ("left", "right")}
-# Part names a contact may name (a hand part takes in the wrist, where a grasping hand's fingers end), and the capsules (capsules.py names) each one covers.
+# Part names a contact may name, and the capsules (capsules.py names) each one covers. A hand part
+# takes in its wrist capsule, where a grasping hand's fingers end.
 CONTACT_PARTS: dict[str, tuple[str, ...]] = {
     "left_hand": ("left_palm", *_fingers("left"), "left_wrist"),
     "right_hand": ("right_palm", *_fingers("right"), "right_wrist"),
@@ -64,8 +67,13 @@ class Contact:
 
     def record(self) -> dict:
         other = "reactor" if self.who == "actor" else "actor"
-        return {"hand": f"{self.who}:{self.hand}", "other": f"{other}:{self.part}", "start": int(self.start),
-                "end": int(self.end), "kind": self.kind}
+        return {
+            "hand": f"{self.who}:{self.hand}",
+            "other": f"{other}:{self.part}",
+            "start": int(self.start),
+            "end": int(self.end),
+            "kind": self.kind,
+        }
 
 
 @dataclasses.dataclass
@@ -94,7 +102,7 @@ def capsule_segments(joints: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 _BODY_CAPSULES = np.asarray([i for i, p in enumerate(body_capsules(SMPLH52).part) if p != "finger"], dtype=np.int64)
-_NEAR = 0.20  # a hand this near [m] the part it will touch has its fingers kept off it
+_NEAR = 0.12  # knuckles this near [m] the part it will touch has its fingers kept off it
 
 
 def close_hands(scene: Scene, *, rounds: int = 2) -> None:
@@ -122,8 +130,9 @@ def close_hands(scene: Scene, *, rounds: int = 2) -> None:
             a, b, r = capsule_segments(other.joints)
             a, b, r = a[:, idx], b[:, idx], r[idx]
             # Closing frames, and any frame the hand is near the part (an approach, a release).
-            wrist = p.joints[:, p_wrist(k)]
-            near = (segment_distance(wrist[:, None], wrist[:, None], a, b) - r).min(1) < _NEAR
+            # Knuckles (middle1) of the plan's pose: the fingers reach about a finger length past them.
+            kn = p.joints[:, FINGER_IDX[k, 1, 0]]
+            near = (segment_distance(kn[:, None], kn[:, None], a, b) - r).min(1) < _NEAR
             m = np.flatnonzero((w > 0) | near)
             if len(m) == 0:
                 continue

@@ -172,13 +172,13 @@ class _Stepper:
         """(z_t, t) of Eq. 1 for clean z0 (B, N, K, 3), t uniform in [0, T); zeros and t = 0 without diffusion."""
         B = z0.shape[0]
         if not self.model.config.diffusion:
-            return torch.zeros_like(z0), torch.zeros(B, dtype=torch.long)
-        t = torch.randint(0, self.model.config.T, (B,))
+            return torch.zeros_like(z0), torch.zeros(B, dtype=torch.long, device=z0.device)
+        t = torch.randint(0, self.model.config.T, (B,), device=z0.device)
         return self.schedule.q_sample(z0, t, torch.randn_like(z0)), t
 
     def _autocast(self):
         if self.cfg.bf16:
-            return torch.autocast(device_type="cpu", dtype=torch.bfloat16)
+            return torch.autocast(device_type=self.model.mean.device.type, dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
     def losses(self, b: Batch, *, foot_on: bool) -> dict[str, torch.Tensor]:
@@ -219,6 +219,12 @@ class _Stepper:
         return out
 
 
+def _to(b: Batch, device: str) -> Batch:
+    if device == "cpu":
+        return b
+    return Batch(actor_n=b.actor_n.to(device), reactor_n=b.reactor_n.to(device), root_w=b.root_w.to(device))
+
+
 def _param_groups(model) -> list[dict]:
     groups = []
     for name in ("body", "hands", "joint"):
@@ -256,6 +262,7 @@ def train(
     *,
     on_step: Callable[[int, dict], None] | None = None,
     command: str | None = None,
+    device: str = "cpu",
 ) -> TrainResult:
     """Trains (or resumes) a run.
 
@@ -265,6 +272,7 @@ def train(
       run_dir: the run directory (created; resumed from ``last.json`` where it has one).
       on_step: called after every step with (step, log record), e.g. for a progress bar.
       command: the command line, recorded in the run's config and checkpoints.
+      device: torch device to train on (``cpu``, ``cuda``); results agree across devices only to rounding.
 
     Raises:
       InputError: bad data or a run directory that holds another configuration.
@@ -291,6 +299,7 @@ def train(
     model = build_model(mcfg)
     mean, std = standardization(data)
     model.set_standardization(mean, std)
+    model.to(device)
     schedule = NoiseSchedule.from_config(mcfg)
     groups = _param_groups(model)
     opt = torch.optim.Adam(groups, lr=config.lr)
@@ -318,6 +327,7 @@ def train(
     write_text_atomic(cfg_path, json.dumps(run_cfg, indent=2), overwrite=True)
     start_step = step
     val_b = _val_batch(val, config.val_windows, config.seed)
+    val_b = None if val_b is None else _to(val_b, device)
     stepper = _Stepper(model, schedule, config, train_hands)
     meta = {"train_config": config.to_dict(), "train_hands": train_hands, "data": run_cfg["data"],
             "command": command}
@@ -333,7 +343,7 @@ def train(
                 break
             model.train()
             torch.manual_seed(_seed(config.seed, 3, step))
-            b = data.batch(step, config.batch_size, config.seed)
+            b = _to(data.batch(step, config.batch_size, config.seed), device)
             out = stepper.losses(b, foot_on=step >= config.foot_after_epoch * spe)
             opt.zero_grad(set_to_none=True)
             out["loss"].backward()

@@ -31,9 +31,14 @@ class Style:
     gait: GaitStyle
 
     def params(self) -> dict:
-        return {"tempo": round(self.tempo, 4), "arm_swing": round(self.arm_swing, 4),
-                "relaxed_curl": round(self.relaxed_curl, 4), "lag_s": round(self.lag, 4),
-                "swing_s": round(self.gait.swing_s, 4), "step_width_m": round(self.gait.width, 4)}
+        return {
+            "tempo": round(self.tempo, 4),
+            "arm_swing": round(self.arm_swing, 4),
+            "relaxed_curl": round(self.relaxed_curl, 4),
+            "lag_s": round(self.lag, 4),
+            "swing_s": round(self.gait.swing_s, 4),
+            "step_width_m": round(self.gait.width, 4),
+        }
 
 
 def sample_style(rng: np.random.Generator, body: Body) -> Style:
@@ -46,8 +51,13 @@ def sample_style(rng: np.random.Generator, body: Body) -> Style:
         width=float(rng.uniform(0.085, 0.12) * k),
         threshold=float(rng.uniform(0.05, 0.09)),
     )
-    return Style(tempo=tempo, arm_swing=float(rng.uniform(0.05, 0.16)), relaxed_curl=float(rng.uniform(0.2, 0.45)),
-                 lag=float(rng.uniform(0.15, 0.45) / tempo), gait=gait)
+    return Style(
+        tempo=tempo,
+        arm_swing=float(rng.uniform(0.05, 0.16)),
+        relaxed_curl=float(rng.uniform(0.2, 0.45)),
+        lag=float(rng.uniform(0.15, 0.45) / tempo),
+        gait=gait,
+    )
 
 
 @dataclasses.dataclass
@@ -80,10 +90,7 @@ def new_ctx(rng: np.random.Generator, fps: float, n_frames: int) -> Ctx:
     bodies = [sample_body(rng) for _ in range(2)]
     styles = [sample_style(rng, b) for b in bodies]
     people = [Person(b, n_frames, fps, s.gait, arm_swing=s.arm_swing) for b, s in zip(bodies, styles, strict=True)]
-    params = {
-        who: {**b.params(), **s.params()}
-        for who, b, s in zip(("actor", "reactor"), bodies, styles, strict=True)
-    }
+    params = {who: {**b.params(), **s.params()} for who, b, s in zip(("actor", "reactor"), bodies, styles, strict=True)}
     return Ctx(rng, fps, n_frames, people[0], people[1], styles[0], styles[1], params)
 
 
@@ -127,8 +134,11 @@ def hold_intervals(weight: np.ndarray, level: float = 0.99, min_frames: int = 2)
     """Every [start, end) run of at least `min_frames` frames where `weight` >= `level`."""
     on = np.concatenate([[False], weight >= level, [False]])
     d = np.diff(on.astype(np.int8))
-    return [(int(a), int(b)) for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True)
-            if b - a >= min_frames]
+    return [
+        (int(a), int(b))
+        for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True)
+        if b - a >= min_frames
+    ]
 
 
 def face_each_other(a: Person, b: Person) -> None:
@@ -148,8 +158,15 @@ def relaxed(ctx: Ctx) -> None:
 
 
 def touch_offset(
-    center: np.ndarray, normal: np.ndarray, partner: Person, part: str, *, radius: float, gap: float = -0.002,
-    axis: np.ndarray | None = None, half_length: float = 0.0,
+    center: np.ndarray,
+    normal: np.ndarray,
+    partner: Person,
+    part: str,
+    *,
+    radius: float,
+    gap: float = -0.002,
+    axis: np.ndarray | None = None,
+    half_length: float = 0.0,
 ) -> np.ndarray:
     """(N, 3) `center` (N, 3) moved along `normal` (N, 3) until a capsule of `radius` [m] there
     (a sphere, or a segment of `half_length` [m] each way along `axis` (N, 3)) sits `gap` [m] off
@@ -175,8 +192,15 @@ PALM_R = 0.03  # capsules.py palm radius [m]
 
 
 def hand_on_hand(
-    M: np.ndarray, u: np.ndarray, top: Person, k_top: int, bottom: Person, k_bot: int, w_top: np.ndarray,
-    w_bot: np.ndarray, apart: np.ndarray | None = None,
+    M: np.ndarray,
+    u: np.ndarray,
+    top: Person,
+    k_top: int,
+    bottom: Person,
+    k_bot: int,
+    w_top: np.ndarray,
+    w_bot: np.ndarray,
+    apart: np.ndarray | None = None,
 ) -> None:
     """Hands held one on the other at `M` (N, 3): `top`'s hand palm down, its fingers along `u`
     (N, 3, horizontal, toward `bottom`), `bottom`'s palm up under it pointing back along -u.
@@ -188,14 +212,28 @@ def hand_on_hand(
     lt = np.linalg.norm(top.body.finger_base[1])
     lb = np.linalg.norm(bottom.body.finger_base[1])
     gap = (PALM_R - 0.001) + (0.0 if apart is None else np.asarray(apart)[:, None])
-    ct = M + gap * up
-    cb = M - gap * up
+    # Fingers over the partner's palm, not along its forearm: each palm sits back from `M` by
+    # two thirds of its length, so the knuckles of each hand meet over the middle.
+    ct = M + gap * up - 0.6 * lt * u
+    cb = M - gap * up + 0.6 * lb * u
     side_t = 1.0 if k_top == 0 else -1.0
     side_b = 1.0 if k_bot == 0 else -1.0
-    top.reach(k_top, ct - 0.5 * lt * u, w_top, palm_w=np.broadcast_to(-up, u.shape), hand_dir_w=u,
-              pole_w=top.local([-0.3, side_t * 0.8, -0.8]))
-    bottom.reach(k_bot, cb + 0.5 * lb * u, w_bot, palm_w=np.broadcast_to(up, u.shape), hand_dir_w=-u,
-                 pole_w=bottom.local([-0.3, side_b * 0.8, -0.8]))
+    top.reach(
+        k_top,
+        ct - 0.5 * lt * u,
+        w_top,
+        palm_w=np.broadcast_to(-up, u.shape),
+        hand_dir_w=u,
+        pole_w=top.local([-0.3, side_t * 0.8, -0.8]),
+    )
+    bottom.reach(
+        k_bot,
+        cb + 0.5 * lb * u,
+        w_bot,
+        palm_w=np.broadcast_to(up, u.shape),
+        hand_dir_w=-u,
+        pole_w=bottom.local([-0.3, side_b * 0.8, -0.8]),
+    )
 
 
 def random_walk_path(

@@ -35,7 +35,9 @@ def build(ctx: Ctx) -> Scene:
     sh_z = [0.82 * p.body.height for p in (A, B)]
     meet_z = min(z - 0.42 * p.body.arm for z, p in zip(sh_z, (A, B), strict=True))
     reach = [rng.uniform(0.64, 0.7) * p.body.arm for p in (A, B)]
-    d_hold = float(sum(np.sqrt(max(r**2 - 0.15**2 - (z - meet_z) ** 2, 0.02)) for r, z in zip(reach, sh_z, strict=True)))
+    d_hold = float(
+        sum(np.sqrt(max(r**2 - 0.15**2 - (z - meet_z) ** 2, 0.02)) for r, z in zip(reach, sh_z, strict=True))
+    )
     d_hold = max(d_hold, 0.5)
     # The lead's basic: a move per two beats, along (x) or across (y) the line between them.
     xa, ya = np.zeros_like(t), np.zeros_like(t)
@@ -91,7 +93,7 @@ def build(ctx: Ctx) -> Scene:
     w_a, w_b = w_hold, w_hold.copy()
     if turn:
         raise_w = np.minimum(ramp(t, t_turn - 0.45, 0.45), 1 - ramp(t, t_turn + dur_turn, 0.45))
-        up_pt = 0.5 * (A.shoulder(ka) + B.shoulder(kb))
+        up_pt = 0.62 * A.shoulder(ka) + 0.38 * B.shoulder(kb)  # nearer the lead: clear of the spinning head
         up_pt[:, 2] = np.minimum(A.shoulder(ka)[:, 2], B.shoulder(kb)[:, 2]) + 0.22
         M = (1 - raise_w[:, None]) * M + raise_w[:, None] * up_pt
         w_b = np.minimum(w_b, 1 - np.minimum(ramp(t, t_turn - 0.05, 0.2), 1 - ramp(t, t_turn + dur_turn - 0.3, 0.3)))
@@ -100,16 +102,27 @@ def build(ctx: Ctx) -> Scene:
     hand_on_hand(M, u, A, ka, B, kb, w_a, w_b, apart=0.1 * (1 - w_b))
     for p, k, w in ((A, ka, w_a), (B, kb, w_b)):
         p.curl[:, k] = (1 - w[:, None]) * p.curl[:, k] + w[:, None] * 0.05
+    if turn:
+        A.aim_hand(ka, np.broadcast_to([0.0, 0.0, 1.0], u.shape), raise_w * (1 - w_b))  # fingers up, let go
     A.build_arms()
     B.build_arms()
     contacts = []
     both = np.minimum(w_a, w_b)
     for start, end in hold_intervals(both):
-        contacts += [Contact(who="actor", hand="left_hand", part="right_hand", start=start, end=end, kind="grasp",
-                             curl=0.8),
-                     Contact(who="reactor", hand="right_hand", part="left_hand", start=start, end=end, kind="grasp",
-                             curl=0.7)]
+        contacts += [
+            Contact(who="actor", hand="left_hand", part="right_hand", start=start, end=end, kind="grasp", curl=0.8),
+            Contact(who="reactor", hand="right_hand", part="left_hand", start=start, end=end, kind="grasp", curl=0.7),
+        ]
     close = {("actor", ka): np.minimum(w_a, w_b), ("reactor", kb): np.minimum(w_a, w_b)}
-    return Scene(actor=A, reactor=B, contacts=contacts, close=close,
-                 params={"beat_s": round(float(beat), 4), "moves": len(moves), "underarm_turn": bool(turn),
-                         "turn_s": round(float(t_turn), 3) if turn else None})
+    return Scene(
+        actor=A,
+        reactor=B,
+        contacts=contacts,
+        close=close,
+        params={
+            "beat_s": round(float(beat), 4),
+            "moves": len(moves),
+            "underarm_turn": bool(turn),
+            "turn_s": round(float(t_turn), 3) if turn else None,
+        },
+    )

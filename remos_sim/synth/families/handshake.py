@@ -6,7 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from remos_sim.synth.families._common import Ctx, ease, face_each_other, frame_axes, hold_interval, ramp, relaxed, to_world
+from remos_sim.synth.families._common import (
+    Ctx,
+    ease,
+    face_each_other,
+    frame_axes,
+    hold_interval,
+    ramp,
+    relaxed,
+    to_world,
+)
 from remos_sim.synth.geometry import normalize
 from remos_sim.synth.person import SIGN
 from remos_sim.synth.scene import Contact, Scene
@@ -64,7 +73,9 @@ def build(ctx: Ctx) -> Scene:
     sh_a, sh_b = A.shoulder(ka), B.shoulder(kb)
     M = 0.5 * (sh_a + sh_b)
     M[:, 2] = np.minimum(sh_a[:, 2] - 0.42 * A.body.arm, sh_b[:, 2] - 0.42 * B.body.arm)
-    shake = amp * np.sin(2 * np.pi * f_shake * (t - t_grip)) * ramp(t, t_grip, 0.15) * (1 - ramp(t, t_release - 0.1, 0.2))
+    shake = (
+        amp * np.sin(2 * np.pi * f_shake * (t - t_grip)) * ramp(t, t_grip, 0.15) * (1 - ramp(t, t_release - 0.1, 0.2))
+    )
     M[:, 2] += shake
     u = np.zeros_like(M)
     u[:, :2] = B.root_xy - A.root_xy
@@ -82,17 +93,32 @@ def build(ctx: Ctx) -> Scene:
     for p, kk, w in ((A, ka, w_a), (B, kb, w_b)):
         p.curl[:, kk] = (1 - w[:, None]) * p.curl[:, kk] + w[:, None] * 0.05
         p.spread[:, kk] = 0.15 + 0.3 * w
-    B.head_pitch[:] = 0.15 * rng.uniform(0.0, 1.0) * np.sin(2 * np.pi * f_shake * 0.5 * (t - t_grip)) * (
-        ramp(t, t_grip, 0.2) * (1 - ramp(t, t_release, 0.2)))
+    B.head_pitch[:] = (
+        0.15
+        * rng.uniform(0.0, 1.0)
+        * np.sin(2 * np.pi * f_shake * 0.5 * (t - t_grip))
+        * (ramp(t, t_grip, 0.2) * (1 - ramp(t, t_release, 0.2)))
+    )
     A.build_arms()
     B.build_arms()
     start, end = hold_interval(np.minimum(w_a, w_b))
     grip = 0.85
     close_a = np.minimum(ramp(t, t_grip - 0.15, 0.15), 1 - ramp(t, t_release - 0.1, 0.1))
     close_b = np.minimum(ramp(t, t_grip - 0.1, 0.15), 1 - ramp(t, t_release - 0.05, 0.1))
-    contacts = [Contact(who="actor", hand=f"{side}_hand", part=f"{side}_hand", start=start, end=end, kind="grasp", curl=grip),
-                Contact(who="reactor", hand=f"{side}_hand", part=f"{side}_hand", start=start, end=end, kind="grasp",
-                        curl=grip)]
-    return Scene(actor=A, reactor=B, contacts=contacts, close={("actor", ka): close_a, ("reactor", kb): close_b},
-                 params={"hand": side, "shakes": n_shakes, "shake_hz": round(float(f_shake), 4),
-                         "shake_amplitude_m": round(float(amp), 4), "approach_m": round(walk, 4)})
+    contacts = [
+        Contact(who="actor", hand=f"{side}_hand", part=f"{side}_hand", start=start, end=end, kind="grasp", curl=grip),
+        Contact(who="reactor", hand=f"{side}_hand", part=f"{side}_hand", start=start, end=end, kind="grasp", curl=grip),
+    ]
+    return Scene(
+        actor=A,
+        reactor=B,
+        contacts=contacts,
+        close={("actor", ka): close_a, ("reactor", kb): close_b},
+        params={
+            "hand": side,
+            "shakes": n_shakes,
+            "shake_hz": round(float(f_shake), 4),
+            "shake_amplitude_m": round(float(amp), 4),
+            "approach_m": round(walk, 4),
+        },
+    )

@@ -6,7 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from remos_sim.synth.families._common import Ctx, ease, face_each_other, frame_axes, hold_interval, ramp, relaxed, to_world
+from remos_sim.synth.families._common import (
+    Ctx,
+    ease,
+    face_each_other,
+    frame_axes,
+    hold_interval,
+    ramp,
+    relaxed,
+    to_world,
+)
 from remos_sim.synth.geometry import normalize
 from remos_sim.synth.person import SIGN
 from remos_sim.synth.scene import Contact, Scene
@@ -81,14 +90,41 @@ def build(ctx: Ctx) -> Scene:
             p.spread[:, k] = 0.15 + 0.85 * w
         start, end = hold_interval(np.minimum(w_a, w_b))
         sides = ("left", "right")
-        contacts.append(Contact(who="actor", hand=f"{sides[ka]}_hand", part=f"{sides[kb]}_hand", start=start, end=end,
-                                kind="palm", curl=0.0))
-        contacts.append(Contact(who="reactor", hand=f"{sides[kb]}_hand", part=f"{sides[ka]}_hand", start=start,
-                                end=end, kind="palm", curl=0.0))
+        contacts.append(
+            Contact(
+                who="actor",
+                hand=f"{sides[ka]}_hand",
+                part=f"{sides[kb]}_hand",
+                start=start,
+                end=end,
+                kind="palm",
+                curl=0.0,
+            )
+        )
+        contacts.append(
+            Contact(
+                who="reactor",
+                hand=f"{sides[kb]}_hand",
+                part=f"{sides[ka]}_hand",
+                start=start,
+                end=end,
+                kind="palm",
+                curl=0.0,
+            )
+        )
         close[("actor", ka)] = w_a
         close[("reactor", kb)] = w_b
     A.build_arms()
     B.build_arms()
-    return Scene(actor=A, reactor=B, contacts=contacts, close=close,
-                 params={"hands": ["left", "right"] if len(hands) == 2 else ["left", "right"][hands[0]],
-                         "lift_m": round(lift, 4), "hold_s": round(hold, 4), "approach_m": round(walk, 4)})
+    return Scene(
+        actor=A,
+        reactor=B,
+        contacts=contacts,
+        close=close,
+        params={
+            "hands": ["left", "right"] if len(hands) == 2 else ["left", "right"][hands[0]],
+            "lift_m": round(lift, 4),
+            "hold_s": round(hold, 4),
+            "approach_m": round(walk, 4),
+        },
+    )

@@ -58,7 +58,9 @@ def build(ctx: Ctx) -> Scene:
     t_release = min(t_pull + dur + sb.lag + rng.uniform(0.1, 0.4), T - 0.45)
     w_a = np.minimum(ramp(t, t_reach, t_grip - t_reach), 1 - ramp(t, t_release + 0.12, 0.35))
     t_reach_b = t_reach + 0.5 * sb.lag
-    w_b = np.minimum(ramp(t, t_reach_b, max(t_grip - t_reach_b, 0.25)), 1 - ramp(t, t_release, 0.3))  # the lower hand lets go first
+    w_b = np.minimum(
+        ramp(t, t_reach_b, max(t_grip - t_reach_b, 0.25)), 1 - ramp(t, t_release, 0.3)
+    )  # the lower hand lets go first
     t_grip = max(t_grip, t_reach_b + 0.25)
     u = np.zeros((ctx.n_frames, 3))
     u[:, :2] = B.root_xy - A.root_xy
@@ -73,13 +75,36 @@ def build(ctx: Ctx) -> Scene:
             p.curl[:, k] = (1 - w[:, None]) * p.curl[:, k] + w[:, None] * 0.05
             p.spread[:, k] = 0.15 + 0.2 * w
         start, end = hold_interval(np.minimum(w_a, w_b))
-        contacts.append(Contact(who="actor", hand=f"{sides[ka]}_hand", part=f"{sides[kb]}_hand", start=start, end=end,
-                                kind="grasp", curl=0.85))
-        contacts.append(Contact(who="reactor", hand=f"{sides[kb]}_hand", part=f"{sides[ka]}_hand", start=start,
-                                end=end, kind="grasp", curl=0.8))
+        contacts.append(
+            Contact(
+                who="actor",
+                hand=f"{sides[ka]}_hand",
+                part=f"{sides[kb]}_hand",
+                start=start,
+                end=end,
+                kind="grasp",
+                curl=0.85,
+            )
+        )
+        contacts.append(
+            Contact(
+                who="reactor",
+                hand=f"{sides[kb]}_hand",
+                part=f"{sides[ka]}_hand",
+                start=start,
+                end=end,
+                kind="grasp",
+                curl=0.8,
+            )
+        )
         close[("actor", ka)] = np.minimum(ramp(t, t_grip - 0.15, 0.15), 1 - ramp(t, t_release - 0.1, 0.1))
         close[("reactor", kb)] = np.minimum(ramp(t, t_grip - 0.1, 0.15), 1 - ramp(t, t_release - 0.1, 0.1))
     A.build_arms()
     B.build_arms()
-    return Scene(actor=A, reactor=B, contacts=contacts, close=close,
-                 params={"strength": round(strength, 4), "pull_m": round(float(dist), 4)})
+    return Scene(
+        actor=A,
+        reactor=B,
+        contacts=contacts,
+        close=close,
+        params={"strength": round(strength, 4), "pull_m": round(float(dist), 4)},
+    )

@@ -51,7 +51,9 @@ def build(ctx: Ctx) -> Scene:
     B.root_xy[:] = to_world(origin, yaw, np.array([0.5 * d0, 0.0]) + back * move[:, None] * push_dir)
     A.heading[:] = yaw
     twist = 0.0 if len(hands) == 2 else -SIGN[hands[0]] * 0.5 * strength
-    B.heading[:] = yaw + np.pi + ang * 0.3 * move + twist * ease(t, t_contact, 0.5) * (1 - ease(t, t_contact + 0.8, 1.0))
+    B.heading[:] = (
+        yaw + np.pi + ang * 0.3 * move + twist * ease(t, t_contact, 0.5) * (1 - ease(t, t_contact + 0.8, 1.0))
+    )
     jolt = ramp(t, t_contact + 0.5 * dur_c, 0.2) * (1 - ramp(t, t_contact + 0.3, 0.9 / sb.tempo))
     B.lean[:] = -0.35 * strength * jolt
     B.head_pitch[:] = -0.25 * strength * jolt
@@ -84,8 +86,17 @@ def build(ctx: Ctx) -> Scene:
         A.spread[:, ka] = 0.15 + 0.35 * w_a
         A.curl[:, ka] = (1 - w_a[:, None]) * A.curl[:, ka] + w_a[:, None] * 0.1
         start, end = hold_interval(w_a)
-        contacts.append(Contact(who="actor", hand=("left_hand", "right_hand")[ka], part="chest", start=start,
-                                end=end, kind="push", curl=0.15))
+        contacts.append(
+            Contact(
+                who="actor",
+                hand=("left_hand", "right_hand")[ka],
+                part="chest",
+                start=start,
+                end=end,
+                kind="push",
+                curl=0.15,
+            )
+        )
         close[("actor", ka)] = w_a
     # Balance: arms fly out and forward with the stagger, more for a harder push.
     flail = strength * ramp(t, t_contact + 0.05, 0.25) * (1 - ramp(t, t_contact + 0.5, 0.8 / sb.tempo))
@@ -95,6 +106,15 @@ def build(ctx: Ctx) -> Scene:
         B.reach(kb, tgt, flail, pole_w=B.local([-0.3, SIGN[kb], -0.4]))
     A.build_arms()
     B.build_arms()
-    return Scene(actor=A, reactor=B, contacts=contacts, close=close,
-                 params={"hands": [("left", "right")[k] for k in hands], "strength": round(strength, 4),
-                         "stagger_m": round(float(back), 4), "push_angle_rad": round(ang, 4)})
+    return Scene(
+        actor=A,
+        reactor=B,
+        contacts=contacts,
+        close=close,
+        params={
+            "hands": [("left", "right")[k] for k in hands],
+            "strength": round(strength, 4),
+            "stagger_m": round(float(back), 4),
+            "push_angle_rad": round(ang, 4),
+        },
+    )

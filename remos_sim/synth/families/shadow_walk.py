@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from remos_sim.synth.families._common import Ctx, random_walk_path, ramp, relaxed, to_world
+from remos_sim.synth.families._common import Ctx, ramp, random_walk_path, relaxed, to_world
 from remos_sim.synth.person import SIGN
 from remos_sim.synth.scene import Scene
 
@@ -77,5 +77,10 @@ def build(ctx: Ctx) -> Scene:
             p.spread[:, kk] = 0.15 + 0.7 * (1 - fist) * w
     A.build_arms()
     B.build_arms()
-    return Scene(actor=A, reactor=B, contacts=[], close={},
-                 params={"mode": mode, "lag_s": round(float(lag), 4), "gestures": len(gestures)})
+    return Scene(
+        actor=A,
+        reactor=B,
+        contacts=[],
+        close={},
+        params={"mode": mode, "lag_s": round(float(lag), 4), "gestures": len(gestures)},
+    )

@@ -28,8 +28,14 @@ FIST_R = 0.045  # a fist as a sphere round the knuckles [m]
 
 def _guard(p, k: int, w: np.ndarray) -> None:
     tgt = p.shoulder(k) + p.local([0.22, -SIGN[k] * 0.06, 0.05]) * (p.body.arm / 0.52)
-    p.reach(k, tgt, w, palm_w=p.local([0.0, -SIGN[k], 0.0]), hand_dir_w=p.local([0.3, 0.0, 1.0]),
-            pole_w=p.local([-0.2, SIGN[k] * 0.5, -1.0]))
+    p.reach(
+        k,
+        tgt,
+        w,
+        palm_w=p.local([0.0, -SIGN[k], 0.0]),
+        hand_dir_w=p.local([0.3, 0.0, 1.0]),
+        pole_w=p.local([-0.2, SIGN[k] * 0.5, -1.0]),
+    )
 
 
 def build(ctx: Ctx) -> Scene:
@@ -43,8 +49,15 @@ def build(ctx: Ctx) -> Scene:
     tp = float(rng.uniform(0.4, 0.8))
     while tp < T - 0.9:
         dur = float(rng.uniform(0.22, 0.32) / sa.tempo)
-        punches.append({"t": tp, "dur": dur, "hand": int(rng.integers(0, 2)),
-                        "head": bool(rng.uniform() < 0.6), "answer": "block" if rng.uniform() < 0.6 else "dodge"})
+        punches.append(
+            {
+                "t": tp,
+                "dur": dur,
+                "hand": int(rng.integers(0, 2)),
+                "head": bool(rng.uniform() < 0.6),
+                "answer": "block" if rng.uniform() < 0.6 else "dodge",
+            }
+        )
         tp += dur + float(rng.uniform(0.45, 0.9))
     lag = 0.06 + 0.25 * sb.lag  # a trained fighter answers fast
     # The actor steps in a little on each punch; the reactor keeps its distance a lag later.
@@ -97,20 +110,28 @@ def build(ctx: Ctx) -> Scene:
         if p["answer"] == "block":
             # The reactor's forearm across the punch line, in front of the target.
             # The block is in place just before the fist arrives.
-            wb = np.minimum(ramp(t, p["t"] + lag, max(0.08, p["dur"] - lag - 0.06)),
-                            1 - ramp(t, p["t"] + p["dur"] + 0.3, 0.3))
+            wb = np.minimum(
+                ramp(t, p["t"] + lag, max(0.08, p["dur"] - lag - 0.06)), 1 - ramp(t, p["t"] + p["dur"] + 0.3, 0.3)
+            )
             block = tgt0 - line * rng.uniform(0.2, 0.26)
             # Wrist just above the punch line, forearm down from it: the line crosses the forearm.
-            B.reach(kb, block + np.array([0.0, 0.0, 0.07]), wb, palm_w=-line, hand_dir_w=np.array([0.0, 0.0, 1.0]),
-                    pole_w=B.local([0.0, SIGN[kb] * 0.8, -1.0]))
+            B.reach(
+                kb,
+                block + np.array([0.0, 0.0, 0.07]),
+                wb,
+                palm_w=-line,
+                hand_dir_w=np.array([0.0, 0.0, 1.0]),
+                pole_w=B.local([0.0, SIGN[kb] * 0.8, -1.0]),
+            )
             p["w_block"] = wb
         p["w"], p["line"], p["tgt0"] = w, line, tgt0
     B.build_arms()
     for p in punches:
         k, w, line = p["hand"], p["w"], p["line"]
         if p["answer"] == "block":
-            fist = touch_offset(p["tgt0"] - 0.15 * line, -line, B, ("left_forearm", "right_forearm")[1 - k],
-                                radius=FIST_R, gap=-0.003)
+            fist = touch_offset(
+                p["tgt0"] - 0.15 * line, -line, B, ("left_forearm", "right_forearm")[1 - k], radius=FIST_R, gap=-0.003
+            )
             # A forearm off the line would not stop the fist: never closer than 0.2 m to the target.
             along = np.sum((fist - p["tgt0"]) * line, -1, keepdims=True)
             fist = fist - np.maximum(along + 0.2, 0.0) * line
@@ -126,11 +147,33 @@ def build(ctx: Ctx) -> Scene:
         if p["answer"] == "block":
             start, end = hold_interval(np.minimum(w, p["w_block"]) * (p["retreat"] < 0.003))
             if end > start:
-                contacts.append(Contact(who="actor", hand=f"{sides[k]}_hand", part=f"{sides[1 - k]}_hand",
-                                        start=start, end=end, kind="block", curl=0.9))
+                contacts.append(
+                    Contact(
+                        who="actor",
+                        hand=f"{sides[k]}_hand",
+                        part=f"{sides[1 - k]}_hand",
+                        start=start,
+                        end=end,
+                        kind="block",
+                        curl=0.9,
+                    )
+                )
                 close[("actor", k)] = np.maximum(close.get(("actor", k), 0 * w), w)
     A.build_arms()
-    return Scene(actor=A, reactor=B, contacts=contacts, close=close,
-                 params={"punches": [{"t_s": round(p["t"], 3), "hand": sides[p["hand"]],
-                                      "target": "head" if p["head"] else "body", "answer": p["answer"]}
-                                     for p in punches]})
+    return Scene(
+        actor=A,
+        reactor=B,
+        contacts=contacts,
+        close=close,
+        params={
+            "punches": [
+                {
+                    "t_s": round(p["t"], 3),
+                    "hand": sides[p["hand"]],
+                    "target": "head" if p["head"] else "body",
+                    "answer": p["answer"],
+                }
+                for p in punches
+            ]
+        },
+    )

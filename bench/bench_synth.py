@@ -1,0 +1,71 @@
+"""Benchmark of the synthetic generator: N clips of T seconds, all families in turn, written to disk.
+
+Prints the wall time of the whole data set (generation and atomic compressed writes), the clips per
+second, and the ratio against the target (1,000 clips of 4 s in under 120 s on a 2-core machine),
+for 1 and for 2 worker processes side by side. Also prints the acceptance measures over the clips.
+
+    python bench/bench_synth.py                 # 1000 clips, 4 s, workers 2 (the target)
+    python bench/bench_synth.py --clips 200 --workers 1 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from remos_sim.motion.clip import load_pair
+from remos_sim.skeleton import SMPLH52
+from remos_sim.synth import FAMILIES, SynthConfig, checks, generate_dataset
+
+TARGET_S_PER_1000 = 120.0
+
+
+def measure(paths: list[Path]) -> dict:
+    bone = slide = pen = 0.0
+    cin = 0.0
+    for p in paths:
+        c = load_pair(p)
+        for x in (c.actor, c.reactor):
+            bl = SMPLH52.bone_lengths(x.astype(np.float64))
+            bone = max(bone, float(np.abs(bl - bl[0]).max()))
+            slide = max(slide, float(checks.foot_sliding(x).max()))
+        pen = max(pen, float(checks.penetration_outside_contacts(c.actor, c.reactor, c.meta["contacts"]).max()))
+        for ct in c.meta["contacts"]:
+            d = checks.contact_distance(c.actor, c.reactor, ct)
+            cin = max(cin, float(d[ct["start"] : ct["end"]].max()))
+    return {"bone_drift_m": bone, "foot_slide_m_per_frame": slide, "penetration_m": pen, "contact_gap_m": cin}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--clips", type=int, default=1000)
+    ap.add_argument("--seconds", type=float, default=4.0)
+    ap.add_argument("--workers", type=int, nargs="+", default=[2])
+    ap.add_argument("--measure", type=int, default=70, help="clips to run the acceptance measures on")
+    args = ap.parse_args()
+    print(f"cpus: {os.cpu_count()}  load average: {os.getloadavg()}")
+    rows = []
+    for w in args.workers:
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            index = generate_dataset(d, args.clips, config=SynthConfig(seconds=args.seconds), workers=w)
+            dt = time.perf_counter() - t0
+            paths = [Path(d) / sp / f for sp, fs in index["files"].items() for f in fs][: args.measure]
+            m = measure(paths)
+        per_1000 = dt / args.clips * 1000 * (args.seconds / 4.0)
+        rows.append((w, dt, args.clips / dt, TARGET_S_PER_1000 / per_1000, m))
+    print(f"{'workers':>7} {'wall_s':>8} {'clips/s':>8} {'target/actual':>13}  measures over the first clips")
+    for w, dt, rate, ratio, m in rows:
+        print(f"{w:>7} {dt:8.1f} {rate:8.1f} {ratio:13.2f}  {json.dumps({k: round(v, 5) for k, v in m.items()})}")
+    print(f"families: {', '.join(FAMILIES)}; target: {args.clips} x {args.seconds} s clips < "
+          f"{TARGET_S_PER_1000 * args.clips / 1000:.0f} s (ratio > 1 meets it)")
+
+
+if __name__ == "__main__":
+    main()

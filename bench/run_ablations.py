@@ -1,0 +1,93 @@
+"""Equal-budget ablation study (Sec. 5.2, Table 2 layout): the full model and each ablation, trained with
+the same data, configuration, seed and number of optimizer steps, evaluated on the same test clips
+with the same sampler, plus the two trivial baselines and the no-guidance ablation at sampling.
+
+    python bench/run_ablations.py --data /tmp/synth_v1 --steps 200 --batch-size 16 --max-clips 40 \
+        --out bench/results_ablations_short
+
+Re-running resumes the trainings (same run folders) and re-evaluates. Writes OUT.md and OUT.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+VARIANTS = ("full", "no-costxa", "no-reaction-loss", "no-cascade", "no-diffusion")
+LABELS = {"full": "ReMoS (ours)", "no-costxa": "w/o CoST-XA", "no-reaction-loss": "w/o reaction loss",
+          "no-cascade": "w/o cascading", "no-diffusion": "w/o diffusion", "no-guidance": "w/o spatial guidance"}
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--data", required=True)
+    p.add_argument("--runs", default=str(REPO / "runs" / "ablations"))
+    p.add_argument("--steps", type=int, default=200)
+    p.add_argument("--batch-size", type=int, default=16)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--max-clips", type=int, default=40)
+    p.add_argument("--samples", type=int, default=2)
+    p.add_argument("--ddim-steps", type=int, default=10)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--out", default=str(REPO / "bench" / "results_ablations_short"))
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS))
+    a = p.parse_args()
+    torch.set_num_threads(a.threads)
+
+    from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint
+    from remos_sim.eval.features import default_extractor_dir, load_extractor
+    from remos_sim.eval.table import markdown_table
+    from remos_sim.motion.dataset import load_split
+    from remos_sim.nn import load_model
+    from remos_sim.train.trainer import TrainConfig, train
+
+    costs = {}
+    for v in a.variants:
+        cfg = TrainConfig(ablation=None if v == "full" else v, max_steps=a.steps, batch_size=a.batch_size, lr=a.lr,
+                          checkpoint_every=50, foot_after_epoch=1.0)
+        t0 = time.time()
+        res = train(cfg, a.data, Path(a.runs) / v)
+        costs[v] = {"steps": res.step, "seconds_this_call": round(time.time() - t0, 1),
+                    "checkpoint": str(res.checkpoint)}
+        print(v, costs[v], flush=True)
+
+    clips = load_split(a.data, "test")
+    ex = load_extractor(default_extractor_dir())
+    rows: dict = {}
+    gt = None
+    for v in a.variants:
+        model, _ = load_model(costs[v]["checkpoint"])
+        names = [(v, "spatial")] + ([("no-guidance", "none")] if v == "full" else [])
+        for label, guidance in names:
+            ecfg = EvalConfig(samples=a.samples, steps=a.ddim_steps, guidance=guidance, max_clips=a.max_clips,
+                              baselines=label == "full")
+            r = evaluate_checkpoint(model, clips, ex, ecfg, name=LABELS[label])
+            gt = r["rows"].pop("GT")
+            rows.update(r["rows"])
+            print(label, json.dumps(r["rows"][LABELS[label]]), flush=True)
+    results = {"rows": {"GT": gt, **rows}, "train": costs, "args": vars(a),
+               "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}"}
+    out = Path(a.out)
+    out.with_suffix(".json").write_text(json.dumps(results, indent=2) + "\n")
+    md = [
+        f"# Ablations, equal short budget ({a.steps} steps of batch {a.batch_size} each)", "",
+        f"Data `{a.data}`; test split, first {a.max_clips} clips; DDIM {a.ddim_steps} steps, {a.samples} samples per "
+        "actor; each variant trained with the same configuration (d_model 64, 2 layers, 4 heads, window 20), "
+        f"seed 0, lr {a.lr}. Machine: {results['machine']}. Command:", "",
+        "```", "python " + " ".join(sys.argv), "```", "",
+        markdown_table(results), "",
+    ]
+    out.with_suffix(".md").write_text("\n".join(md))
+    print("\n".join(md))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

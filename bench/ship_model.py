@@ -1,0 +1,121 @@
+"""Export the shipped checkpoint from its training run, evaluate it on the held-out test split against the
+two trivial baselines, and write ``models/remos-synth/{model.safetensors, config.json, MODEL_CARD.md,
+RESULTS.md, results.json}``.
+
+    python bench/ship_model.py --run runs/remos-synth --data /tmp/synth_v1 --max-clips 50 --samples 5 --steps 25
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--run", default=str(REPO / "runs" / "remos-synth"))
+    p.add_argument("--data", required=True)
+    p.add_argument("--out", default=str(REPO / "models" / "remos-synth"))
+    p.add_argument("--max-clips", type=int, default=50)
+    p.add_argument("--samples", type=int, default=5)
+    p.add_argument("--steps", type=int, default=25)
+    p.add_argument("--threads", type=int, default=1)
+    a = p.parse_args()
+    torch.set_num_threads(a.threads)
+
+    from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint
+    from remos_sim.eval.features import default_extractor_dir, load_extractor
+    from remos_sim.eval.table import markdown_table
+    from remos_sim.motion.dataset import dataset_info, load_split
+    from remos_sim.nn import load_model
+    from remos_sim.train.export import export_model, run_summary
+
+    out = export_model(a.run, a.out, overwrite=True)
+    model, meta = load_model(out)
+    summary = run_summary(a.run)
+    clips = load_split(a.data, "test")
+    ex = load_extractor(default_extractor_dir())
+    t0 = time.time()
+    cfg = EvalConfig(samples=a.samples, steps=a.steps, max_clips=a.max_clips)
+    res = evaluate_checkpoint(model, clips, ex, cfg, name="ReMoS (shipped)")
+    res["eval_seconds"] = time.time() - t0
+    res["checkpoint"] = str(out)
+    res["data"] = a.data
+    (out / "results.json").write_text(json.dumps(res, indent=2) + "\n")
+    table = markdown_table(res)
+    machine = f"{platform.machine()} CPU, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}"
+    tc = summary["config"]["train"]
+    mc = summary["config"]["model"]
+    info = dataset_info(a.data)
+    size_mb = (out / "model.safetensors").stat().st_size / 1e6
+    eval_cmd = (f"remos-sim eval --checkpoint {out.relative_to(REPO)} --data {a.data} --max-clips {a.max_clips} "
+                f"--samples {a.samples} --steps {a.steps} -o results.json")
+    results_md = "\n".join([
+        "# ReMoS (shipped checkpoint) on the held-out synthetic test split", "",
+        f"Test split of `{a.data}`, first {res['clips']} clips ({res['frames']} frames), "
+        f"{a.samples} samples per actor, DDIM {a.steps} steps, spatial guidance (gamma 1e-3). "
+        f"Evaluation took {res['eval_seconds']:.0f} s on "
+        f"{machine}.", "",
+        table, "",
+        "MPJPE/MPJVE [mm] over all 52 joints (fingers as absolute positions), every sample against the ground "
+        "truth, averaged. FID/Div/MModality on the embeddings of `models/features-synth`. Mean pose: the "
+        "training set's mean normalized reactor pose on the actor's root. Mirrored actor: the actor reflected "
+        "onto the ground-truth reactor root trajectory (it is given the reactor's position).", "",
+        "Reproduce:", "", "```", "python " + " ".join(sys.argv), eval_cmd, "```", "",
+    ])
+    (out / "RESULTS.md").write_text(results_md)
+    row = res["rows"]["ReMoS (shipped)"]
+    last, nan = summary["last"], float("nan")
+    card = "\n".join([
+        "# remos-synth: the shipped ReMoS checkpoint", "",
+        "Cascaded diffusion (body stage with CoST-XA, then hand stage with H-XA) that synthesizes the reactor's "
+        "52 joints (22 body + 30 finger joints, skeleton `smplh52`) from the actor's motion. "
+        "`remos-sim sample` uses it when `--checkpoint` is left out.", "",
+        "## Data",
+        f"- `{a.data}`: synthetic two-person interactions from `remos-sim synth` "
+        f"(families {', '.join(info.get('families', []))}; {info.get('clips', {})} clips of "
+        f"{info.get('seconds', '?')} s at {info.get('fps', '?')} fps). Trained on `train`, validated on `val`, "
+        "evaluated on `test` (disjoint clips).",
+        f"- {summary['config']['train_windows']} training windows of {tc['window']} frames (stride {tc['stride']}), "
+        "mirror and actor/reactor-swap augmentation.", "",
+        "## Configuration",
+        f"- Body and hand stages: d_model {tc['d_model']}, {tc['layers']} decoder layers, {tc['heads']} heads, "
+        f"ff x{tc['ff_mult']}, {tc['encoder_layers']} actor-encoder layer(s); window {mc['window']} frames "
+        f"(1 s at 20 fps); {model.num_parameters():,} parameters; {size_mb:.1f} MB.",
+        f"- Diffusion: T = {mc['T']}, linear betas {mc['beta_start']} to {mc['beta_end']}; x0 prediction.",
+        f"- Loss (Eq. 8-10): lambda_c = lambda_r = lambda_v = 10, lambda_a = lambda_k = lambda_b = 1, lambda_f = 20 "
+        f"from epoch {tc['foot_after_epoch']}; Adam lr {tc['lr']}, batch {tc['batch_size']}, StepLR x{tc['lr_gamma']} "
+        f"every {tc['lr_step_epochs']} epochs; grad clip {tc['grad_clip']} per stage; seed {tc['seed']}.", "",
+        "## Training cost",
+        f"- {summary['steps']} optimizer steps ({summary['steps'] / summary['config']['steps_per_epoch']:.2f} epochs) "
+        f"in {summary['train_seconds'] / 60:.1f} min wall time on {machine}, a 2-core machine shared with other "
+        "jobs (so throughput varied).",
+        f"- Last logged losses: total {last.get('loss', nan):.4g}, body {last.get('body/loss', nan):.4g}, "
+        f"hands {last.get('hands/loss', nan):.4g}; "
+        f"validation loss by step: {summary['val_losses'][-6:]}.",
+        "- This is a short CPU training (the paper trains ~64K iterations on a GPU); more steps will help. "
+        "Resume it with the command below (the same command continues from the last checkpoint), then re-run "
+        "`bench/ship_model.py`.", "",
+        "## Metrics on the held-out test split", "",
+        f"{res['clips']} test clips, {a.samples} samples each, DDIM {a.steps} steps with spatial guidance "
+        f"({row.get('seconds_per_clip', float('nan')):.1f} s per 4 s clip for all {a.samples} samples):", "",
+        table, "",
+        "## The exact commands", "", "```",
+        summary["config"].get("command") or "(command not recorded)",
+        "python " + " ".join(sys.argv), "```", "",
+    ])
+    (out / "MODEL_CARD.md").write_text(card)
+    print(card)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,257 @@
+"""The whole pipeline of one scene: actor, sample, track, contact-guided resample, track, export, report.
+
+Every stage writes its files into the run folder and is skipped when they are already there, so a run
+that was stopped continues where it stopped. The folder's ``scene.json`` records the scene the files
+belong to; a different scene in the same folder is refused rather than mixed in.
+
+Run folder::
+
+    scene.json            the scene, as run
+    actor.npz             the actor clip (with the reference reactor where the source has one)
+    unguided/sample.npz   reactions sampled with the scene's guidance (spatial by default)
+    unguided/SIM.npz      ... tracked on MuJoCo humanoids, with STATS.json beside it
+    guided/sample.npz     reactions resampled with contact feedback (guided.guidance)
+    guided/SIM.npz        ... tracked again, with STATS.json
+    scene.usda            the guided run (or the unguided one) for usdview / Blender / Omniverse
+    preview.mp4, .png     offscreen preview and contact sheet
+    report.md             plots and the metrics table, guided against unguided
+    summary.json          the headline figures and the time each stage took
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from remos_sim.errors import InputError, RemosError
+from remos_sim.fileio import write_text_atomic
+from remos_sim.motion.clip import PairClip, load_pair, save_pair
+from remos_sim.scene import Scene
+
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "models" / "remos-synth"
+
+
+@dataclasses.dataclass(frozen=True)
+class RunResult:
+    """What a run wrote: the folder, each stage's status (``done`` or ``reused``), and the summary."""
+
+    out_dir: Path
+    stages: dict[str, str]
+    summary: dict[str, Any]
+
+
+def load_actor(scene: Scene) -> PairClip:
+    """The scene's actor clip: a synthetic clip, a pair file, or a BVH file."""
+    spec = scene.actor
+    if spec.file:
+        path = scene.resolve(spec.file)
+        if path.suffix.lower() == ".bvh":
+            from remos_sim.motion.convert import ConvertConfig, convert_bvh
+
+            return convert_bvh(path, config=ConvertConfig(fps=spec.fps))
+        return load_pair(path)
+    from remos_sim.synth import SynthConfig, generate_clip
+
+    return generate_clip(spec.family, spec.seed, SynthConfig(seconds=spec.seconds, fps=spec.fps))
+
+
+def guidance_terms(kind: str, model, *, gamma: float = 1e-3, contact=None) -> list:
+    """The guidance terms of a ``--guidance`` choice: none, spatial, contact or all (spatial + contact)."""
+    from remos_sim.guidance import SpatialGuidance
+
+    terms: list = []
+    if kind in ("spatial", "all") and gamma > 0:
+        terms.append(SpatialGuidance(gamma=gamma, threshold=model.config.mask_threshold))
+    if kind in ("contact", "all"):
+        from remos_sim.guidance.contact import ContactGuidanceConfig, contact_terms
+
+        cfg = contact or ContactGuidanceConfig(mask_threshold=model.config.mask_threshold)
+        terms += contact_terms(cfg)
+    return terms
+
+
+def fit_skeleton(actor: PairClip, model) -> PairClip:
+    """A body-only actor (e.g. smplh22 from a CMU BVH) brought onto a hand checkpoint's skeleton.
+
+    The fingers get the model's mean finger pose at each wrist; the clip stays marked body-only.
+    """
+    target = model.skeleton
+    if actor.skeleton.name == target.name or actor.skeleton.has_hands or not target.has_hands:
+        return actor
+    jb = len(target.body_indices)
+    if actor.skeleton.joint_names != target.joint_names[:jb]:
+        return actor  # the sampler reports the mismatch
+    mean = model.mean.detach().cpu().numpy()  # (J, 3) normalized: fingers relative to the wrist
+    def full(x):
+        out = np.zeros((x.shape[0], target.num_joints, 3), np.float32)
+        out[:, :jb] = x
+        out[:, target.hand_indices] = x[:, target.hand_wrist] + mean[target.hand_indices]
+        return out
+
+    return PairClip(actor=full(actor.actor), skeleton=target, fps=actor.fps, body_only=True,
+                    reactor=None if actor.reactor is None else full(actor.reactor), meta=actor.meta)
+
+
+def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, label: str) -> PairClip:
+    from remos_sim.sampling import SampleConfig, synthesize_clip
+
+    s = scene.sample
+    config = SampleConfig(sampler=s.sampler, steps=steps, samples=s.samples)
+    samples = synthesize_clip(actor, model, config, guidance=guidance_terms(guidance, model, gamma=s.gamma),
+                              seed=s.seed)
+    extras = dict(actor.extras)
+    if actor.reactor is not None:
+        extras["reactor_reference"] = actor.reactor.astype(np.float32)
+    return actor.replace(reactor=samples[0], reactor_samples=samples, extras=extras).with_record(
+        "sample", stage=label, checkpoint=str(scene.sample.checkpoint or DEFAULT_CHECKPOINT), seed=s.seed,
+        sampler=s.sampler, steps=steps, samples=s.samples, guidance=guidance, gamma=s.gamma)
+
+
+def _track(clip: PairClip, scene: Scene, sim_path: Path, stats_path: Path) -> dict:
+    from remos_sim.physics.tracker import TrackConfig
+    from remos_sim.physics.simfile import track_to_sim
+
+    out, stats = track_to_sim(clip, TrackConfig(residual=scene.track.residual), samples=True)
+    save_pair(out.with_record("track", residual=scene.track.residual), sim_path, overwrite=True)
+    write_text_atomic(stats_path, json.dumps(stats, indent=2), overwrite=True)
+    return stats
+
+
+def _headline(stats: dict, sim: PairClip) -> dict[str, Any]:
+    """The figures a reader looks at first, from a run's STATS.json and SIM.npz."""
+    kin, simu, trk = stats["kinematic"], stats["simulated"], stats["tracking"]
+    out: dict[str, Any] = {
+        "inter_person_penetration_mm": {"kinematic": kin["inter_person_penetration_mm"]["mean"],
+                                        "simulated": simu["inter_person_penetration_mm"]["mean"]},
+        "reactor": {
+            "tracking_error_mm": trk["reactor"]["tracking_error_mm"]["mean"],
+            "residual_force_share_of_weight": trk["reactor"]["residual_force_share_of_weight"]["mean"],
+            "foot_skating_mm": kin["reactor"]["foot_skating_mm"]["mean"],
+            "tracked_share": trk["reactor"]["tracked_share"],
+            "fall_frame": trk["reactor"]["fall_frame"],
+        },
+    }
+    ref = sim.extras.get("reactor_reference")
+    if ref is not None and sim.reactor_samples is not None:
+        err = np.linalg.norm(sim.reactor_samples - ref[None], axis=-1)  # (S, N, J) [m]
+        out["mpjpe_mm_vs_reference"] = float(1000 * err.mean())
+    return out
+
+
+def run_scene(scene: Scene, out_dir: str | os.PathLike, *, overwrite: bool = False,
+              log: Callable[[str], None] = print) -> RunResult:
+    """Runs every stage of `scene` into `out_dir`, reusing the stages whose files are there.
+
+    Raises:
+      InputError: if `out_dir` holds a run of a different scene (unless `overwrite`).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    record = dataclasses.asdict(scene)
+    record.pop("source")
+    scene_file = out / "scene.json"
+    if scene_file.exists() and not overwrite and json.loads(scene_file.read_text()) != record:
+        raise InputError(f"{out} holds a run of a different scene; use another folder or --overwrite")
+    write_text_atomic(scene_file, json.dumps(record, indent=2), overwrite=True)
+
+    stages: dict[str, str] = {}
+    timing: dict[str, float] = {}
+    cache: dict[str, Any] = {}
+
+    def stage(name: str, outputs: list[Path], fn: Callable[[], None]) -> None:
+        if not overwrite and all(p.exists() for p in outputs):
+            stages[name] = "reused"
+            log(f"[{len(stages)}] {name}: reused {', '.join(p.name for p in outputs)}")
+            return
+        t0 = time.perf_counter()
+        for p in outputs:
+            p.parent.mkdir(parents=True, exist_ok=True)
+        fn()
+        timing[name] = time.perf_counter() - t0
+        stages[name] = "done"
+        log(f"[{len(stages)}] {name}: {timing[name]:.1f} s -> {', '.join(str(p.relative_to(out)) for p in outputs)}")
+
+    def model():
+        if "model" not in cache:
+            from remos_sim.nn.checkpoint import load_model
+
+            ckpt = scene.resolve(scene.sample.checkpoint) if scene.sample.checkpoint else DEFAULT_CHECKPOINT
+            cache["model"] = load_model(ckpt)[0]
+        return cache["model"]
+
+    actor_path = out / "actor.npz"
+    stage("actor", [actor_path], lambda: save_pair(load_actor(scene).with_record("run", scene=scene.name),
+                                                   actor_path, overwrite=True))
+
+    def sample_into(path: Path, guidance: str, steps: int, label: str) -> None:
+        actor = fit_skeleton(load_pair(actor_path), model())
+        save_pair(_sample(actor, model(), scene, guidance=guidance, steps=steps, label=label), path,
+                  overwrite=True)
+
+    runs = [("unguided", scene.sample.guidance, scene.sample.steps)]
+    if scene.guided.enabled:
+        runs.append(("guided", scene.guided.guidance, scene.guided.steps))
+    for label, guidance, steps in runs:
+        d = out / label
+        stage(f"sample ({label}: {guidance})", [d / "sample.npz"],
+              lambda d=d, g=guidance, s=steps, lb=label: sample_into(d / "sample.npz", g, s, lb))
+        stage(f"track ({label})", [d / "SIM.npz", d / "STATS.json"],
+              lambda d=d: _track(load_pair(d / "sample.npz"), scene, d / "SIM.npz", d / "STATS.json"))
+
+    final = out / runs[-1][0]
+    usd_path = out / f"scene.{scene.export.usd}"
+
+    def export() -> None:
+        from remos_sim.export.simdata import load_sim
+        from remos_sim.export.usd import export_usd
+        from remos_sim.motion.clip import provenance
+
+        export_usd(load_sim(final / "SIM.npz", stats=final / "STATS.json"), usd_path, overwrite=True,
+                   record=provenance("run", scene=record))
+
+    stage("export", [usd_path], export)
+
+    if scene.export.render:
+        def render() -> None:
+            os.environ.setdefault("MUJOCO_GL", "egl")
+            from remos_sim.export.render import render_preview
+            from remos_sim.export.simdata import load_sim
+
+            render_preview(load_sim(final / "SIM.npz"), out / "preview.mp4", sheet=out / "preview.png",
+                           overwrite=True)
+
+        try:
+            stage("render", [out / "preview.mp4", out / "preview.png"], render)
+        except RemosError as e:  # no EGL here: the rest of the run still stands
+            stages["render"] = f"skipped: {e}"
+            log(f"[{len(stages)}] render: skipped ({e})")
+
+    if scene.export.report:
+        def report() -> None:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            from remos_sim.export.report import write_report
+
+            write_report(out, output=out / "report.md", overwrite=True)
+
+        stage("report", [out / "report.md"], report)
+
+    summary = {
+        "scene": scene.name,
+        "runs": {label: _headline(json.loads((out / label / "STATS.json").read_text()),
+                                  load_pair(out / label / "SIM.npz")) for label, _, _ in runs},
+        "stages": stages,
+        "seconds": timing,
+        "files": sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()),
+    }
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2), overwrite=True)
+    log(f"wrote {out / 'summary.json'}")
+    return RunResult(out_dir=out, stages=stages, summary=summary)

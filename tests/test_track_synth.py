@@ -1,0 +1,103 @@
+"""Tracking synthetic clips with planned hand contact: the simulated contacts land in the planned frames.
+
+A clip's ``meta_json["contacts"]`` plans, per contact, a hand of one person (``actor:right_hand``), a part
+of the other (``reactor:left_hand``) and the frames ``[start, end)`` in which they touch
+(docs/formats.md). After tracking, a planned frame counts as found where the contact record holds a
+contact between a capsule of that hand and a capsule of that part (``remos_sim.synth.scene``'s part
+table), an overlap or a near contact within ``TrackConfig.hand_contact_margin`` (1 cm).
+
+Bounds (measured shares in the notes): each handshake (a held grasp) >= 80 % of its planned frames;
+the high fives (a 4-5 frame slap whose hands rebound in the simulation) >= 60 % of their planned
+frames together; hand contacts more than 5 frames (0.25 s) from any planned interval <= 10 % of the
+planned frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from remos_sim.physics.simfile import track_stats  # noqa: E402
+from remos_sim.physics.tracker import TrackConfig, track  # noqa: E402
+
+synth = pytest.importorskip("remos_sim.synth")
+scene = pytest.importorskip("remos_sim.synth.scene")
+
+FAR = 5  # frames
+
+
+def _capsules(person_part: str) -> set[str]:
+    """``actor:right_hand`` -> the part names of the contact record (``actor:right_palm``, ...)."""
+    who, part = person_part.split(":")
+    return {f"{who}:{n}" for n in scene.CONTACT_PARTS[part]}
+
+
+def _found(clip, result) -> tuple[int, int, int]:
+    """(planned frames, planned frames with the planned contact, hand-contact frames far from any plan)."""
+    rec = result.contacts
+    p1, p2 = rec.part1.astype(str), rec.part2.astype(str)
+    planned, found = set(), set()
+    for c in clip.meta["contacts"]:
+        frames = set(range(c["start"], c["end"]))
+        planned |= frames
+        a, b = _capsules(c["hand"]), _capsules(c["other"])
+        hit = np.array([(x in a and y in b) or (x in b and y in a) for x, y in zip(p1, p2, strict=True)], dtype=bool)
+        found |= set(rec.frame[hit].tolist()) & frames
+    stats = track_stats(result, clip.skeleton)
+    hand_frames = stats["contacts"]["hands"]["frames"]
+    far = [f for f in hand_frames if min(abs(f - p) for p in planned) > FAR]
+    return len(planned), len(found), len(far)
+
+
+@pytest.fixture(scope="module")
+def tracked():
+    cfg = TrackConfig()
+    out = {}
+    for family, seeds in (("handshake", (0, 1)), ("high_five", (0, 1, 2, 3))):
+        for seed in seeds:
+            clip = synth.generate_clip(family, seed)
+            assert clip.meta["contacts"], f"{family} {seed} plans no contact"
+            out[family, seed] = clip, track(clip, cfg)
+    return out
+
+
+def test_handshake_contacts_found_in_planned_frames(tracked):
+    for (family, seed), (clip, r) in tracked.items():
+        if family != "handshake":
+            continue
+        assert r.unstable_frame == -1
+        planned, found, far = _found(clip, r)
+        assert found >= 0.8 * planned, (seed, found, planned)
+        assert far <= 0.1 * planned, (seed, far, planned)
+
+
+def test_high_five_contacts_found_in_planned_frames(tracked):
+    planned = found = far = 0
+    for (family, _), (clip, r) in tracked.items():
+        if family != "high_five":
+            continue
+        assert r.unstable_frame == -1
+        p, f, x = _found(clip, r)
+        planned, found, far = planned + p, found + f, far + x
+    assert found >= 0.6 * planned, (found, planned)
+    assert far <= 0.1 * planned, (far, planned)
+
+
+def test_near_contacts_have_no_force_and_lie_within_the_margin(tracked):
+    clip, r = tracked["handshake", 0]
+    rec = r.contacts
+    near = rec.depth < 0
+    assert near.any()
+    assert (rec.depth[near] > -r.config.hand_contact_margin - 1e-9).all()
+    assert (rec.force[near] == 0).all()
+    # overlaps carry MuJoCo's normal force: somewhere in the grasp the hands press on each other
+    person = rec.part2.astype(str) != "ground"
+    assert (rec.force[person & ~near] > 0).any()
+
+
+def test_no_margin_records_overlaps_only(tracked):
+    clip, _ = tracked["handshake", 0]
+    r = track(clip, TrackConfig(hand_contact_margin=0.0))
+    assert (r.contacts.depth >= -1e-9).all()
