@@ -63,8 +63,10 @@ def main() -> None:
     print(f"{'workers':>7} {'wall_s':>8} {'clips/s':>8} {'target/actual':>13}  measures over the first clips")
     for w, dt, rate, ratio, m in rows:
         print(f"{w:>7} {dt:8.1f} {rate:8.1f} {ratio:13.2f}  {json.dumps({k: round(v, 5) for k, v in m.items()})}")
-    print(f"families: {', '.join(FAMILIES)}; target: {args.clips} x {args.seconds} s clips < "
-          f"{TARGET_S_PER_1000 * args.clips / 1000:.0f} s (ratio > 1 meets it)")
+    print(
+        f"families: {', '.join(FAMILIES)}; target: {args.clips} x {args.seconds} s clips < "
+        f"{TARGET_S_PER_1000 * args.clips / 1000:.0f} s (ratio > 1 meets it)"
+    )
 
 
 if __name__ == "__main__":

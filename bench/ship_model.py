@@ -8,6 +8,7 @@ RESULTS.md, results.json}``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import sys
@@ -28,6 +29,8 @@ def main() -> int:
     p.add_argument("--samples", type=int, default=5)
     p.add_argument("--steps", type=int, default=25)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--no-guidance-row", action="store_true",
+                   help="also evaluate the same checkpoint without spatial guidance (the sampling-time ablation)")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
 
@@ -46,6 +49,10 @@ def main() -> int:
     t0 = time.time()
     cfg = EvalConfig(samples=a.samples, steps=a.steps, max_clips=a.max_clips)
     res = evaluate_checkpoint(model, clips, ex, cfg, name="ReMoS (shipped)")
+    if a.no_guidance_row:
+        ng = evaluate_checkpoint(model, clips, ex, dataclasses.replace(cfg, guidance="none", baselines=False),
+                                 name="w/o spatial guidance")
+        res["rows"]["w/o spatial guidance"] = ng["rows"]["w/o spatial guidance"]
     res["eval_seconds"] = time.time() - t0
     res["checkpoint"] = str(out)
     res["data"] = a.data
@@ -56,7 +63,8 @@ def main() -> int:
     mc = summary["config"]["model"]
     info = dataset_info(a.data)
     size_mb = (out / "model.safetensors").stat().st_size / 1e6
-    eval_cmd = (f"remos-sim eval --checkpoint {out.relative_to(REPO)} --data {a.data} --max-clips {a.max_clips} "
+    shown = out.resolve().relative_to(REPO) if out.resolve().is_relative_to(REPO) else out
+    eval_cmd = (f"remos-sim eval --checkpoint {shown} --data {a.data} --max-clips {a.max_clips} "
                 f"--samples {a.samples} --steps {a.steps} -o results.json")
     results_md = "\n".join([
         "# ReMoS (shipped checkpoint) on the held-out synthetic test split", "",

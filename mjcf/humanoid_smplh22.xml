@@ -25,7 +25,7 @@
           <joint name="actor/left_knee_0" range="-0.174533 2.87979" armature="0.02" axis="1 0 0" limited="true"/>
           <joint name="actor/left_knee_1" range="-0.698132 0.698132" armature="0.02" limited="true"/>
           <joint name="actor/left_knee_2" range="-0.436332 0.436332" armature="0.02" axis="0 1 0" limited="true"/>
-          <geom name="actor/left_ankle" size="0.05 0.214431" pos="-0.0075 0.0185 -0.2135" quat="0.998914 0.0431843 0.0175071 0" type="capsule" conaffinity="44" mass="4.11607"/>
+          <geom name="actor/left_ankle" size="0.05 0.214431" pos="-0.0075 0.0185 -0.2135" quat="0.998914 0.0431843 0.0175071 0" type="capsule" contype="2" conaffinity="12" mass="4.11607"/>
           <body name="actor/left_ankle" pos="-0.015 0.037 -0.427">
             <joint name="actor/left_ankle_0" range="-1.22173 1.22173" armature="0.02" axis="1 0 0" limited="true"/>
             <joint name="actor/left_ankle_1" range="-0.785398 0.785398" armature="0.02" axis="0 1 0" limited="true"/>
@@ -45,7 +45,7 @@
           <joint name="actor/right_knee_0" range="-0.174533 2.87979" armature="0.02" axis="1 0 0" limited="true"/>
           <joint name="actor/right_knee_1" range="-0.698132 0.698132" armature="0.02" limited="true"/>
           <joint name="actor/right_knee_2" range="-0.436332 0.436332" armature="0.02" axis="0 1 0" limited="true"/>
-          <geom name="actor/right_ankle" size="0.05 0.210942" pos="0.0095 0.0175 -0.21" quat="0.998883 0.041527 -0.0225432 0" type="capsule" conaffinity="44" mass="4.0581"/>
+          <geom name="actor/right_ankle" size="0.05 0.210942" pos="0.0095 0.0175 -0.21" quat="0.998883 0.041527 -0.0225432 0" type="capsule" contype="2" conaffinity="12" mass="4.0581"/>
           <body name="actor/right_ankle" pos="0.019 0.035 -0.42">
             <joint name="actor/right_ankle_0" range="-1.22173 1.22173" armature="0.02" axis="1 0 0" limited="true"/>
             <joint name="actor/right_ankle_1" range="-0.785398 0.785398" armature="0.02" axis="0 1 0" limited="true"/>

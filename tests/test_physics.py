@@ -8,7 +8,7 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from remos_sim.capsules import body_capsules  # noqa: E402
-from remos_sim.physics import mjcf  # noqa: E402
+from remos_sim.physics import ground, mjcf  # noqa: E402
 from remos_sim.physics import plausibility as pl  # noqa: E402
 from remos_sim.physics.contacts import ContactReader, summarize_contacts  # noqa: E402
 from remos_sim.physics.retarget import PersonKinematics, retarget  # noqa: E402
@@ -151,16 +151,17 @@ def test_segment_distance_against_brute_force():
 
 
 def test_ground_metrics():
+    """On the sole model: feet flat on z = 0 measure 0; a sunk or lifted clip measures its offset."""
     x = _standing(SMPLH22, 5)
-    low = pl.capsule_lowest(x, SMPLH22).min(axis=-1)
-    lifted = x.copy()
-    lifted[..., 2] += 0.1 - low[:, None]
-    np.testing.assert_allclose(pl.floating_mm(lifted, SMPLH22), 95.0, atol=1e-6)
-    sunk = x.copy()
-    sunk[..., 2] -= 0.03 + low[:, None]
-    np.testing.assert_allclose(pl.ground_penetration_mm(sunk, SMPLH22), 30.0, atol=1e-6)
+    soles = ground.sole_model(mjcf.person_geometry(SMPLH22, x))
+    assert np.abs(ground.kinematic_heights(x, SMPLH22, soles).lowest_z).max() < 1e-9
+    lifted = x + np.array([0.0, 0.0, 0.1])
+    np.testing.assert_allclose(pl.floating_mm(lifted, SMPLH22, soles=soles), 95.0, atol=1e-6)
+    sunk = x - np.array([0.0, 0.0, 0.03])
+    np.testing.assert_allclose(pl.ground_penetration_mm(sunk, SMPLH22, soles=soles), 30.0, atol=1e-6)
     # a foot sliding 1 cm per frame while on the ground skates 10 mm
-    slide = sunk.copy()
+    slide = x.copy()
     slide[:, :, 0] += 0.01 * np.arange(5)[:, None]
-    assert pl.foot_skating_mm(slide, SMPLH22) == pytest.approx(10.0, abs=1e-6)
+    assert pl.foot_skating_mm(slide, SMPLH22, soles=soles) == pytest.approx(10.0, abs=1e-6)
+    assert pl.foot_skating_mm(lifted, SMPLH22, soles=soles).size == 0  # 10 cm up: no foot on the ground
     assert pl.tracked_share(x, x + np.array([0.6, 0, 0])) == 0.0

@@ -11,7 +11,7 @@ import pytest
 from remos_sim.capsules import body_capsules
 from remos_sim.motion.clip import load_pair
 from remos_sim.skeleton import SMPLH52
-from remos_sim.synth import FAMILIES, checks, generate_clip, split_plan
+from remos_sim.synth import FAMILIES, SynthConfig, checks, generate_clip, split_plan
 from remos_sim.synth.body import sample_body
 from remos_sim.synth.fingers import contact_curl, finger_joints, finger_segments
 from remos_sim.synth.geometry import segment_distance
@@ -79,7 +79,7 @@ def test_no_penetration_outside_planned_contacts(clips):
         assert body.max() <= 0.01, fam
         full = checks.penetration_outside_contacts(c.actor, c.reactor, c.meta["contacts"], fingers=True, margin=MARGIN)
         # Finger capsules too; the sparring fists may graze a guard (see the notes).
-        assert full.max() <= (0.035 if fam == "spar" else 0.01), fam
+        assert full.max() <= (0.02 if fam == "spar" else 0.01), fam
 
 
 def test_hands_touch_during_contacts_and_not_outside(clips):
@@ -282,3 +282,44 @@ def test_capsule_table_is_the_shared_one():
 
     names = set(body_capsules(SMPLH52).names)
     assert all(set(v) <= names for v in CONTACT_PARTS.values())
+
+
+def _spearman(x, y) -> float:
+    rx, ry = np.argsort(np.argsort(x)), np.argsort(np.argsort(y))
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def test_reaction_follows_the_action():
+    """The reactor's response is readable from the actor's motion: a harder push (a longer lunge of
+    the actor) sends the reactor further back; the offered or raised hand decides the reactor's hand."""
+    lunge, stagger = [], []
+    for s in range(12):
+        c = generate_clip("push", s)
+        a, r = c.actor[:, 0, :2], c.reactor[:, 0, :2]
+        lunge.append(np.linalg.norm(a[-1] - a[0]))
+        stagger.append(np.linalg.norm(r[-1] - r[0]))
+    assert _spearman(lunge, stagger) > 0.6
+    for s in range(6):
+        c = generate_clip("handshake", s)
+        hands = {ct["hand"] for ct in c.meta["contacts"]}
+        side = c.meta["params"]["handshake"]["hand"]
+        assert hands == {f"actor:{side}_hand", f"reactor:{side}_hand"}
+        c = generate_clip("high_five", s)
+        for ct in c.meta["contacts"]:
+            if ct["hand"].startswith("actor"):
+                # Face to face, the actor's right hand meets the reactor's left.
+                assert ct["hand"].split("_")[0].endswith("right") == ct["other"].split(":")[1].startswith("left")
+
+
+def test_dataset_is_the_same_with_one_or_two_workers(tmp_path):
+    from remos_sim.synth import generate_dataset
+
+    for w in (1, 2):
+        generate_dataset(
+            tmp_path / f"w{w}", 4, config=SynthConfig(seconds=2.5), families=("push", "spar"), split="train", workers=w
+        )
+    names = sorted(p.name for p in (tmp_path / "w1" / "train").glob("*.npz"))
+    assert len(names) == 4
+    for n in names:
+        a, b = load_pair(tmp_path / "w1" / "train" / n), load_pair(tmp_path / "w2" / "train" / n)
+        assert np.array_equal(a.actor, b.actor) and np.array_equal(a.reactor, b.reactor)

@@ -51,6 +51,51 @@ def test_cmu_pair_tracked_with_small_residual(cmu_result):
     assert hand == []
 
 
+def test_cmu_simulated_ground_penetration_is_mujocos_contact_depth(cmu_result):
+    """The simulated measure is MuJoCo's: per frame, the deepest ground contact ``dist`` of a person's geoms
+    after ``mj_forward`` at the saved qpos equals the lowest ground-geometry height, to 1e-6 m."""
+    from remos_sim.physics import ground
+
+    clip, r = cmu_result
+    m = mujoco.MjModel.from_xml_string(r.scene_xml)
+    d = mujoco.MjData(m)
+    g0 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ground")
+    lays = [mjcf.person_layout(m, i, clip.skeleton) for i in range(2)]
+    heights = [ground.simulated_heights(m, i, clip.skeleton, r.qpos[i]) for i in range(2)]
+    deepest = np.zeros((2, r.qpos.shape[1]))
+    for n in range(r.qpos.shape[1]):
+        d.qpos[:] = np.concatenate([r.qpos[0, n], r.qpos[1, n]])
+        mujoco.mj_forward(m, d)
+        for c in d.contact[: d.ncon]:
+            if g0 in c.geom:
+                other = c.geom[1] if c.geom[0] == g0 else c.geom[0]
+                i = int(other in set(lays[1].geom_ids.tolist()))
+                deepest[i, n] = min(deepest[i, n], c.dist)
+    for i in range(2):
+        np.testing.assert_allclose(np.minimum(heights[i].lowest_z, 0.0), deepest[i], atol=1e-6)
+        assert deepest[i].min() < -0.002  # the check is not vacuous: the soles sink mm into the ground
+
+
+def test_cmu_ground_metrics_on_the_soles(cmu_result):
+    """Toes at z = 0 after `convert`: the soles, not the foot capsules, meet the ground. Measured (notes):
+    kinematic penetration mean 2.5 / 4.9 mm (the capsule measure said 43 / 32 mm); the kinematic soles
+    posed from joint positions agree with MuJoCo's at the retargeted qpos to 3.7 / 2.6 mm on average."""
+    from remos_sim.physics import ground
+    from remos_sim.physics.simfile import track_stats
+
+    clip, r = cmu_result
+    s = track_stats(r, clip.skeleton)
+    m = mujoco.MjModel.from_xml_string(r.scene_xml)
+    for i, who in enumerate(("actor", "reactor")):
+        kin, sim = s["kinematic"][who], s["simulated"][who]
+        assert kin["ground_penetration_mm"]["mean"] < 8.0 and kin["floating_mm"]["mean"] < 2.0
+        assert sim["ground_penetration_mm"]["mean"] < 8.0 and sim["floating_mm"]["mean"] < 2.0
+        soles = ground.scene_sole_model(m, i, clip.skeleton)
+        k = ground.kinematic_heights(r.target_positions[i], clip.skeleton, soles)
+        q = ground.simulated_heights(m, i, clip.skeleton, r.target_qpos[i])
+        assert np.abs(k.sole_z - q.sole_z).mean() < 0.006
+
+
 def test_cmu_without_residual_reports_falls(cmu_npz):
     clip = load_pair(cmu_npz)
     r = track(clip, TrackConfig(residual=False))

@@ -101,3 +101,16 @@ def test_no_margin_records_overlaps_only(tracked):
     clip, _ = tracked["handshake", 0]
     r = track(clip, TrackConfig(hand_contact_margin=0.0))
     assert (r.contacts.depth >= -1e-9).all()
+
+
+def test_synthetic_planted_feet_neither_sink_nor_float(tracked):
+    """The generator plants the feet flat (ankle ~8.5 cm, ball joint 4 cm up): on the soles that is 0 mm of
+    penetration and floating (the capsule measure said ~10 mm), and the simulation keeps them within the
+    contact's few millimetres (measured: <= 2.3 mm mean, 6 mm max)."""
+    for (family, seed), (clip, result) in tracked.items():
+        s = track_stats(result, clip.skeleton)
+        for who in ("actor", "reactor"):
+            kin, sim = s["kinematic"][who], s["simulated"][who]
+            assert kin["ground_penetration_mm"]["max"] < 0.5, (family, seed, who, kin)
+            assert kin["floating_mm"]["mean"] < 0.5, (family, seed, who, kin)
+            assert sim["ground_penetration_mm"]["mean"] < 5.0 and sim["floating_mm"]["mean"] < 1.0, (family, seed, who)

@@ -173,3 +173,20 @@ def test_exported_model_samples_bit_identically_to_the_run_checkpoint(data_dir, 
     assert xa.shape == (2, *actor.shape)
     assert (xa == xb).all()
     assert not (synthesize(actor, b, cfg, seed=6) == xb).all()
+
+
+def test_a_run_killed_before_its_first_checkpoint_starts_again(data_dir, tmp_path):
+    def crash(step, rec):
+        raise _Crash
+
+    cfg = TrainConfig(**TINY, max_steps=2, checkpoint_every=100)
+    with pytest.raises(_Crash):
+        train(cfg, data_dir, tmp_path / "k", on_step=crash)
+    res = train(cfg, data_dir, tmp_path / "k")
+    assert (res.start_step, res.step) == (0, 2) and [r["step"] for r in _log(tmp_path / "k")] == [1, 2]
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "notes.txt").write_text("mine")
+    from remos_sim.errors import InputError
+
+    with pytest.raises(InputError, match="no checkpoint"):
+        train(cfg, data_dir, tmp_path / "other")

@@ -158,14 +158,10 @@ def track_file(job: TrackJob, config=None, *, overwrite: bool = False, record: d
 def _write_result(clip, result, job: TrackJob, *, overwrite: bool, record: dict | None, backend: str) -> dict:
     from remos_sim.fileio import write_text_atomic
     from remos_sim.motion.clip import save_pair
-    from remos_sim.physics.simfile import sim_arrays, track_stats
+    from remos_sim.physics.simfile import sim_clip
 
-    extras = dict(clip.extras)
-    extras.update(sim_arrays(result))
-    stats = track_stats(result, clip.skeleton)
+    out, stats = sim_clip(clip, result, record={**(record or {}), "input": str(job.input), "backend": backend})
     stats.pop("timing", None)  # wall time differs run to run; the file content should not
-    out = clip.replace(extras=extras).with_record("track", **(record or {}), backend=backend,
-                                                  stable=result.unstable_frame < 0)
     job.output.parent.mkdir(parents=True, exist_ok=True)
     save_pair(out, job.output, overwrite=overwrite)
     if job.stats is not None:
@@ -279,7 +275,13 @@ def track_folder_command(in_dir: str | Path, out_dir: str | Path, *, config=None
                          record: dict | None = None) -> int:
     """``remos-sim track DIR -o OUT_DIR [--ray [--address A]] [--backend mjwarp]``: one SIM.npz and
     STATS.json per pair file of DIR. Returns the exit code."""
+    from remos_sim.motion.clip import load_pair
+
     jobs = track_jobs(in_dir, out_dir, stats=stats, overwrite=overwrite)
+    if backend not in ("mujoco", "mjwarp"):
+        raise InputError(f"--backend must be mujoco or mjwarp, got {backend!r}")
+    for j in jobs:  # a broken input stops the run before any output is written
+        load_pair(j.input)
     if backend == "mjwarp":
         if use_ray:
             raise InputError("--backend mjwarp batches the clips on one device; it does not combine with --ray")

@@ -9,12 +9,13 @@ at 90 degrees of twist), finger bodies get hinge chains, the root gets three sli
 (no quaternions), and ``nq == nv``.
 
 Geometry is THE capsule table of :func:`remos_sim.capsules.body_capsules`; each capsule sits on the
-body of its bone's first joint. The feet add a box sole under the ankle for stable ground contact;
-the foot capsule itself does not touch the ground. Masses follow de Leva's segment fractions of a
-total mass from the standing height (``bmi * height**2``).
+body of its bone's first joint. The feet add a box sole under the ankle for stable ground contact
+(:func:`remos_sim.physics.ground.sole_model`); the foot capsule and the shin capsule do not touch the
+ground (:func:`remos_sim.physics.ground.ground_capsules`), so the soles alone carry a standing person.
+Masses follow de Leva's segment fractions of a total mass from the standing height (``bmi * height**2``).
 
 Collision groups (contype/conaffinity bits): persons collide with each other and with the ground,
-never with themselves; soles collide with the ground only.
+never with themselves; soles collide with the ground only; foot and shin capsules with the other person only.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 
 from remos_sim.capsules import CapsuleSet, body_capsules
 from remos_sim.errors import InputError
+from remos_sim.physics.ground import ground_capsules, sole_model
 from remos_sim.skeleton import SMPLH52, Skeleton
 
 PERSONS = ("actor", "reactor")
@@ -78,7 +80,7 @@ _KP = {
     "shoulder": 250.0, "elbow": 150.0, "wrist": 40.0, "finger": 2.0, "thumb": 3.0,
 }  # fmt: skip
 
-# Collision bits: actor capsules, actor foot capsules, reactor capsules, reactor foot capsules, soles, ground.
+# Collision bits: actor capsules, actor foot/shin capsules, reactor capsules, reactor foot/shin capsules, soles, ground.
 _A, _AF, _R, _RF, _SOLE, _GROUND = 1, 2, 4, 8, 16, 32
 _COLLIDE = {
     _A: _R | _RF | _GROUND, _AF: _R | _RF, _R: _A | _AF | _GROUND, _RF: _A | _AF,
@@ -394,34 +396,27 @@ def add_person(spec, geom: BodyGeometry, *, person: int, config: HumanoidConfig,
                                 range=[float(rng[0]), float(rng[1])], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
                                 armature=arm, damping=0.0)
             actuated.append((name, group))
+    on_ground = ground_capsules(sk)
     for c in range(len(caps)):
         a = int(caps.a[c])
         p0, p1 = seg0[c] - x[a], seg1[c] - x[a]
-        is_foot = caps.part[c] == "foot"
+        cbit = bit if on_ground[c] else foot_bit  # feet and shins meet the ground through the soles only
         kw = dict(name=prefix + caps.names[c], mass=float(cap_mass[c]), friction=[config.friction, 0.005, 0.0001],
-                  contype=foot_bit if is_foot else bit, conaffinity=_COLLIDE[foot_bit if is_foot else bit])
+                  contype=cbit, conaffinity=_COLLIDE[cbit])
         if np.linalg.norm(p1 - p0) < 1e-4:
             bodies[a].add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=[float(v) for v in p0],
                                size=[float(caps.radius[c]), 0, 0], **kw)
         else:
             bodies[a].add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[float(v) for v in (*p0, *p1)],
                                size=[float(caps.radius[c]), 0, 0], **kw)
+    soles = sole_model(geom, config)
     for side in range(2):
-        a, t = sk.ankles[side], sk.toes[side]
-        fwd = geom.offsets[t].copy() if t != a else np.array([0.0, -0.12, 0.0])
-        fwd[2] = 0.0
-        L = max(np.linalg.norm(fwd), 0.05)
-        fwd /= L
-        heel, tip = -0.06, L + 0.05
-        h = geom.ankle_height[side]
-        center = fwd * (heel + tip) / 2 + np.array([0.0, 0.0, -h + config.sole_thickness / 2])
-        yaw = np.arctan2(fwd[1], fwd[0])
+        a = sk.ankles[side]
         foot_name = next((caps.names[c] for c in range(len(caps)) if caps.part[c] == "foot" and caps.a[c] == a),
                          sk.joint_names[a])
         bodies[a].add_geom(name=f"{prefix}{foot_name}_sole", type=mujoco.mjtGeom.mjGEOM_BOX,
-                           pos=[float(v) for v in center],
-                           quat=[float(np.cos(yaw / 2)), 0.0, 0.0, float(np.sin(yaw / 2))],
-                           size=[(tip - heel) / 2, config.sole_width / 2, config.sole_thickness / 2],
+                           pos=[float(v) for v in soles.center[side]], quat=[float(v) for v in soles.quat[side]],
+                           size=[float(v) for v in soles.half[side]],
                            mass=0.0, contype=_SOLE, conaffinity=_COLLIDE[_SOLE],
                            friction=[config.friction, 0.005, 0.0001])
     for name, group in actuated:

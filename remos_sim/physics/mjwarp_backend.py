@@ -87,7 +87,9 @@ def _import_warp():
     except ImportError as e:
         raise InputError(f"the mjwarp backend needs the packages warp-lang and mujoco-warp "
                          f"(pip install 'remos-sim[scale]'); import failed: {e}") from None
-    wp.config.quiet = True
+    wp.config.quiet = True  # warp < 1.19
+    if hasattr(wp, "LOG_WARNING"):  # warp >= 1.19: module-load lines are INFO messages on stdout
+        wp.config.log_level = wp.LOG_WARNING
     return wp, mjw
 
 

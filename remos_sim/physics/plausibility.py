@@ -1,56 +1,72 @@
 """Physical plausibility metrics (SPEC "Metrics") on joint-position arrays.
 
-All functions take world joint positions [m] (Z up, ground at z = 0) and the skeleton, and measure
-on the body capsules of :func:`remos_sim.capsules.body_capsules`, so the kinematic input and the
-simulated result are measured the same way. Lengths are reported in mm unless a name says otherwise.
+Ground penetration, floating and foot skating are measured on the geometry that meets the ground in
+the simulation (:mod:`remos_sim.physics.ground`): the humanoid's box soles and the body capsules that
+collide with the floor (not the foot and shin capsules). For joint positions the soles are posed
+from the ankle and toe joints (:func:`~remos_sim.physics.ground.kinematic_heights`); for a simulated
+humanoid pass the heights of its geom poses (:func:`~remos_sim.physics.ground.simulated_heights`) as
+``heights``, so both are measured on one geometry. Inter-person penetration uses the body capsules of
+:func:`remos_sim.capsules.body_capsules`. Lengths are reported in mm unless a name says otherwise.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from remos_sim.capsules import body_capsules
+from remos_sim.physics.ground import GroundHeights, SoleModel, kinematic_heights
 from remos_sim.skeleton import Skeleton
 
 FLOAT_TOLERANCE = 0.005  # [m] SPEC: floating above a 5 mm tolerance
-FOOT_CONTACT_HEIGHT = 0.02  # [m] a foot whose lowest capsule point is below this is on the ground
+FOOT_CONTACT_HEIGHT = 0.01  # [m] a foot whose sole's lowest point is below this is on the ground
 TRACKED_DISTANCE = 0.5  # [m] PHC's rule: a frame is tracked within 0.5 m mean joint deviation
 
 
 def capsule_lowest(positions: np.ndarray, skeleton: Skeleton) -> np.ndarray:
-    """(..., C) lowest z [m] of each body capsule for joint positions (..., J, 3)."""
+    """(..., C) lowest z [m] of each body capsule for joint positions (..., J, 3) (all capsules, feet included)."""
     caps = body_capsules(skeleton)
     p0, p1 = caps.segments(np.asarray(positions, dtype=np.float64))
     return np.minimum(p0[..., 2], p1[..., 2]) - caps.radius
 
 
-def ground_penetration_mm(positions: np.ndarray, skeleton: Skeleton) -> np.ndarray:
-    """(N,) depth of the lowest capsule point below the ground per frame [mm] (0 where above)."""
-    return np.maximum(0.0, -capsule_lowest(positions, skeleton).min(axis=-1)) * 1000.0
+def _heights(positions, skeleton: Skeleton, soles: SoleModel | None, heights: GroundHeights | None) -> GroundHeights:
+    return heights if heights is not None else kinematic_heights(positions, skeleton, soles)
 
 
-def floating_mm(positions: np.ndarray, skeleton: Skeleton, *, tolerance: float = FLOAT_TOLERANCE) -> np.ndarray:
-    """(N,) height of the lowest capsule point above the ground beyond `tolerance` [mm] per frame."""
-    return np.maximum(0.0, capsule_lowest(positions, skeleton).min(axis=-1) - tolerance) * 1000.0
+def ground_penetration_mm(positions: np.ndarray, skeleton: Skeleton, *, soles: SoleModel | None = None,
+                          heights: GroundHeights | None = None) -> np.ndarray:
+    """(N,) depth of the lowest ground-colliding point below the ground per frame [mm] (0 where above).
+
+    Args:
+      positions: (N, J, 3) world joint positions [m].
+      soles: the person's soles (None: estimated from `positions`, see ``kinematic_heights``).
+      heights: precomputed ground heights (e.g. ``simulated_heights``); then `positions` and `soles`
+        are not used.
+    """
+    return np.maximum(0.0, -_heights(positions, skeleton, soles, heights).lowest_z) * 1000.0
 
 
-def foot_skating_mm(positions: np.ndarray, skeleton: Skeleton, *,
-                    contact_height: float = FOOT_CONTACT_HEIGHT) -> np.ndarray:
+def floating_mm(positions: np.ndarray, skeleton: Skeleton, *, tolerance: float = FLOAT_TOLERANCE,
+                soles: SoleModel | None = None, heights: GroundHeights | None = None) -> np.ndarray:
+    """(N,) height of the lowest ground-colliding point above the ground beyond `tolerance` [m], per
+    frame [mm] (arguments as :func:`ground_penetration_mm`)."""
+    return np.maximum(0.0, _heights(positions, skeleton, soles, heights).lowest_z - tolerance) * 1000.0
+
+
+def foot_skating_mm(positions: np.ndarray, skeleton: Skeleton, *, contact_height: float = FOOT_CONTACT_HEIGHT,
+                    soles: SoleModel | None = None, heights: GroundHeights | None = None) -> np.ndarray:
     """(K,) horizontal displacement [mm] of a foot (mean of ankle and toe) over two frames, for every
-    pair of consecutive frames in which that foot is on the ground (its lowest capsule point below
-    `contact_height`) in both."""
+    pair of consecutive frames in which that foot is on the ground (its sole's lowest point below
+    `contact_height`) in both. `positions` give the feet; `soles`/`heights` as :func:`ground_penetration_mm`."""
     x = np.asarray(positions, dtype=np.float64)
-    caps = body_capsules(skeleton)
-    low = capsule_lowest(x, skeleton)
+    on_ground = _heights(x, skeleton, soles, heights).sole_z < contact_height  # (N, 2)
     out = []
     for side in range(2):
         a, t = skeleton.ankles[side], skeleton.toes[side]
-        sel = [c for c in range(len(caps)) if caps.part[c] == "foot" and caps.a[c] in (a, t)]
-        if not sel:
-            sel = [c for c in range(len(caps)) if caps.b[c] in (a, t)]
-        on = low[:, sel].min(axis=-1) < contact_height
         foot = 0.5 * (x[:, a, :2] + x[:, t, :2])
-        both = on[1:] & on[:-1]
+        both = on_ground[1:, side] & on_ground[:-1, side]
         out.append(np.linalg.norm(foot[1:] - foot[:-1], axis=-1)[both])
     return np.concatenate(out) * 1000.0
 
@@ -104,19 +120,29 @@ def _stats(x: np.ndarray) -> dict[str, float]:
     return {"mean": float(x.mean()), "max": float(x.max())}
 
 
-def person_report(positions: np.ndarray, skeleton: Skeleton) -> dict:
-    """Ground penetration, floating and foot skating of one person [mm] (mean and max)."""
+def person_report(positions: np.ndarray, skeleton: Skeleton, *, soles: SoleModel | None = None,
+                  heights: GroundHeights | None = None) -> dict:
+    """Ground penetration, floating and foot skating of one person [mm] (mean and max); `soles` and
+    `heights` as :func:`ground_penetration_mm` (computed once for the three)."""
+    h = _heights(positions, skeleton, soles, heights)
     return {
-        "ground_penetration_mm": _stats(ground_penetration_mm(positions, skeleton)),
-        "floating_mm": _stats(floating_mm(positions, skeleton)),
-        "foot_skating_mm": _stats(foot_skating_mm(positions, skeleton)),
+        "ground_penetration_mm": _stats(ground_penetration_mm(positions, skeleton, heights=h)),
+        "floating_mm": _stats(floating_mm(positions, skeleton, heights=h)),
+        "foot_skating_mm": _stats(foot_skating_mm(positions, skeleton, heights=h)),
     }
 
 
-def motion_report(persons: list[np.ndarray], skeleton: Skeleton) -> dict:
-    """Per-person reports plus the inter-person penetration [mm] where there are two persons."""
+def motion_report(persons: list[np.ndarray], skeleton: Skeleton, *, soles: Sequence[SoleModel | None] | None = None,
+                  heights: Sequence[GroundHeights | None] | None = None) -> dict:
+    """Per-person reports plus the inter-person penetration [mm] where there are two persons.
+
+    `soles` and `heights` give one entry (or None) per person, as :func:`person_report`.
+    """
     names = ("actor", "reactor")
-    out: dict = {names[i]: person_report(p, skeleton) for i, p in enumerate(persons)}
+    soles = list(soles) if soles is not None else [None] * len(persons)
+    heights = list(heights) if heights is not None else [None] * len(persons)
+    out: dict = {names[i]: person_report(p, skeleton, soles=soles[i], heights=heights[i])
+                 for i, p in enumerate(persons)}
     if len(persons) == 2:
         out["inter_person_penetration_mm"] = _stats(inter_person_penetration_mm(persons[0], persons[1], skeleton))
     return out

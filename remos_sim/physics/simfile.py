@@ -1,4 +1,5 @@
-"""The SIM keys of a tracked clip (docs/formats.md) and the STATS.json report of `remos-sim track`."""
+"""The SIM keys of a tracked clip (docs/formats.md), the STATS.json report, and :func:`track_to_sim`:
+what ``remos-sim track PAIR.npz -o SIM.npz --stats STATS.json`` does, as a library function."""
 
 from __future__ import annotations
 
@@ -7,9 +8,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from remos_sim.capsules import body_capsules
+from remos_sim.errors import InputError
 from remos_sim.physics import plausibility as pl
 from remos_sim.physics.contacts import HAND_PARTS, summarize_contacts
-from remos_sim.physics.tracker import GRAVITY, TrackResult
+from remos_sim.physics.ground import scene_sole_model, simulated_heights
+from remos_sim.physics.tracker import GRAVITY, TrackConfig, TrackResult, track, track_batch
 
 PERSONS = ("actor", "reactor")
 
@@ -68,6 +71,13 @@ def track_stats(result: TrackResult, skeleton) -> dict:
             "mass_kg": float(result.mass[i]),
             "fall_frame": int(result.fall_frame[i]),
         }
+    import mujoco
+
+    # One ground geometry for both measures: the simulated humanoids' soles and ground-colliding capsules,
+    # posed from joint positions for the input and from the simulated geom poses for the simulation.
+    model = mujoco.MjModel.from_xml_string(result.scene_xml)
+    soles = [scene_sole_model(model, i, skeleton) for i in range(P)]
+    heights = [simulated_heights(model, i, skeleton, result.qpos[i]) for i in range(P)]
     caps = body_capsules(skeleton)
     hand_names = [n for n, p in zip(caps.names, caps.part, strict=True) if p in HAND_PARTS]
     cfg = result.config
@@ -75,8 +85,8 @@ def track_stats(result: TrackResult, skeleton) -> dict:
         "frames": int(N),
         "fps": result.fps,
         "persons": list(PERSONS[:P]),
-        "kinematic": pl.motion_report(inputs, skeleton),
-        "simulated": pl.motion_report(sims, skeleton),
+        "kinematic": pl.motion_report(inputs, skeleton, soles=soles),
+        "simulated": pl.motion_report(sims, skeleton, heights=heights),
         "tracking": tracking,
         "contacts": summarize_contacts(result.contacts, num_frames=N, hand_names=hand_names),
         "stability": {
@@ -92,3 +102,79 @@ def track_stats(result: TrackResult, skeleton) -> dict:
         "config": {"residual": cfg.residual, "timestep": cfg.timestep, "control_hz": cfg.control_hz,
                    "inverse_dynamics": cfg.inverse_dynamics, "kp_scale": cfg.kp_scale},
     }
+
+
+def sim_clip(clip, result: TrackResult, *, sample_results: Sequence[TrackResult] | None = None,
+             record: dict | None = None):
+    """(SIM clip, STATS dict) of a tracked :class:`~remos_sim.motion.clip.PairClip`.
+
+    The SIM clip keeps every key of `clip` and adds the SIM keys of `result` (and, with
+    `sample_results`, the stacked ``reactor_samples_*`` keys) and a ``track`` provenance record
+    holding `record` and whether the run stayed stable.
+    """
+    extras = dict(clip.extras)
+    extras.update(sim_arrays(result))
+    stats = track_stats(result, clip.skeleton)
+    if sample_results is not None:
+        extras.update(sample_arrays(sample_results))
+        stats["samples"] = [track_stats(r, clip.skeleton)["tracking"] for r in sample_results]
+    out = clip.replace(extras=extras).with_record("track", **(record or {}), stable=result.unstable_frame < 0)
+    return out, stats
+
+
+def _config_record(config: TrackConfig) -> dict:
+    h = config.humanoid
+    return {"residual": config.residual, "timestep": config.timestep, "control_hz": config.control_hz,
+            "kp_scale": config.kp_scale, "inverse_dynamics": config.inverse_dynamics,
+            "damping_ratio": h.damping_ratio}
+
+
+def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = False, workers: int = 1,
+                 backend: str = "mujoco", device: str | None = None, record: dict | None = None):
+    """Tracks a clip as ``remos-sim track`` does: (SIM clip, STATS dict).
+
+    Args:
+      clip: a :class:`~remos_sim.motion.clip.PairClip` (a pair, or an actor-only clip: one humanoid).
+      config: tracker settings (default ``TrackConfig()``).
+      samples: also track every reactor sample (``reactor_samples``, S of them) against the actor;
+        sample 0 is ``reactor``, so its run gives the SIM keys and the stats, and every run adds the
+        ``reactor_samples_*`` keys and one ``stats["samples"]`` entry.
+      workers: processes for the sample runs (:func:`~remos_sim.physics.tracker.track_batch`, forked
+        workers; the control loop holds the GIL, so threads would not help); 1 runs them here.
+      backend: ``mujoco`` (MuJoCo C, :func:`~remos_sim.physics.tracker.track`) or ``mjwarp`` (MuJoCo
+        Warp, :func:`~remos_sim.physics.mjwarp_backend.track_clips_mjwarp`: the samples run as the worlds
+        of one batch; plain PD + residual, ``config.inverse_dynamics`` is not used).
+      device: the Warp device of the ``mjwarp`` backend (None: a GPU where there is one, else the CPU).
+      record: extra fields of the ``track`` provenance record (default: the tracker settings).
+
+    Raises:
+      InputError: `samples` on a clip without reactor samples, `workers` < 1, an unknown backend.
+    """
+    cfg = config or TrackConfig()
+    if workers < 1:
+        raise InputError(f"workers must be at least 1, got {workers}")
+    if backend not in ("mujoco", "mjwarp"):
+        raise InputError(f"backend must be mujoco or mjwarp, got {backend!r}")
+    rec = dict(record) if record is not None else _config_record(cfg)
+    rec.setdefault("backend", backend)
+    if samples and clip.reactor_samples is None:
+        raise InputError("tracking the samples was asked for, but the clip has no reactor_samples")
+    if backend == "mjwarp":
+        from remos_sim.physics.mjwarp_backend import MjwarpConfig, track_clips_mjwarp
+
+        warp = MjwarpConfig(device=device)
+        if not samples:
+            return sim_clip(clip, track_clips_mjwarp([clip], cfg, backend=warp)[0], record=rec)
+        S = len(clip.reactor_samples)
+        results = track_clips_mjwarp([clip] * S, cfg, backend=warp, samples=list(range(S)))
+    elif not samples:
+        return sim_clip(clip, track(clip, cfg), record=rec)
+    else:
+        S = len(clip.reactor_samples)
+        # One clip per sample, that sample as the reactor: what `track(clip, sample=s)` tracks, and small to
+        # send to a worker process (no extras, no other samples).
+        per = [clip.replace(reactor=clip.reactor_samples[s], reactor_samples=None, extras={}, meta={})
+               for s in range(S)]
+        results = track_batch(per, cfg, threads=workers)
+    rec.setdefault("samples", S)
+    return sim_clip(clip, results[0], sample_results=results, record=rec)

@@ -117,6 +117,8 @@ def close_hands(scene: Scene, *, rounds: int = 2) -> None:
     scene.reactor.build_hands()
     by_hand: dict[tuple[str, int], list[Contact]] = {}
     for c in scene.contacts:
+        if c.kind == "block":
+            continue  # a fist is closed before it lands: its knuckles touch, its fingers stay curled
         by_hand.setdefault((c.who, SIDES.index(c.hand.split("_")[0])), []).append(c)
     for rnd in range(rounds):
         new = {}

@@ -322,7 +322,14 @@ def train(
         step = load_state(ck, model=model, optimizer=opt, scheduler=sched)
         _truncate_log(run / "log.jsonl", step)
     elif run.is_dir() and any(run.iterdir()):
-        raise InputError(f"{run} exists and holds no checkpoint to resume; choose an empty or new folder")
+        # a run killed before its first checkpoint starts again; anything else is not ours to overwrite
+        names = {p.name for p in run.iterdir()}
+        old = json.loads(cfg_path.read_text()) if cfg_path.is_file() else {}
+        same = "train" in old and TrainConfig.from_dict(old["train"]).identity() == config.identity()
+        if not (names <= {"train_config.json", "log.jsonl", "checkpoints"} and same):
+            raise InputError(f"{run} exists and holds no checkpoint of this run to resume; choose an empty or new "
+                             f"folder")
+        _truncate_log(run / "log.jsonl", 0)
     run.mkdir(parents=True, exist_ok=True)
     write_text_atomic(cfg_path, json.dumps(run_cfg, indent=2), overwrite=True)
     start_step = step

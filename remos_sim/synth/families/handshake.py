@@ -37,7 +37,7 @@ def build(ctx: Ctx) -> Scene:
     sh_z = [0.82 * p.body.height for p in (A, B)]  # about the shoulder heights [m]
     meet_z = min(z - 0.42 * p.body.arm for z, p in zip(sh_z, (A, B), strict=True))
     horiz = [np.sqrt(max(r**2 - 0.16**2 - (z - meet_z) ** 2, 0.04)) for r, z in zip(reach, sh_z, strict=True)]
-    d_meet = float(sum(horiz)) + 0.05  # room for the fingers in front of the partner's chest
+    d_meet = float(sum(horiz)) + 0.08  # room for the fingers in front of the partner's chest
     walk = float(rng.uniform(0.3, 1.4))
     t_walk = float(rng.uniform(0.0, 0.3))
     speed = rng.uniform(0.6, 1.0) * sa.tempo

@@ -33,7 +33,8 @@ def build(ctx: Ctx) -> Scene:
     hands = [0, 1] if rng.uniform() < 0.65 else [int(rng.integers(0, 2))]
     strength = float(rng.uniform(0.2, 1.0))
     origin, _, yaw = frame_axes(rng)
-    lunge = float(rng.uniform(0.15, 0.35)) * (0.6 + 0.4 * strength)
+    # A harder push shows in the actor: a longer lunge, more lean, a faster thrust.
+    lunge = (0.1 + 0.3 * strength) * float(rng.uniform(0.9, 1.1))
     # Pelvis to pelvis at the contact: the actor's comfortable reach plus the reactor's chest depth.
     d0 = float(rng.uniform(0.64, 0.74)) * A.body.arm + 0.10 * B.body.height / 1.7 + lunge
     t_contact = float(rng.uniform(0.25, 0.4) * T)
@@ -58,7 +59,7 @@ def build(ctx: Ctx) -> Scene:
     B.lean[:] = -0.35 * strength * jolt
     B.head_pitch[:] = -0.25 * strength * jolt
     B.crouch[:] = 0.05 * strength * jolt
-    A.lean[:] = 0.18 * ramp(t, t_step, 0.4) * (1 - ramp(t, t_contact + dur_c, 0.6))
+    A.lean[:] = (0.06 + 0.2 * strength) * ramp(t, t_step, 0.4) * (1 - ramp(t, t_contact + dur_c, 0.6))
     A.build_trunk()
     B.build_trunk()
     relaxed(ctx)
@@ -79,7 +80,8 @@ def build(ctx: Ctx) -> Scene:
         out |= np.linalg.norm(wt - A.shoulder(ka), axis=-1) > 0.97 * A.body.arm
     late = np.flatnonzero(out & (t > t_contact + 0.1))
     t_release = min(t_contact + dur_c, t[late[0]] - 0.1) if len(late) else t_contact + dur_c
-    w_a = np.minimum(ramp(t, t_contact - 0.45 / sa.tempo, 0.45 / sa.tempo), 1 - ramp(t, t_release, 0.3))
+    thrust = (0.6 - 0.3 * strength) / sa.tempo
+    w_a = np.minimum(ramp(t, t_contact - thrust, thrust), 1 - ramp(t, t_release, 0.3))
     contacts, close = [], {}
     for ka, wt in targets.items():
         A.reach(ka, wt, w_a, palm_w=-fwd_b, hand_dir_w=e1, pole_w=A.local([-0.4, SIGN[ka] * 0.8, -0.6]))
