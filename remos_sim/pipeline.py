@@ -115,11 +115,12 @@ def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, 
 
 
 def _track(clip: PairClip, scene: Scene, sim_path: Path, stats_path: Path) -> dict:
-    from remos_sim.physics.tracker import TrackConfig
     from remos_sim.physics.simfile import track_to_sim
+    from remos_sim.physics.tracker import TrackConfig
 
-    out, stats = track_to_sim(clip, TrackConfig(residual=scene.track.residual), samples=True)
-    save_pair(out.with_record("track", residual=scene.track.residual), sim_path, overwrite=True)
+    out, stats = track_to_sim(clip, TrackConfig(residual=scene.track.residual), samples=True,
+                              record={"residual": scene.track.residual, "stage": sim_path.parent.name})
+    save_pair(out, sim_path, overwrite=True)
     write_text_atomic(stats_path, json.dumps(stats, indent=2), overwrite=True)
     return stats
 

@@ -1,0 +1,108 @@
+"""The whole pipeline: scene files are checked, a tiny scene and the real CMU actor run end to end."""
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from remos_sim.errors import InputError
+from remos_sim.pipeline import DEFAULT_CHECKPOINT
+from remos_sim.scene import load_scene
+
+REPO = Path(__file__).resolve().parents[1]
+# Developers may point the end-to-end runs at another checkpoint; CI uses the shipped one.
+CHECKPOINT = os.environ.get("REMOS_TEST_CHECKPOINT", str(DEFAULT_CHECKPOINT))
+
+
+def _scene(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_shipped_scenes_load():
+    names = {load_scene(p).name for p in sorted((REPO / "scenes").glob("*.toml"))}
+    assert {"handshake", "dance", "spar", "push", "cmu_handshake"} <= names
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[actor]\nfamliy = 'handshake'\n", "unknown key \\[actor\\].famliy; known keys: family"),
+        ("[sample]\nsteps = 'ten'\n", "\\[sample\\].steps must be int, got str 'ten'"),
+        ("[sample]\nsampler = 'euler'\n", "must be one of ddpm, ddim"),
+        ("[actor]\nfile = 'missing.npz'\n", "actor.file names 'missing.npz', which does not exist"),
+        ("[sample]\nsamples = 0\n", "sample.samples must be >= 1"),
+        ("[actor\n", "not valid TOML"),
+        ("bogus = 1\n", "unknown key scene.bogus"),
+    ],
+)
+def test_bad_scene_files_are_one_error_line(tmp_path, cli, text, message):
+    p = _scene(tmp_path, text)
+    with pytest.raises(InputError, match=message):
+        load_scene(p)
+    code, out, err = cli("run", p, "-o", tmp_path / "out")
+    assert code == 2 and err.startswith("error:") and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def _check_run(out: Path) -> dict:
+    summary = json.loads((out / "summary.json").read_text())
+    for f in ("actor.npz", "unguided/SIM.npz", "unguided/STATS.json", "guided/SIM.npz", "scene.usda", "report.md"):
+        assert (out / f).is_file(), f
+    assert set(summary["runs"]) == {"unguided", "guided"}
+    for run in summary["runs"].values():
+        assert run["reactor"]["tracking_error_mm"] >= 0.0
+    return summary
+
+
+def test_tiny_scene_end_to_end_and_resume(tmp_path, cli):
+    scene = _scene(tmp_path, f"""
+[actor]
+family = "handshake"
+seed = 2000001
+seconds = 3.0
+[sample]
+checkpoint = "{CHECKPOINT}"
+samples = 1
+steps = 5
+[guided]
+steps = 5
+[export]
+render = false
+""")
+    out = tmp_path / "run"
+    code, stdout, err = cli("run", scene, "-o", out)
+    assert code == 0, err
+    summary = _check_run(out)
+    assert "mpjpe_mm_vs_reference" in summary["runs"]["unguided"]  # a synthetic actor has a reference
+    # a second run reuses every stage and leaves the files as they were
+    before = (out / "guided" / "SIM.npz").read_bytes()
+    code, stdout, err = cli("run", scene, "-o", out)
+    assert code == 0, err
+    assert stdout.count("reused") == 7
+    assert (out / "guided" / "SIM.npz").read_bytes() == before
+    # the same folder refuses a different scene
+    other = _scene(tmp_path, scene.read_text().replace("seed = 2000001", "seed = 2000002"), "other.toml")
+    code, _, err = cli("run", other, "-o", out)
+    assert code == 2 and "different scene" in err
+
+
+def test_real_cmu_actor_end_to_end(tmp_path, cli, cmu_pair):
+    scene = _scene(tmp_path, f"""
+[actor]
+file = "{cmu_pair[0]}"
+[sample]
+checkpoint = "{CHECKPOINT}"
+samples = 1
+steps = 5
+[guided]
+steps = 5
+[export]
+render = false
+""")
+    code, _, err = cli("run", scene, "-o", tmp_path / "cmu")
+    assert code == 0, err
+    summary = _check_run(tmp_path / "cmu")
+    assert "mpjpe_mm_vs_reference" not in summary["runs"]["guided"]  # the actor file has no reactor
