@@ -6,8 +6,8 @@ sample 0 against the ground-truth reactor, and the process's peak memory. Writes
 
   python bench/bench_sampler.py --checkpoint models/remos-synth --data DATA_DIR --clips 4
 
-Clips come from DATA_DIR/test (the first 40 frames of each), or, without --data, from the
-synthetic generator's test seeds.
+Clips come from DATA_DIR/test (evenly spaced over its files, the 40 frames in the middle of each),
+or, without --data, from the synthetic generator.
 """
 
 from __future__ import annotations
@@ -45,10 +45,17 @@ def load_clips(data: str | None, n: int, frames: int):
         fams = ("handshake", "high_five", "push", "dance", "spar", "pull", "shadow_walk")
         clips = [generate_clip(fams[i % len(fams)], 900_000 + i, SynthConfig(seconds=frames / 20.0 + 0.5))
                  for i in range(n)]
-    clips = [c for c in clips if c.num_frames >= frames and c.reactor is not None][:n]
+    clips = [c for c in clips if c.num_frames >= frames and c.reactor is not None]
     if not clips:
         sys.exit(f"no test clip has {frames} frames")
-    return [c.replace(actor=c.actor[:frames], reactor=c.reactor[:frames], extras={}) for c in clips]
+    # evenly spaced over the (name-sorted, so family-grouped) files; the window in the middle of each
+    # clip, where the interaction happens (the first frames are mostly the approach)
+    pick = [clips[i] for i in np.unique(np.linspace(0, len(clips) - 1, n).round().astype(int))]
+    out = []
+    for c in pick:
+        s = (c.num_frames - frames) // 2
+        out.append(c.replace(actor=c.actor[s:s + frames], reactor=c.reactor[s:s + frames], extras={}))
+    return out
 
 
 def mpjpe_mm(pred: np.ndarray, gt: np.ndarray, idx=slice(None)) -> float:
@@ -108,6 +115,7 @@ def main() -> None:
         "checkpoint_meta": {k: meta.get(k) for k in ("steps", "wall_time_s", "data") if k in meta},
         "model": {"window": model.config.window, "d_model": model.config.body.d_model,
                   "layers": model.config.body.layers, "parameters": model.num_parameters()},
+        "clip_names": [str(c.meta.get("family", "?")) + "_" + str(c.meta.get("seed", "?")) for c in clips],
         "clips": len(clips), "frames": args.frames, "fps": clips[0].fps, "samples": 1,
         "guidance": args.guidance, "threads": args.threads, "seed": args.seed,
         "machine": f"{platform.processor() or platform.machine()}, {torch.get_num_threads()} torch thread(s), "

@@ -53,16 +53,21 @@ def main() -> None:
     rows = []
     for w in args.workers:
         with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), os.times()
             index = generate_dataset(d, args.clips, config=SynthConfig(seconds=args.seconds), workers=w)
-            dt = time.perf_counter() - t0
+            dt, c1 = time.perf_counter() - t0, os.times()
+            cpu = sum(getattr(c1, k) - getattr(c0, k) for k in ("user", "system", "children_user", "children_system"))
             paths = [Path(d) / sp / f for sp, fs in index["files"].items() for f in fs][: args.measure]
             m = measure(paths)
         per_1000 = dt / args.clips * 1000 * (args.seconds / 4.0)
-        rows.append((w, dt, args.clips / dt, TARGET_S_PER_1000 / per_1000, m))
-    print(f"{'workers':>7} {'wall_s':>8} {'clips/s':>8} {'target/actual':>13}  measures over the first clips")
-    for w, dt, rate, ratio, m in rows:
-        print(f"{w:>7} {dt:8.1f} {rate:8.1f} {ratio:13.2f}  {json.dumps({k: round(v, 5) for k, v in m.items()})}")
+        rows.append((w, dt, cpu, args.clips / dt, TARGET_S_PER_1000 / per_1000, m))
+    # cpu_s: processor time of all processes; on an otherwise idle machine the wall time is about cpu_s / workers.
+    print(
+        f"{'workers':>7} {'wall_s':>8} {'cpu_s':>8} {'clips/s':>8} {'target/actual':>13}  measures over the first clips"
+    )
+    for w, dt, cpu, rate, ratio, m in rows:
+        ms = json.dumps({k: round(v, 5) for k, v in m.items()})
+        print(f"{w:>7} {dt:8.1f} {cpu:8.1f} {rate:8.1f} {ratio:13.2f}  {ms}")
     print(
         f"families: {', '.join(FAMILIES)}; target: {args.clips} x {args.seconds} s clips < "
         f"{TARGET_S_PER_1000 * args.clips / 1000:.0f} s (ratio > 1 meets it)"

@@ -1,0 +1,120 @@
+"""Survey of `track` on the synthetic families: tracking error, residual force, falls, stability, hand contacts.
+
+    python bench/survey_synth.py                      # 3 test clips per family from /tmp/synth_final/test
+    python bench/survey_synth.py --dir DIR --per-family 5 --families dance,spar --json /tmp/survey.json
+
+For every clip (the first `--per-family` files ``<family>_<seed>.npz`` of the folder, by name) it runs
+``track(clip, TrackConfig())`` and prints one row per clip and a mean row per family:
+tracking error per person [mm] (mean over frames), residual force [% body weight] (mean), tracked share
+(frames within 0.5 m), falls and the unstable frame, and the planned hand-contact frames found in the
+simulation (a contact or near contact between a capsule of the planned hand and of the planned part,
+as in tests/test_track_synth.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _capsules(person_part: str) -> set[str]:
+    from remos_sim.synth import scene
+
+    who, part = person_part.split(":")
+    return {f"{who}:{n}" for n in scene.CONTACT_PARTS[part]}
+
+
+def contact_coverage(clip, result) -> tuple[int, int]:
+    """(planned contact frames, planned frames where the planned hand touches the planned part)."""
+    rec = result.contacts
+    p1, p2 = rec.part1.astype(str), rec.part2.astype(str)
+    planned, found = set(), set()
+    for c in clip.meta.get("contacts", []):
+        frames = set(range(c["start"], c["end"]))
+        planned |= frames
+        a, b = _capsules(c["hand"]), _capsules(c["other"])
+        hit = np.array([(x in a and y in b) or (x in b and y in a) for x, y in zip(p1, p2, strict=True)], dtype=bool)
+        found |= set(rec.frame[hit].tolist()) & frames
+    return len(planned), len(found)
+
+
+def survey_clip(path: Path) -> dict:
+    from remos_sim.motion.clip import load_pair
+    from remos_sim.physics.simfile import track_stats
+    from remos_sim.physics.tracker import TrackConfig, track
+
+    clip = load_pair(path)
+    t0 = time.perf_counter()
+    r = track(clip, TrackConfig())
+    wall = time.perf_counter() - t0
+    s = track_stats(r, clip.skeleton)
+    planned, found = contact_coverage(clip, r)
+    row = {"clip": path.stem, "family": path.stem.rsplit("_", 1)[0], "frames": int(clip.num_frames)
+           if hasattr(clip, "num_frames") else int(clip.actor.shape[0]), "unstable_frame": r.unstable_frame,
+           "planned": planned, "found": found, "seconds": wall}
+    for who in s["persons"]:
+        t = s["tracking"][who]
+        row[who] = {"error_mm": t["tracking_error_mm"]["mean"], "error_max_mm": t["tracking_error_mm"]["max"],
+                    "residual_bw": t["residual_force_share_of_weight"]["mean"], "tracked": t["tracked_share"],
+                    "fall": t["fall_frame"]}
+    return row
+
+
+def _fmt(row: dict) -> str:
+    a, b = row["actor"], row["reactor"]
+    cov = f"{row['found']}/{row['planned']}" if row["planned"] else "-"
+    falls = sum(int(p["fall"] >= 0) for p in (a, b))
+    return (f"{row['clip']:24s} err {a['error_mm']:6.1f} {b['error_mm']:6.1f} mm  res {100 * a['residual_bw']:5.1f} "
+            f"{100 * b['residual_bw']:5.1f} %BW  tracked {a['tracked']:.2f} {b['tracked']:.2f}  falls {falls}  "
+            f"unstable {row['unstable_frame']:3d}  contacts {cov:>7s}  {row['seconds']:.1f}s")
+
+
+def family_table(rows: list[dict]) -> str:
+    """A Markdown table with one row per family (means over its clips; falls and instabilities counted)."""
+    lines = ["| family | clips | err actor [mm] | err reactor [mm] | max err [mm] | residual actor [% BW] | "
+             "residual reactor [% BW] | tracked | falls | unstable | hand contact frames found |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for fam in dict.fromkeys(r["family"] for r in rows):
+        rs = [r for r in rows if r["family"] == fam]
+
+        def m(who, key, rs=rs):
+            return float(np.mean([r[who][key] for r in rs]))
+
+        mx = max(max(r["actor"]["error_max_mm"], r["reactor"]["error_max_mm"]) for r in rs)
+        falls = sum(int(r[w]["fall"] >= 0) for r in rs for w in ("actor", "reactor"))
+        unst = sum(int(r["unstable_frame"] >= 0) for r in rs)
+        planned, found = sum(r["planned"] for r in rs), sum(r["found"] for r in rs)
+        cov = f"{found}/{planned} ({found / planned:.0%})" if planned else "none planned"
+        tracked = min(min(r["actor"]["tracked"], r["reactor"]["tracked"]) for r in rs)
+        lines.append(f"| {fam} | {len(rs)} | {m('actor', 'error_mm'):.1f} | {m('reactor', 'error_mm'):.1f} | {mx:.0f} | "
+                     f"{100 * m('actor', 'residual_bw'):.1f} | {100 * m('reactor', 'residual_bw'):.1f} | "
+                     f"{tracked:.2f} | {falls} | {unst} | {cov} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dir", type=Path, default=Path("/tmp/synth_final/test"))
+    ap.add_argument("--per-family", type=int, default=3)
+    ap.add_argument("--families", default="handshake,high_five,push,dance,spar,pull,shadow_walk")
+    ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
+    args = ap.parse_args()
+    rows = []
+    for fam in args.families.split(","):
+        paths = sorted(args.dir.glob(f"{fam}_*.npz"))[: args.per_family]
+        for p in paths:
+            row = survey_clip(p)
+            print(_fmt(row), flush=True)
+            rows.append(row)
+    print()
+    print(family_table(rows))
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
