@@ -43,12 +43,16 @@ def main() -> int:
 
     out = export_model(a.run, a.out, overwrite=True)
     model, meta = load_model(out)
-    summary = run_summary(a.run)
+    summary = run_summary(a.run, upto_step=int(meta["step"]))
     clips = load_split(a.data, "test")
     ex = load_extractor(default_extractor_dir())
     t0 = time.time()
     cfg = EvalConfig(samples=a.samples, steps=a.steps, max_clips=a.max_clips)
-    res = evaluate_checkpoint(model, clips, ex, cfg, name="ReMoS (shipped)")
+    from remos_sim.eval.baselines import mean_place
+
+    place = mean_place(load_split(a.data, "train")[::10])
+    res = evaluate_checkpoint(model, clips, ex, cfg, name="ReMoS (shipped)", place=place)
+    res["mean_place_forward_side_m"] = place.tolist()
     if a.no_guidance_row:
         ng = evaluate_checkpoint(model, clips, ex, dataclasses.replace(cfg, guidance="none", baselines=False),
                                  name="w/o spatial guidance")
@@ -76,7 +80,9 @@ def main() -> int:
         "MPJPE/MPJVE [mm] over all 52 joints (fingers as absolute positions), every sample against the ground "
         "truth, averaged. FID/Div/MModality on the embeddings of `models/features-synth`. Mean pose: the "
         "training set's mean normalized reactor pose on the actor's root. Mirrored actor: the actor reflected "
-        "onto the ground-truth reactor root trajectory (it is given the reactor's position).", "",
+        "onto a reactor root: (mean place) the training set's mean reactor offset in the actor's heading frame, "
+        "which uses nothing of the test reactor; (oracle place) the ground-truth reactor root trajectory, an "
+        "advantage the model does not have.", "",
         "Reproduce:", "", "```", "python " + " ".join(sys.argv), eval_cmd, "```", "",
     ])
     (out / "RESULTS.md").write_text(results_md)

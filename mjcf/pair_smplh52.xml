@@ -10,9 +10,9 @@
       <joint name="actor/root_x" type="slide" axis="1 0 0"/>
       <joint name="actor/root_y" type="slide" axis="0 1 0"/>
       <joint name="actor/root_z" type="slide"/>
-      <joint name="actor/root_yaw"/>
-      <joint name="actor/root_tilt_x" axis="1 0 0"/>
-      <joint name="actor/root_tilt_y" axis="0 1 0"/>
+      <joint name="actor/root_yaw" armature="0.1"/>
+      <joint name="actor/root_tilt_x" armature="0.1" axis="1 0 0"/>
+      <joint name="actor/root_tilt_y" armature="0.1" axis="0 1 0"/>
       <geom name="actor/pelvis_left" size="0.09 0.0357137" pos="0.0377 0.0117 -0.0533" quat="0.949635 0.0928793 -0.299278 0" type="capsule" conaffinity="44" mass="4.35515"/>
       <geom name="actor/pelvis_right" size="0.09 0.0381307" pos="-0.039 0.00845 -0.0585" quat="0.955538 0.0624393 0.288182 0" type="capsule" conaffinity="44" mass="4.46512"/>
       <geom name="actor/spine1" size="0.095 0.0648768" pos="0.002 0.019 0.062" quat="0.1489 0.983419 -0.103518 0" type="capsule" conaffinity="44" mass="6.5"/>
@@ -260,9 +260,9 @@
       <joint name="reactor/root_x" type="slide" axis="1 0 0"/>
       <joint name="reactor/root_y" type="slide" axis="0 1 0"/>
       <joint name="reactor/root_z" type="slide"/>
-      <joint name="reactor/root_yaw"/>
-      <joint name="reactor/root_tilt_x" axis="1 0 0"/>
-      <joint name="reactor/root_tilt_y" axis="0 1 0"/>
+      <joint name="reactor/root_yaw" armature="0.1"/>
+      <joint name="reactor/root_tilt_x" armature="0.1" axis="1 0 0"/>
+      <joint name="reactor/root_tilt_y" armature="0.1" axis="0 1 0"/>
       <geom name="reactor/pelvis_left" size="0.09 0.0357137" pos="0.0377 0.0117 -0.0533" quat="0.949635 0.0928793 -0.299278 0" type="capsule" contype="4" conaffinity="35" mass="4.35515"/>
       <geom name="reactor/pelvis_right" size="0.09 0.0381307" pos="-0.039 0.00845 -0.0585" quat="0.955538 0.0624393 0.288182 0" type="capsule" contype="4" conaffinity="35" mass="4.46512"/>
       <geom name="reactor/spine1" size="0.095 0.0648768" pos="0.002 0.019 0.062" quat="0.1489 0.983419 -0.103518 0" type="capsule" contype="4" conaffinity="35" mass="6.5"/>

@@ -33,9 +33,8 @@ import numpy as np
 from remos_sim.errors import InputError, RemosError
 from remos_sim.fileio import write_text_atomic
 from remos_sim.motion.clip import PairClip, load_pair, save_pair
+from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT
 from remos_sim.scene import Scene
-
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "models" / "remos-synth"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,55 +61,19 @@ def load_actor(scene: Scene) -> PairClip:
     return generate_clip(spec.family, spec.seed, SynthConfig(seconds=spec.seconds, fps=spec.fps))
 
 
-def guidance_terms(kind: str, model, *, gamma: float = 1e-3, contact=None) -> list:
-    """The guidance terms of a ``--guidance`` choice: none, spatial, contact or all (spatial + contact)."""
-    from remos_sim.guidance import SpatialGuidance
-
-    terms: list = []
-    if kind in ("spatial", "all") and gamma > 0:
-        terms.append(SpatialGuidance(gamma=gamma, threshold=model.config.mask_threshold))
-    if kind in ("contact", "all"):
-        from remos_sim.guidance.contact import ContactGuidanceConfig, contact_terms
-
-        cfg = contact or ContactGuidanceConfig(mask_threshold=model.config.mask_threshold)
-        terms += contact_terms(cfg)
-    return terms
-
-
-def fit_skeleton(actor: PairClip, model) -> PairClip:
-    """A body-only actor (e.g. smplh22 from a CMU BVH) brought onto a hand checkpoint's skeleton.
-
-    The fingers get the model's mean finger pose at each wrist; the clip stays marked body-only.
-    """
-    target = model.skeleton
-    if actor.skeleton.name == target.name or actor.skeleton.has_hands or not target.has_hands:
-        return actor
-    jb = len(target.body_indices)
-    if actor.skeleton.joint_names != target.joint_names[:jb]:
-        return actor  # the sampler reports the mismatch
-    mean = model.mean.detach().cpu().numpy()  # (J, 3) normalized: fingers relative to the wrist
-    def full(x):
-        out = np.zeros((x.shape[0], target.num_joints, 3), np.float32)
-        out[:, :jb] = x
-        out[:, target.hand_indices] = x[:, target.hand_wrist] + mean[target.hand_indices]
-        return out
-
-    return PairClip(actor=full(actor.actor), skeleton=target, fps=actor.fps, body_only=True,
-                    reactor=None if actor.reactor is None else full(actor.reactor), meta=actor.meta)
-
-
 def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, label: str) -> PairClip:
+    from remos_sim.guidance import guidance_terms
     from remos_sim.sampling import SampleConfig, synthesize_clip
 
     s = scene.sample
     config = SampleConfig(sampler=s.sampler, steps=steps, samples=s.samples)
-    samples = synthesize_clip(actor, model, config, guidance=guidance_terms(guidance, model, gamma=s.gamma),
-                              seed=s.seed)
+    terms = guidance_terms(guidance, mask_threshold=model.config.mask_threshold, gamma=s.gamma)
+    samples = synthesize_clip(actor, model, config, guidance=terms, seed=s.seed)
     extras = dict(actor.extras)
     if actor.reactor is not None:
         extras["reactor_reference"] = actor.reactor.astype(np.float32)
     return actor.replace(reactor=samples[0], reactor_samples=samples, extras=extras).with_record(
-        "sample", stage=label, checkpoint=str(scene.sample.checkpoint or DEFAULT_CHECKPOINT), seed=s.seed,
+        "sample", stage=label, checkpoint=str(scene.sample.checkpoint or SHIPPED_CHECKPOINT), seed=s.seed,
         sampler=s.sampler, steps=steps, samples=s.samples, guidance=guidance, gamma=s.gamma)
 
 
@@ -183,7 +146,7 @@ def run_scene(scene: Scene, out_dir: str | os.PathLike, *, overwrite: bool = Fal
         if "model" not in cache:
             from remos_sim.nn.checkpoint import load_model
 
-            ckpt = scene.resolve(scene.sample.checkpoint) if scene.sample.checkpoint else DEFAULT_CHECKPOINT
+            ckpt = scene.resolve(scene.sample.checkpoint) if scene.sample.checkpoint else SHIPPED_CHECKPOINT
             cache["model"] = load_model(ckpt)[0]
         return cache["model"]
 
@@ -192,7 +155,9 @@ def run_scene(scene: Scene, out_dir: str | os.PathLike, *, overwrite: bool = Fal
                                                    actor_path, overwrite=True))
 
     def sample_into(path: Path, guidance: str, steps: int, label: str) -> None:
-        actor = fit_skeleton(load_pair(actor_path), model())
+        from remos_sim.sampling import fit_to_model
+
+        actor = fit_to_model(load_pair(actor_path), model())
         save_pair(_sample(actor, model(), scene, guidance=guidance, steps=steps, label=label), path,
                   overwrite=True)
 

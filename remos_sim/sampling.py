@@ -36,7 +36,8 @@ from remos_sim.motion.clip import PairClip
 from remos_sim.motion.normalize import denormalize, fingers_to_wrist, normalize
 from remos_sim.nn.cascade import ReMoS
 
-__all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan", "check_actor", "swap_roles"]
+__all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan", "check_actor", "swap_roles",
+           "fit_to_model"]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -318,3 +319,26 @@ def synthesize_clip(
         )
     body_only = bool(kwargs.pop("body_only", False)) or clip.body_only
     return synthesize(clip.actor, model, config, body_only=body_only, fps=clip.fps, **kwargs)
+
+
+def fit_to_model(actor: PairClip, model: ReMoS) -> PairClip:
+    """A body-only actor (e.g. smplh22 from a CMU BVH) brought onto a hand checkpoint's skeleton.
+
+    The fingers get the model's mean finger pose at each wrist; the clip stays marked body-only.
+    """
+    target = model.skeleton
+    if actor.skeleton.name == target.name or actor.skeleton.has_hands or not target.has_hands:
+        return actor
+    jb = len(target.body_indices)
+    if actor.skeleton.joint_names != target.joint_names[:jb]:
+        return actor  # the sampler reports the mismatch
+    mean = model.mean.detach().cpu().numpy()  # (J, 3) normalized: fingers relative to the wrist
+
+    def full(x):
+        out = np.zeros((x.shape[0], target.num_joints, 3), np.float32)
+        out[:, :jb] = x
+        out[:, target.hand_indices] = x[:, target.hand_wrist] + mean[target.hand_indices]
+        return out
+
+    return PairClip(actor=full(actor.actor), skeleton=target, fps=actor.fps, body_only=True,
+                    reactor=None if actor.reactor is None else full(actor.reactor), meta=actor.meta)

@@ -78,6 +78,23 @@ def _mirror_bones(sk):
     return [child_to_bone[sk.mirror[int(c)]] for _, c in sk.bones]
 
 
+def test_mean_place_is_found_again_in_the_actor_heading_frame():
+    # reactors placed 1.2 m in front of and 0.3 m beside the actor: mean_place recovers the offset, and
+    # place_root puts a root there whatever way the actor faces
+    clips = []
+    for k, yaw in enumerate((0.0, 1.0, 2.5)):
+        c = make_clip(k, frames=5)
+        rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+        actor = (c.actor.astype(np.float64) - c.actor[:, :1]) @ rot.T + c.actor[:, :1]
+        fwd, side = baselines.heading(actor, SMPLH52)
+        reactor = actor + (1.2 * fwd + 0.3 * side)[:, None, :]
+        clips.append(c.replace(actor=actor.astype(np.float32), reactor=reactor.astype(np.float32)))
+    off = baselines.mean_place(clips)
+    np.testing.assert_allclose(off, [1.2, 0.3], atol=1e-5)
+    for c in clips:
+        np.testing.assert_allclose(baselines.place_root(c.actor, off, SMPLH52), c.reactor[:, 0], atol=1e-5)
+
+
 def test_mean_pose_baseline_follows_the_actor_root():
     clip = make_clip(1, frames=6)
     mean_n = np.zeros((SMPLH52.num_joints, 3))
@@ -152,8 +169,9 @@ def test_eval_cli_writes_table2_json(trained, tmp_path, cli):
                             "--steps", "3", "-o", out, "--quiet")
     assert code == 0, err
     res = json.loads(out.read_text())
-    assert list(res["rows"]) == ["GT", "ReMoS", "Mean pose", "Mirrored actor"]
-    for row in ("ReMoS", "Mean pose", "Mirrored actor"):
+    baselines_ = ["Mean pose", "Mirrored actor (mean place)", "Mirrored actor (oracle place)"]
+    assert list(res["rows"]) == ["GT", "ReMoS", *baselines_]
+    for row in ("ReMoS", *baselines_):
         for k in ("mpjpe", "mpjve", "fid_body", "fid_hands", "diversity"):
             assert np.isfinite(res["rows"][row][k]), (row, k)
     assert "MPJPE (mm)" in stdout and "Mirrored actor" in stdout
@@ -181,6 +199,18 @@ def test_eval_pairs_of_samples(trained, tmp_path, cli):
     row = json.loads((tmp_path / "p.json").read_text())["rows"]["samples"]
     assert row["mpjpe"] == pytest.approx(0.5 * 10 * np.sqrt(3), rel=1e-3)
     assert row["mpjpe_best"] == pytest.approx(0.0, abs=1e-3)
+    # without --data, the ground truth is the file's reactor_reference (what `remos-sim sample` writes)
+    other = c.replace(reactor_samples=np.stack([c.reactor + 0.02, c.reactor]),
+                      extras={"reactor_reference": c.reactor})
+    save_pair(other, tmp_path / "sampled.npz")
+    code, out, err = cli("eval", "--pairs", tmp_path / "sampled.npz", "--features", fx, "--quiet")
+    assert code == 0, err
+    assert "samples" in out and "17.3" in out  # 0.5 * 20 mm * sqrt(3)
+    save_pair(c, tmp_path / "plain.npz")
+    code, out, err = cli("eval", "--pairs", tmp_path / "plain.npz", "--features", fx)
+    assert code == 2 and "no ground truth" in err
+    code, out, err = cli("eval", "--features", fx)
+    assert code == 2 and "needs --data" in err
 
 
 def _one_line_error(code, err):
@@ -225,5 +255,14 @@ def test_eval_bad_input(trained, tmp_path, cli):
     _one_line_error(*cli("eval", "--checkpoint", ckpt, "--data", data, "--features", tmp_path / "nofx")[::2])
 
 
-def test_paths_exist():
-    assert Path(__file__).resolve().parents[1].joinpath("remos_sim", "eval", "metrics.py").is_file()
+def test_shipped_checkpoint_and_features_load_and_agree():
+    from remos_sim.nn import load_model
+
+    models = Path(__file__).resolve().parents[1] / "models"
+    model, meta = load_model(models / "remos-synth")
+    ex = load_extractor(models / "features-synth")
+    assert model.skeleton.name == ex.skeleton.name == "smplh52"
+    assert model.has_hands and set(ex.nets) == {"body", "hands"}
+    assert (models / "remos-synth" / "MODEL_CARD.md").is_file()
+    assert (models / "features-synth" / "MODEL_CARD.md").is_file()
+    assert (models / "remos-synth" / "model.safetensors").stat().st_size < 20e6  # small enough for git

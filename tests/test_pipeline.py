@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 
 from remos_sim.errors import InputError
-from remos_sim.pipeline import DEFAULT_CHECKPOINT
+from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT
 from remos_sim.scene import load_scene
 
 REPO = Path(__file__).resolve().parents[1]
 # Developers may point the end-to-end runs at another checkpoint; CI uses the shipped one.
-CHECKPOINT = os.environ.get("REMOS_TEST_CHECKPOINT", str(DEFAULT_CHECKPOINT))
+CHECKPOINT = os.environ.get("REMOS_TEST_CHECKPOINT", str(SHIPPED_CHECKPOINT))
 
 
 def _scene(tmp_path, text, name="s.toml"):

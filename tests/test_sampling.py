@@ -10,6 +10,7 @@ import torch
 from test_nn_poses import moving_person
 
 from remos_sim.errors import InputError, SkeletonError
+from remos_sim.skeleton import Skeleton
 from remos_sim.motion.clip import PairClip, load_pair, save_pair
 from remos_sim.motion.normalize import normalize
 from remos_sim.nn import DenoiserConfig, ModelConfig, build_model, load_model, save_model
@@ -181,8 +182,11 @@ def _bad_run(cli, out, *argv):
 
 def test_cli_sample_bad_input(cli, tmp_path, pair_file, ckpt):
     out = tmp_path / "out.npz"
-    body = save_pair(toy_clip(20, SMPLH22), tmp_path / "body.npz")
-    assert "smplh22" in _bad_run(cli, out, "--actor", body, "--checkpoint", ckpt)
+    body = toy_clip(20, SMPLH22)
+    odd = Skeleton.from_names("odd", ("extra",) + SMPLH22.joint_names[1:], SMPLH22.parents)
+    other = save_pair(body.replace(skeleton=odd), tmp_path / "odd.npz")
+    assert "'odd' (22 joints) does not match the checkpoint's 'smplh52'" in _bad_run(
+        cli, out, "--actor", other, "--checkpoint", ckpt)
     short = save_pair(toy_clip(5), tmp_path / "short.npz")
     assert "shorter than the model's window of 8" in _bad_run(cli, out, "--actor", short, "--checkpoint", ckpt)
     nan = tmp_path / "nan.npz"
@@ -241,3 +245,15 @@ def test_synthesize_restores_the_training_mode():
     m = toy_model().train()
     synthesize(toy_clip(8).actor, m, SampleConfig(steps=2))
     assert m.training
+
+
+def test_body_only_actor_is_lifted_onto_a_hand_checkpoint(cli, tmp_path, ckpt):
+    """A body-only smplh22 actor (e.g. the CMU pair) samples with a smplh52 checkpoint: the fingers are
+    the model's mean pose at the actor's wrists and the hand stage is skipped, as for body-only data."""
+    body = save_pair(toy_clip(20, SMPLH22).replace(body_only=True), tmp_path / "body.npz")
+    out = tmp_path / "out.npz"
+    code, _, err = cli("sample", "--actor", body, "-o", out, "--checkpoint", ckpt, "--quiet", "--steps", "2")
+    assert code == 0, err
+    res = load_pair(out)
+    assert res.skeleton.name == "smplh52" and res.body_only
+    np.testing.assert_allclose(res.actor[:, :22], load_pair(body).actor, atol=1e-6)

@@ -190,3 +190,23 @@ def test_a_run_killed_before_its_first_checkpoint_starts_again(data_dir, tmp_pat
 
     with pytest.raises(InputError, match="no checkpoint"):
         train(cfg, data_dir, tmp_path / "other")
+
+
+def test_two_data_parallel_processes_match_one(data_dir, tmp_path, cli):
+    cfg = TrainConfig(**TINY, max_steps=3, checkpoint_every=100)
+    one = train(cfg, data_dir, tmp_path / "one")
+    code, out, err = cli("train", "--data", data_dir, "-o", tmp_path / "two", "--max-steps", "3", "--d-model", "16",
+                         "--layers", "1", "--heads", "2", "--batch-size", "4", "--window", "10", "--stride", "10",
+                         "--nproc", "2", "--threads", "1", "--quiet")
+    assert code == 0, err
+    a, _ = load_model(one.checkpoint)
+    b, _ = load_model(tmp_path / "two" / "checkpoints" / "step_000003")
+    sa, sb = a.state_dict(), b.state_dict()
+    for k in sa:
+        if k.endswith("head.fc.bias"):
+            continue  # its true gradient is 0 (BatchNorm follows); Adam amplifies summation noise there
+        torch.testing.assert_close(sb[k], sa[k], atol=1e-5, rtol=1e-4, msg=k)
+    assert len(_log(tmp_path / "two")) == 3
+    code, _, err = cli("train", "--data", data_dir, "-o", tmp_path / "three", "--max-steps", "1", "--batch-size", "5",
+                       "--nproc", "2")
+    assert code == 2 and "multiple of --nproc" in err

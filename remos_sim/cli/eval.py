@@ -26,11 +26,13 @@ def _positive_int(text: str) -> int:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--checkpoint", default=None,
                    help=f"model checkpoint folder (default: the shipped {_MODELS / 'remos-synth'})")
-    p.add_argument("--data", required=True, help="data set folder with the ground truth (DIR/<split>/*.npz)")
+    p.add_argument("--data", default=None,
+                   help="data set folder with the ground truth (DIR/<split>/*.npz); needed unless --pairs files "
+                        "carry their ground truth as reactor_reference (what `remos-sim sample` writes)")
     p.add_argument("--split", default="test", help="split to evaluate (default test)")
     p.add_argument("--pairs", nargs="+", default=None, metavar="PAIR",
                    help="evaluate these pair files (or folders of them) with reactor_samples instead of sampling; "
-                        "each is matched by file name to its ground truth in --data/--split")
+                        "the ground truth is the same-named clip in --data/--split, else the file's reactor_reference")
     p.add_argument("--samples", type=_positive_int, default=5, help="reactors per actor (default 5)")
     p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim")
     p.add_argument("--steps", type=_positive_int, default=25, help="DDIM steps (default 25)")
@@ -81,17 +83,25 @@ def run(args: argparse.Namespace) -> int:
         check_output(args.output, overwrite=args.overwrite)
     cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, guidance=args.guidance,
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
-    ref_files = list_split(args.data, args.split)
+    if args.data is None and not args.pairs:
+        raise InputError("evaluating a checkpoint needs --data DIR with the ground-truth clips")
+    ref_files = list_split(args.data, args.split) if args.data is not None else []
     extractor = None if args.no_features else load_extractor(args.features or _MODELS / "features-synth")
 
     if args.pairs:
         by_name = {p.name: p for p in ref_files}
         pairs, refs = [], []
         for f in _pair_files(args.pairs)[: cfg.max_clips]:
-            if f.name not in by_name:
-                raise InputError(f"{f}: no ground truth named {f.name} in {args.data}/{args.split}")
-            pairs.append(load_pair(f))
-            refs.append(load_pair(by_name[f.name]))
+            pair = load_pair(f)
+            if f.name in by_name:
+                ref = load_pair(by_name[f.name])
+            elif "reactor_reference" in pair.extras:
+                ref = pair.replace(reactor=pair.extras["reactor_reference"], reactor_samples=None)
+            else:
+                where = f" nor a clip named {f.name} in {args.data}/{args.split}" if args.data else ""
+                raise InputError(f"{f}: no ground truth: the file has no reactor_reference{where}")
+            pairs.append(pair)
+            refs.append(ref)
         results = evaluate_pairs(pairs, refs, extractor, cfg, name=args.name or "samples")
         checkpoint = None
     else:
@@ -100,9 +110,17 @@ def run(args: argparse.Namespace) -> int:
         checkpoint = Path(args.checkpoint) if args.checkpoint else _MODELS / "remos-synth"
         model, meta = load_model(checkpoint)
         clips = [load_pair(p) for p in ref_files[: cfg.max_clips]]
+        place = None
+        if cfg.baselines:  # the mirrored baseline's reactor place, from (a sample of) the training split
+            from remos_sim.eval.baselines import mean_place
+
+            try:
+                place = mean_place([load_pair(p) for p in list_split(args.data, "train")[::10]])
+            except InputError:
+                place = None
         bar = iter(progress(range(len(clips)), quiet=args.quiet, total=len(clips), desc="eval"))
         results = evaluate_checkpoint(model, clips, extractor, cfg, name=args.name or "ReMoS",
-                                      callback=lambda i, n: next(bar, None))
+                                      callback=lambda i, n: next(bar, None), place=place)
     results["checkpoint"] = None if checkpoint is None else str(checkpoint)
     results["data"] = str(args.data)
     results["split"] = args.split

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from remos_sim.cli._common import add_overwrite, add_quiet, add_seed, args_record
 
@@ -12,7 +11,6 @@ HELP = (
     "writes reactor_samples (S, N, J, 3) and reactor = sample 0 into a copy of the input"
 )
 
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[2] / "models" / "remos-synth"
 
 
 def _positive_int(text: str) -> int:
@@ -77,8 +75,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--actor", required=True, metavar="PAIR.npz", help="the pair (or actor-only) file")
     p.add_argument("-o", "--output", required=True, metavar="OUT.npz", help="the motion file to write")
     p.add_argument("--checkpoint", metavar="PATH", default=None,
-                   help=f"model directory (default: the shipped {DEFAULT_CHECKPOINT.parent.name}/"
-                        f"{DEFAULT_CHECKPOINT.name})")
+                   help="model directory (default: the shipped models/remos-synth)")
     p.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddim",
                    help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")
     p.add_argument("--steps", type=_positive_int, default=25, help="DDIM steps (default 25)")
@@ -119,21 +116,22 @@ def run(args: argparse.Namespace) -> int:
 
     from remos_sim.errors import CheckpointError, InputError
     from remos_sim.fileio import check_output
-    from remos_sim.guidance import SpatialGuidance
+    from remos_sim.guidance import guidance_terms
     from remos_sim.motion.augment import swap_roles
     from remos_sim.motion.clip import load_pair, save_pair
-    from remos_sim.nn.checkpoint import load_model, resolve
-    from remos_sim.sampling import Edit, SampleConfig, synthesize_clip
+    from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT, load_model, resolve
+    from remos_sim.sampling import Edit, SampleConfig, fit_to_model, synthesize_clip
 
     check_output(args.output, overwrite=args.overwrite)
     clip = load_pair(args.actor)
     if args.swap:
         clip = swap_roles(clip)
-    if args.checkpoint is None and not DEFAULT_CHECKPOINT.is_dir():
-        raise CheckpointError(f"the shipped checkpoint {DEFAULT_CHECKPOINT} is missing; pass --checkpoint DIR "
+    if args.checkpoint is None and not SHIPPED_CHECKPOINT.is_dir():
+        raise CheckpointError(f"the shipped checkpoint {SHIPPED_CHECKPOINT} is missing; pass --checkpoint DIR "
                               "(a model directory or a training run directory)")
-    ckpt = resolve(args.checkpoint if args.checkpoint else DEFAULT_CHECKPOINT)
+    ckpt = resolve(args.checkpoint if args.checkpoint else SHIPPED_CHECKPOINT)
     model, meta = load_model(ckpt, device=args.device)
+    clip = fit_to_model(clip, model)
     config = SampleConfig(sampler=args.sampler, steps=args.steps, eta=args.eta, samples=args.samples,
                           overlap=args.overlap)
     edit = None
@@ -146,19 +144,19 @@ def run(args: argparse.Namespace) -> int:
         if args.keyframes:
             kf = Edit.keyframes(clip.reactor, args.keyframes)
             edit = kf if edit is None else edit | kf
-    guidance = [SpatialGuidance(gamma=args.gamma, threshold=model.config.mask_threshold)] \
-        if args.guidance in ("spatial", "all") and args.gamma > 0 else []
     contact = None
     if args.guidance in ("contact", "all"):
-        import dataclasses
-
-        from remos_sim.guidance.contact import ContactGuidanceConfig, contact_terms
+        from remos_sim.guidance.contact import ContactGuidanceConfig
 
         contact = ContactGuidanceConfig.from_weights(
             args.contact_weights, gamma=args.contact_gamma, start_t=args.contact_start,
             sim_at=args.contact_sim_at, simulate=not args.contact_no_sim,
             mask_threshold=model.config.mask_threshold)
-        guidance += contact_terms(contact)
+    guidance = guidance_terms(args.guidance, mask_threshold=model.config.mask_threshold, gamma=args.gamma,
+                              contact=contact)
+    if contact is not None:
+        import dataclasses
+
         contact = dataclasses.asdict(contact)
 
     bar = None

@@ -31,6 +31,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-augment", action="store_true", help="no mirror / swap augmentation")
     p.add_argument("--bf16", action="store_true", help="bfloat16 autocast of the forward passes")
     p.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda (default cpu)")
+    p.add_argument("--nproc", type=int, default=1,
+                   help="data-parallel processes on this machine (gloo on the CPU, NCCL on GPUs); the batch is split")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
     add_seed(p)
     add_quiet(p)
@@ -65,6 +67,21 @@ def run(args: argparse.Namespace) -> int:
             bar.refresh()
 
     command = "remos-sim " + " ".join(sys.argv[1:]) if sys.argv and "remos" in sys.argv[0] else None
+    from remos_sim.distributed import ddp
+
+    if args.nproc > 1:  # N local processes; rank 0 writes the run folder (see remos_sim.distributed.ddp)
+        from remos_sim.errors import InputError
+        from remos_sim.motion.dataset import list_split
+
+        list_split(args.data, "train")  # bad input is reported here, not from inside a worker
+        if config.batch_size % args.nproc:
+            raise InputError(f"--batch-size {config.batch_size} must be a multiple of --nproc {args.nproc}")
+        ddp.spawn(_train_worker, (config, args.data, args.output, command, args.device, args.threads),
+                  config=ddp.DistConfig(nproc=args.nproc))
+        print(f"trained with {args.nproc} processes; run folder {args.output}")
+        return 0
+    if ddp.under_torchrun():
+        ddp.init_from_env()
     try:
         res = train(config, args.data, args.output, on_step=on_step, command=command, device=args.device)
     finally:
@@ -74,3 +91,18 @@ def run(args: argparse.Namespace) -> int:
     print(f"trained steps {res.start_step}..{res.step} in {res.seconds:.0f} s (stopped by {res.stopped_by}); "
           f"last loss {loss if loss is None else f'{loss:.4g}'}; checkpoint {res.checkpoint}")
     return 0
+
+
+def _train_worker(config, data: str, output: str, command: str | None, device: str, threads: int | None) -> None:
+    """One data-parallel rank (module level, so torch.multiprocessing can pickle it)."""
+    import torch
+
+    from remos_sim.distributed import ddp
+    from remos_sim.train.trainer import train
+
+    if threads is not None:
+        torch.set_num_threads(max(1, threads))
+    if device.startswith("cuda"):
+        device = f"cuda:{ddp.rank()}"
+        torch.cuda.set_device(device)
+    train(config, data, output, command=command, device=device)

@@ -4,9 +4,10 @@
   (relative to the actor's root, fingers relative to the wrist), carried along with the actor's root.
   It uses nothing of the test reactor.
 - ``mirrored_actor``: the actor's motion reflected, at each frame, in the vertical plane half-way
-  between the actor's root and the reactor's root, with left and right joints exchanged (a mirror
-  image facing the actor). It is given the ground-truth reactor root trajectory, an advantage the
-  model does not have.
+  between the actor's root and a reactor root, with left and right joints exchanged (a mirror
+  image facing the actor). Two variants of the reactor root: the ground-truth trajectory ("oracle
+  place", an advantage the model does not have), or the training set's mean reactor place in the
+  actor's heading frame (``mean_place``, which uses nothing of the test reactor).
 """
 
 from __future__ import annotations
@@ -35,3 +36,33 @@ def mirrored_actor(actor_w: np.ndarray, reactor_root_w: np.ndarray, skeleton: Sk
     s = ((a - mid[:, None, :]) * n[:, None, :]).sum(-1, keepdims=True)  # signed distance to the plane
     reflected = a - 2.0 * s * n[:, None, :]
     return reflected[:, list(skeleton.mirror), :].astype(np.float32)
+
+
+def heading(actor_w: np.ndarray, skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3) unit horizontal forward and side vectors of a person (N, J, 3), from the hip line.
+
+    The hips are the grandparents of the ankles; side points from the right hip to the left one.
+    """
+    a = np.asarray(actor_w, np.float64)
+    lh, rh = (skeleton.parents[skeleton.parents[k]] for k in skeleton.ankles)
+    side = a[:, lh] - a[:, rh]
+    side[:, 2] = 0.0
+    side /= np.maximum(np.linalg.norm(side, axis=-1, keepdims=True), 1e-9)
+    fwd = np.cross(np.array([0.0, 0.0, 1.0]), side)
+    return fwd, side
+
+
+def mean_place(clips) -> np.ndarray:
+    """(2,) the mean reactor root offset [m] from the actor's root in the actor's (forward, side) frame."""
+    offs = []
+    for c in clips:
+        fwd, side = heading(c.actor, c.skeleton)
+        d = c.reactor[:, 0, :].astype(np.float64) - c.actor[:, 0, :]
+        offs.append(np.stack([(d * fwd).sum(-1), (d * side).sum(-1)], -1))
+    return np.concatenate(offs).mean(0)
+
+
+def place_root(actor_w: np.ndarray, offset: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """(N, 3) a reactor root at the (forward, side) `offset` [m] from the actor's root (actor's height)."""
+    fwd, side = heading(actor_w, skeleton)
+    return np.asarray(actor_w, np.float64)[:, 0, :] + offset[0] * fwd + offset[1] * side

@@ -130,13 +130,23 @@ def ground_truth_row(clips: Sequence[PairClip], extractor: FeatureExtractor | No
     return {"diversity": metrics.diversity(real, seed=cfg.seed)}
 
 
-def baseline_samples(clips: Sequence[PairClip], mean_n: np.ndarray) -> dict[str, list[np.ndarray]]:
-    """(1, N, J, 3) reactors of the two trivial baselines for each clip."""
+def baseline_samples(clips: Sequence[PairClip], mean_n: np.ndarray,
+                     place: np.ndarray | None = None) -> dict[str, list[np.ndarray]]:
+    """(1, N, J, 3) reactors of the trivial baselines for each clip.
+
+    `place` is the (forward, side) mean reactor offset of the training set (see baselines.mean_place);
+    with it, a mirrored actor that uses nothing of the test reactor is added.
+    """
     sk = clips[0].skeleton
-    return {
-        "Mean pose": [baselines.mean_pose(c.actor, mean_n, sk)[None] for c in clips],
-        "Mirrored actor": [baselines.mirrored_actor(c.actor, c.reactor[:, 0, :], sk)[None] for c in clips],
-    }
+    out = {"Mean pose": [baselines.mean_pose(c.actor, mean_n, sk)[None] for c in clips]}
+    if place is not None:
+        out["Mirrored actor (mean place)"] = [
+            baselines.mirrored_actor(c.actor, baselines.place_root(c.actor, place, sk), sk)[None] for c in clips
+        ]
+    out["Mirrored actor (oracle place)"] = [
+        baselines.mirrored_actor(c.actor, c.reactor[:, 0, :], sk)[None] for c in clips
+    ]
+    return out
 
 
 def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
@@ -165,8 +175,12 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
 
 
 def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtractor | None, cfg: EvalConfig, *,
-                        name: str = "ReMoS", callback: Callable[[int, int], None] | None = None) -> dict:
-    """Table 2 rows (GT, the model, and the baselines) for `model` on the ground-truth `clips`."""
+                        name: str = "ReMoS", callback: Callable[[int, int], None] | None = None,
+                        place: np.ndarray | None = None) -> dict:
+    """Table 2 rows (GT, the model, and the baselines) for `model` on the ground-truth `clips`.
+
+    `place`: the training set's mean reactor place (baselines.mean_place) for the fair mirrored baseline.
+    """
     clips = list(clips)[: cfg.max_clips]
     _check_clips(clips)
     samples, sec = model_samples(model, clips, cfg, callback=callback)
@@ -174,7 +188,7 @@ def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtr
     rows[name] = {**score(clips, samples, extractor, cfg), "seconds_per_clip": sec}
     if cfg.baselines:
         mean_n = model.mean.detach().cpu().numpy()
-        for bname, bs in baseline_samples(clips, mean_n).items():
+        for bname, bs in baseline_samples(clips, mean_n, place).items():
             rows[bname] = score(clips, bs, extractor, cfg)
     return {"rows": rows, "clips": len(clips), "frames": int(sum(c.num_frames for c in clips)),
             "config": dataclasses.asdict(cfg)}

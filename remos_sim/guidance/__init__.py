@@ -50,4 +50,24 @@ class GuidanceTerm(Protocol):
 
 from remos_sim.guidance.spatial import SpatialGuidance  # noqa: E402
 
-__all__ = ["GuidanceContext", "GuidanceTerm", "SpatialGuidance"]
+GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")
+
+
+def guidance_terms(kind: str, *, mask_threshold: float, gamma: float = 1e-3, contact=None) -> list[GuidanceTerm]:
+    """The terms of a ``--guidance`` choice: none, spatial (Sec. 3.4), contact (feedback from MuJoCo), or
+    all (spatial and contact). `contact` is a ``ContactGuidanceConfig`` (default settings where None)."""
+    if kind not in GUIDANCE_CHOICES:
+        from remos_sim.errors import InputError
+
+        raise InputError(f"guidance must be one of {', '.join(GUIDANCE_CHOICES)}, got {kind!r}")
+    terms: list[GuidanceTerm] = []
+    if kind in ("spatial", "all") and gamma > 0:
+        terms.append(SpatialGuidance(gamma=gamma, threshold=mask_threshold))
+    if kind in ("contact", "all"):
+        from remos_sim.guidance.contact import ContactGuidanceConfig, contact_terms
+
+        terms += contact_terms(contact or ContactGuidanceConfig(mask_threshold=mask_threshold))
+    return terms
+
+
+__all__ = ["GUIDANCE_CHOICES", "GuidanceContext", "GuidanceTerm", "SpatialGuidance", "guidance_terms"]

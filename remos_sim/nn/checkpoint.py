@@ -20,6 +20,7 @@ from remos_sim.nn.cascade import ReMoS, build_model
 from remos_sim.nn.config import ModelConfig
 
 FORMAT = "remos-sim-model/1"
+SHIPPED_CHECKPOINT = Path(__file__).resolve().parents[2] / "models" / "remos-synth"  # used without --checkpoint
 WEIGHTS = "model.safetensors"
 CONFIG = "config.json"
 

@@ -80,6 +80,14 @@ _KP = {
     "shoulder": 250.0, "elbow": 150.0, "wrist": 40.0, "finger": 2.0, "thumb": 3.0,
 }  # fmt: skip
 
+# Joint torque bounds [N m] by joint group for a 70 kg person (scaled by mass / 70): generous human peak
+# torques (hip and knee extension ~250-300 N m, ankle ~200, shoulder ~100, elbow ~70, wrist ~20), used to
+# bound the tracker's feed-forward torques so that an infeasible target cannot demand kilonewton-metres.
+_TAU_MAX = {
+    "hip": 400.0, "knee": 350.0, "ankle": 250.0, "spine": 400.0, "neck": 80.0, "collar": 150.0,
+    "shoulder": 150.0, "elbow": 100.0, "wrist": 30.0, "finger": 3.0, "thumb": 4.0,
+}  # fmt: skip
+
 # Collision bits: actor capsules, actor foot/shin capsules, reactor capsules, reactor foot/shin capsules, soles, ground.
 _A, _AF, _R, _RF, _SOLE, _GROUND = 1, 2, 4, 8, 16, 32
 _COLLIDE = {
@@ -98,6 +106,8 @@ class HumanoidConfig:
       kp_scale: factor on all joint PD stiffnesses.
       damping_ratio: joint PD damping kv = damping_ratio * kp [s].
       armature: rotor inertia added to every body hinge [kg m^2] (finger hinges get a tenth).
+      root_armature: inertia added to the three root hinges [kg m^2]: it keeps the mass matrix regular
+        where the root's Euler chain nears its singularity (a tilt of 90 degrees, a humanoid lying down).
       sole_width: width of the box sole [m]; sole_thickness: its height [m].
       ankle_height: default ankle height above the sole [m] where no clip gives one.
       friction: sliding friction of soles and capsules.
@@ -108,6 +118,7 @@ class HumanoidConfig:
     kp_scale: float = 1.0
     damping_ratio: float = 0.08
     armature: float = 0.02
+    root_armature: float = 0.1
     sole_width: float = 0.09
     sole_thickness: float = 0.03
     ankle_height: float = 0.08
@@ -118,7 +129,7 @@ class HumanoidConfig:
             raise InputError(f"bmi must be in [10, 50] kg/m^2, got {self.bmi}")
         if self.mass is not None and not 20.0 <= self.mass <= 250.0:
             raise InputError(f"mass must be in [20, 250] kg, got {self.mass}")
-        if self.kp_scale <= 0 or self.damping_ratio < 0 or self.armature < 0:
+        if self.kp_scale <= 0 or self.damping_ratio < 0 or self.armature < 0 or self.root_armature < 0:
             raise InputError("kp_scale must be positive, damping_ratio and armature non-negative")
 
 
@@ -379,7 +390,8 @@ def add_person(spec, geom: BodyGeometry, *, person: int, config: HumanoidConfig,
             for k, ax in enumerate(("x", "y", "z")):
                 b.add_joint(name=f"{prefix}root_{ax}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=np.eye(3)[k])
             for k, ax in ((2, "yaw"), (0, "tilt_x"), (1, "tilt_y")):
-                b.add_joint(name=f"{prefix}root_{ax}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=np.eye(3)[k])
+                b.add_joint(name=f"{prefix}root_{ax}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=np.eye(3)[k],
+                            armature=config.root_armature)
             continue
     # hinges after all bodies exist (axes need the children's offsets)
     actuated = []
@@ -526,6 +538,20 @@ def person_layout(model, person: int, skeleton: Skeleton) -> PersonLayout:
     return PersonLayout(prefix, adr, body_ids, root_dofs, np.array(dofs, dtype=np.int64),
                         np.array(acts, dtype=np.int64), np.array(racts, dtype=np.int64),
                         np.array(geoms, dtype=np.int64), tuple(parts), mass)
+
+
+def joint_torque_limits(model, layout: PersonLayout, skeleton: Skeleton) -> np.ndarray:
+    """(D,) bound [N m] of each actuated body hinge of a person (``layout.joint_dofs`` order): the group's
+    ``_TAU_MAX`` scaled by the person's mass / 70 kg."""
+    import mujoco
+
+    names = {f"{layout.prefix}{n}": n for n in skeleton.joint_names}
+    out = np.zeros(len(layout.joint_dofs))
+    for k, dof in enumerate(layout.joint_dofs):
+        jname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.dof_jntid[dof]))
+        body = names.get(jname.rsplit("_", 1)[0], jname[len(layout.prefix):])
+        out[k] = _TAU_MAX.get(_group(body), 300.0)
+    return out * layout.mass / 70.0
 
 
 DEFAULT_FILES = ("humanoid_smplh52.xml", "humanoid_smplh22.xml", "pair_smplh52.xml")

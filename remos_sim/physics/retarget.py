@@ -16,6 +16,8 @@ from remos_sim.errors import InputError
 from remos_sim.physics.blas import single_blas_thread
 from remos_sim.physics.mjcf import BodyGeometry, HumanoidConfig, build_scene, compile_scene, person_layout
 
+LOST_FACTOR = 5.0  # a warm start more than LOST_FACTOR * restart_mm off may jump (RetargetConfig)
+
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class RetargetConfig:
@@ -28,7 +30,11 @@ class RetargetConfig:
       hand_weight: weight of finger joints relative to body joints.
       restart_mm: a frame whose warm-started solution stays further than this from its target (mean
         joint distance [mm]) is solved again from :meth:`PersonKinematics.initial_qpos`; the better
-        solution is kept.
+        solution is kept if it is continuous with the previous frame (see `restart_max_jump`).
+      restart_max_jump: the largest hinge change [rad] from the previous frame that a restarted solution
+        may make (unlimited hinges, the root's, compared modulo 2 pi) unless the warm start is lost (more
+        than ``LOST_FACTOR * restart_mm`` off): a restart that switches the limbs to another inverse
+        kinematics branch would make the tracker's targets jump within one frame.
     """
 
     damping: float = 0.02
@@ -36,10 +42,12 @@ class RetargetConfig:
     tol: float = 1e-5
     hand_weight: float = 1.0
     restart_mm: float = 10.0
+    restart_max_jump: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.damping <= 0 or self.max_iters < 1 or self.tol <= 0 or self.restart_mm <= 0:
-            raise InputError("damping, tol and restart_mm must be positive, max_iters at least 1")
+        if (self.damping <= 0 or self.max_iters < 1 or self.tol <= 0 or self.restart_mm <= 0
+                or self.restart_max_jump <= 0):
+            raise InputError("damping, tol, restart_mm and restart_max_jump must be positive, max_iters at least 1")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -80,6 +88,7 @@ class PersonKinematics:
                 anc[i] |= dof_body == a
                 a = int(m.body_parentid[a])
         self.ancestor = anc
+        self.unlimited = (m.jnt_limited[self.dof_jnt] == 0) & ~self.is_slide  # (nv,) the root's hinges
         self.lo = np.where(m.jnt_limited[self.dof_jnt] > 0, m.jnt_range[self.dof_jnt, 0], -np.inf)
         self.hi = np.where(m.jnt_limited[self.dof_jnt] > 0, m.jnt_range[self.dof_jnt, 1], np.inf)
         sk = geom.skeleton
@@ -160,6 +169,13 @@ class PersonKinematics:
             q[adr] = ang
             R_w[j] = Rp @ Rotation.from_euler(seq, ang).as_matrix()
         return np.clip(q, self.lo, self.hi)
+
+
+def _unwrap(q: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """`q` with its `mask`ed angles shifted by whole turns to lie within pi of `ref` (same pose)."""
+    out = q.copy()
+    out[mask] = ref[mask] + (q[mask] - ref[mask] + np.pi) % (2 * np.pi) - np.pi
+    return out
 
 
 def _kabsch(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
@@ -243,11 +259,17 @@ def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig
         x = kin.forward(q)
         return q, x, float(np.linalg.norm(x - target, axis=-1).mean())
 
+    hinge = ~kin.is_slide
     for n in range(N):
+        q_prev = q
         q, x, err = solve(q, targets[n], config.max_iters * (4 if n == 0 else 1))
         if err * 1000.0 > config.restart_mm:  # the warm start ran into a wrong minimum: start afresh
             q2, x2, err2 = solve(kin.initial_qpos(targets[n]), targets[n], config.max_iters * 4)
-            if err2 < err:
+            if n > 0:  # the root's unlimited hinges: the same pose nearest the previous frame
+                q2 = _unwrap(q2, q_prev, kin.unlimited)
+            jump = float(np.abs(q2 - q_prev)[hinge].max()) if n > 0 else 0.0
+            lost = err * 1000.0 > LOST_FACTOR * config.restart_mm
+            if err2 < err and (jump <= config.restart_max_jump or lost):
                 q, x = q2, x2
         qpos[n] = q
         pos[n] = x

@@ -32,6 +32,7 @@ from remos_sim.physics.mjcf import (
     SceneConfig,
     build_scene,
     compile_scene,
+    joint_torque_limits,
     person_geometry,
     person_layout,
     total_mass,
@@ -61,6 +62,9 @@ class TrackConfig:
       hand_contact_margin: a hand or finger capsule within this distance [m] of the other person's
         capsules is recorded as a (near) contact with negative depth and no force
         (:class:`~remos_sim.physics.contacts.ContactReader`); 0 records overlaps only.
+      torque_limit_scale: factor on the joint torque bounds of the feed-forward
+        (:func:`~remos_sim.physics.mjcf.joint_torque_limits`: human peak torques by joint group, scaled by
+        mass); an infeasible target then makes the humanoid lag or fall instead of blowing up.
       humanoid: how the humanoids are built; retarget: retargeting settings.
     """
 
@@ -71,6 +75,7 @@ class TrackConfig:
     residual_torque_limit: float = 2.0
     root_kp: float = 200.0
     root_kd: float = 20.0
+    root_feedback_limit: float = 40.0
     inverse_dynamics: bool = True
     friction_ff: float = 0.7
     force_reg: float = 1e-3
@@ -78,6 +83,7 @@ class TrackConfig:
     max_qvel: float = 300.0
     fall_distance: float = 0.5
     hand_contact_margin: float = 0.01
+    torque_limit_scale: float = 1.0
     humanoid: HumanoidConfig = dataclasses.field(default_factory=HumanoidConfig)
     retarget: RetargetConfig = dataclasses.field(default_factory=RetargetConfig)
 
@@ -88,8 +94,8 @@ class TrackConfig:
             raise InputError(f"control_hz must be in [1, 2000], got {self.control_hz}")
         if self.residual_force_limit < 0 or self.residual_torque_limit < 0:
             raise InputError("residual limits must be non-negative")
-        if self.kp_scale <= 0 or self.max_qvel <= 0 or self.fall_distance <= 0:
-            raise InputError("kp_scale, max_qvel and fall_distance must be positive")
+        if self.kp_scale <= 0 or self.max_qvel <= 0 or self.fall_distance <= 0 or self.torque_limit_scale <= 0:
+            raise InputError("kp_scale, max_qvel, fall_distance and torque_limit_scale must be positive")
         if not 0 <= self.hand_contact_margin <= 0.05:
             raise InputError(f"hand_contact_margin must be in [0, 0.05] m, got {self.hand_contact_margin}")
 
@@ -163,6 +169,7 @@ class _Person:
         self.root = self.layout.root_dofs - self.a0  # local dof indices of the root
         self.joints = self.layout.joint_dofs - self.a0
         self.kv = model.actuator_biasprm[self.layout.actuator_ids, 2] * -1.0
+        self.tau_max = joint_torque_limits(model, self.layout, geom.skeleton)  # (D,) [N m], scaled by the tracker
         self.weight = self.layout.mass * GRAVITY
         geoms = set(self.layout.geom_ids.tolist())
         self.geoms = geoms
@@ -198,7 +205,8 @@ def _feedforward(m, d, pp: _Person, k: int, M: np.ndarray, cfg: TrackConfig, gro
     q_ref, v_ref, a_ref = pp.q_ref[k], pp.v_ref[k], pp.a_ref[k]
     a_des = a_ref.copy()
     r = pp.root
-    a_des[r] += cfg.root_kp * (q_ref[r] - q[r]) + cfg.root_kd * (v_ref[r] - v[r])
+    fb = cfg.root_kp * (q_ref[r] - q[r]) + cfg.root_kd * (v_ref[r] - v[r])
+    a_des[r] += np.clip(fb, -cfg.root_feedback_limit, cfg.root_feedback_limit)
     tau = M[a0:a1, a0:a1] @ a_des + d.qfrc_bias[a0:a1]
     if not cfg.inverse_dynamics:
         return np.zeros(len(pp.joints)), tau[r]
@@ -217,7 +225,7 @@ def _feedforward(m, d, pp: _Person, k: int, M: np.ndarray, cfg: TrackConfig, gro
                 mujoco.mj_jac(m, d, jac, None, pos[i], int(pp.body_of_geom[g]))
                 cols.append(jac[:, a0:a1].T @ edges)  # (nv_p, 4)
     if not cols:
-        return tau[pp.joints], tau[r]
+        return np.clip(tau[pp.joints], -pp.tau_max, pp.tau_max), tau[r]
     A = np.concatenate(cols, axis=1)  # (nv_p, 4K) generalized force per unit edge force
     scale = pp.weight
     E = A.shape[1]
@@ -229,7 +237,7 @@ def _feedforward(m, d, pp: _Person, k: int, M: np.ndarray, cfg: TrackConfig, gro
     lhs[1][:6] = tau[r] / scale
     beta, _ = nnls(lhs[0], lhs[1], maxiter=200)
     tau = tau - A @ (beta * scale)
-    return tau[pp.joints], tau[r]
+    return np.clip(tau[pp.joints], -pp.tau_max, pp.tau_max), tau[r]
 
 
 def _world_wrench(d, pp: _Person, g_root: np.ndarray) -> np.ndarray:
@@ -304,6 +312,8 @@ def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: T
     xml, m = compile_scene(build_scene(geoms, scene, residual_limits=limits))
     d = mujoco.MjData(m)
     pps = [_Person(m, i, g, r.qpos, fps) for i, (g, r) in enumerate(zip(geoms, rets, strict=True))]
+    for pp in pps:
+        pp.tau_max = pp.tau_max * cfg.torque_limit_scale
     ground = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ground")
     parts, kinds = {}, {}
     for pp in pps:

@@ -167,14 +167,25 @@ class _Stepper:
         self.skel = model.skeleton
         self.train_hands = train_hands
         self.weights = cfg.loss_weights
+        self.rows = (0, 0)  # this rank's [a, b) rows of the global batch; (0, 0): one process
+        self.global_batch = cfg.batch_size
 
     def _noisy(self, z0: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(z_t, t) of Eq. 1 for clean z0 (B, N, K, 3), t uniform in [0, T); zeros and t = 0 without diffusion."""
+        """(z_t, t) of Eq. 1 for clean z0 (B, N, K, 3), t uniform in [0, T); zeros and t = 0 without diffusion.
+
+        Under data parallelism t and the noise are drawn for the global batch (every rank draws the same,
+        its RNG seeded from (seed, step)) and sliced to this rank's rows, so N processes match one.
+        """
         B = z0.shape[0]
         if not self.model.config.diffusion:
             return torch.zeros_like(z0), torch.zeros(B, dtype=torch.long, device=z0.device)
-        t = torch.randint(0, self.model.config.T, (B,), device=z0.device)
-        return self.schedule.q_sample(z0, t, torch.randn_like(z0)), t
+        a, b = self.rows
+        B_all = B if b - a == 0 else self.global_batch
+        t = torch.randint(0, self.model.config.T, (B_all,), device=z0.device)
+        noise = torch.randn((B_all, *z0.shape[1:]), device=z0.device, dtype=z0.dtype)
+        if B_all != B:
+            t, noise = t[a:b], noise[a:b]
+        return self.schedule.q_sample(z0, t, noise), t
 
     def _autocast(self):
         if self.cfg.bf16:
@@ -300,6 +311,14 @@ def train(
     mean, std = standardization(data)
     model.set_standardization(mean, std)
     model.to(device)
+    # data parallelism (remos_sim.distributed.ddp): every rank builds the same model from the seed, computes
+    # its rows of the global batch, DDP averages the gradients; only rank 0 writes.
+    from remos_sim.distributed import ddp
+
+    distributed = ddp.is_initialized() and ddp.world_size() > 1
+    main = ddp.is_main()
+    wrapped = ddp.wrap(model)
+    model = ddp.unwrap(wrapped)
     schedule = NoiseSchedule.from_config(mcfg)
     groups = _param_groups(model)
     opt = torch.optim.Adam(groups, lr=config.lr)
@@ -319,9 +338,10 @@ def train(
         if old_train != config.identity() or old.get("model") != mcfg.to_dict():
             raise InputError(f"{run} holds a run with another configuration; resume it with the same options "
                              f"or choose another -o folder")
-        step = load_state(ck, model=model, optimizer=opt, scheduler=sched)
-        _truncate_log(run / "log.jsonl", step)
-    elif run.is_dir() and any(run.iterdir()):
+        step = load_state(ck, model=model, optimizer=opt, scheduler=sched)  # every rank reads the same files
+        if main:
+            _truncate_log(run / "log.jsonl", step)
+    elif run.is_dir() and any(run.iterdir()) and main:
         # a run killed before its first checkpoint starts again; anything else is not ours to overwrite
         names = {p.name for p in run.iterdir()}
         old = json.loads(cfg_path.read_text()) if cfg_path.is_file() else {}
@@ -330,12 +350,17 @@ def train(
             raise InputError(f"{run} exists and holds no checkpoint of this run to resume; choose an empty or new "
                              f"folder")
         _truncate_log(run / "log.jsonl", 0)
-    run.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(cfg_path, json.dumps(run_cfg, indent=2), overwrite=True)
+    if distributed:
+        ddp.barrier()  # rank 0 has checked the folder (and truncated its log) before anyone writes
+    if main:
+        run.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(cfg_path, json.dumps(run_cfg, indent=2), overwrite=True)
     start_step = step
     val_b = _val_batch(val, config.val_windows, config.seed)
     val_b = None if val_b is None else _to(val_b, device)
     stepper = _Stepper(model, schedule, config, train_hands)
+    if distributed:
+        stepper.rows = ddp.shard_bounds(config.batch_size)
     meta = {"train_config": config.to_dict(), "train_hands": train_hands, "data": run_cfg["data"],
             "command": command}
     max_steps = config.max_steps if config.max_steps is not None else math.inf
@@ -343,7 +368,8 @@ def train(
     last: dict[str, Any] = {}
     ckpt = ck
     t_loop = time.monotonic()
-    with (run / "log.jsonl").open("a") as log:
+    log_cm = (run / "log.jsonl").open("a") if main else contextlib.nullcontext()
+    with log_cm as log:
         while step < max_steps:
             if config.time_limit is not None and time.monotonic() - t_start >= config.time_limit:
                 stopped_by = "time_limit"
@@ -351,7 +377,10 @@ def train(
             model.train()
             torch.manual_seed(_seed(config.seed, 3, step))
             b = _to(data.batch(step, config.batch_size, config.seed), device)
-            out = stepper.losses(b, foot_on=step >= config.foot_after_epoch * spe)
+            if distributed:
+                b = ddp.shard(b)
+            foot_on = step >= config.foot_after_epoch * spe
+            out = wrapped(lambda mdl, bb, f=foot_on: stepper.losses(bb, foot_on=f), b)
             opt.zero_grad(set_to_none=True)
             out["loss"].backward()
             if not torch.isfinite(out["loss"]):
@@ -365,16 +394,26 @@ def train(
             last = {"step": step, "lr": opt.param_groups[0]["lr"], "time": round(time.monotonic() - t_loop, 3),
                     **{k: round(float(v.detach()), 7) for k, v in out.items()}}
             if step % config.checkpoint_every == 0 or step >= max_steps:
-                if val_b is not None:
-                    last["val_loss"] = round(validation_loss(stepper, val_b, config.seed), 7)
-                ckpt = save_state(run, step=step, model=model, optimizer=opt, scheduler=sched, meta=meta,
-                                  keep=config.keep)
-            log.write(json.dumps(last) + "\n")
-            log.flush()
+                if main:
+                    if val_b is not None:
+                        last["val_loss"] = round(validation_loss(stepper, val_b, config.seed), 7)
+                    ckpt = save_state(run, step=step, model=model, optimizer=opt, scheduler=sched, meta=meta,
+                                      keep=config.keep)
+                if distributed:
+                    ddp.barrier()
+            if main:  # under data parallelism, rank 0's losses (its rows of the batch)
+                log.write(json.dumps(last) + "\n")
+                log.flush()
             if on_step is not None:
                 on_step(step, last)
     if ckpt is None or not str(ckpt).endswith(f"step_{step:06d}"):
-        ckpt = save_state(run, step=step, model=model, optimizer=opt, scheduler=sched, meta=meta, keep=config.keep)
+        if main:
+            ckpt = save_state(run, step=step, model=model, optimizer=opt, scheduler=sched, meta=meta,
+                              keep=config.keep)
+        else:
+            ckpt = run / "checkpoints" / f"step_{step:06d}"
+        if distributed:
+            ddp.barrier()
     return TrainResult(run_dir=run, start_step=start_step, step=step, seconds=time.monotonic() - t_start,
                        stopped_by=stopped_by, checkpoint=ckpt, last=last)
 
