@@ -77,6 +77,9 @@ def main() -> int:
         f"Evaluation took {res['eval_seconds']:.0f} s on "
         f"{machine}.", "",
         table, "",
+        "MPJPE split (mean over samples; body / fingers; best of the samples per clip): "
+        + "; ".join(f"{k}: {v['mpjpe_body']:.1f} / {v['mpjpe_hands']:.1f} / {v['mpjpe_best']:.1f}"
+                    for k, v in res["rows"].items() if "mpjpe_body" in v) + ".", "",
         "MPJPE/MPJVE [mm] over all 52 joints (fingers as absolute positions), every sample against the ground "
         "truth, averaged. FID/Div/MModality on the embeddings of `models/features-synth`. Mean pose: the "
         "training set's mean normalized reactor pose on the actor's root. Mirrored actor: the actor reflected "
@@ -85,8 +88,19 @@ def main() -> int:
         "advantage the model does not have.", "",
         "Reproduce:", "", "```", "python " + " ".join(sys.argv), eval_cmd, "```", "",
     ])
-    (out / "RESULTS.md").write_text(results_md)
     row = res["rows"]["ReMoS (shipped)"]
+    verdict = []
+    for bname, b in res["rows"].items():
+        if bname in ("GT", "ReMoS (shipped)", "w/o spatial guidance") or "mpjpe" not in b:
+            continue
+        better = [k for k in ("mpjpe", "mpjve", "fid_body", "fid_hands") if b.get(k) is not None
+                  and row.get(k) is not None and row[k] < b[k]]
+        worse = [k for k in ("mpjpe", "mpjve", "fid_body", "fid_hands") if b.get(k) is not None
+                 and row.get(k) is not None and row[k] >= b[k]]
+        verdict.append(f"against {bname}: better in {', '.join(better) or 'nothing'}; "
+                       f"not better in {', '.join(worse) or 'nothing'}")
+    verdict_md = "Reading (computed from the table): " + "; ".join(verdict) + "."
+    (out / "RESULTS.md").write_text(results_md + verdict_md + "\n")
     last, nan = summary["last"], float("nan")
     card = "\n".join([
         "# remos-synth: the shipped ReMoS checkpoint", "",
@@ -122,6 +136,7 @@ def main() -> int:
         f"{res['clips']} test clips, {a.samples} samples each, DDIM {a.steps} steps with spatial guidance "
         f"({row.get('seconds_per_clip', float('nan')):.1f} s per 4 s clip for all {a.samples} samples):", "",
         table, "",
+        verdict_md, "",
         "## The exact commands", "", "```",
         summary["config"].get("command") or "(command not recorded)",
         "python " + " ".join(sys.argv), "```", "",

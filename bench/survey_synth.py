@@ -2,6 +2,7 @@
 
     python bench/survey_synth.py                      # 3 test clips per family from /tmp/synth_final/test
     python bench/survey_synth.py --dir DIR --per-family 5 --families dance,spar --json /tmp/survey.json
+    python bench/survey_synth.py --feasibility          # input red flags over every clip of the folder
 
 For every clip (the first `--per-family` files ``<family>_<seed>.npz`` of the folder, by name) it runs
 ``track(clip, TrackConfig())`` and prints one row per clip and a mean row per family:
@@ -9,6 +10,12 @@ tracking error per person [mm] (mean over frames), residual force [% body weight
 (frames within 0.5 m), falls and the unstable frame, and the planned hand-contact frames found in the
 simulation (a contact or near contact between a capsule of the planned hand and of the planned part,
 as in tests/test_track_synth.py).
+
+``--feasibility`` tracks nothing: per family it counts the persons whose input asks for what no humanoid
+with human joint ranges and friction can do (the reasons for large residuals and errors):
+hips turning more than 90 degrees against a planted foot (leg twist beyond the hip and knee ranges),
+a horizontal pelvis acceleration above 1 g (more than friction gives), a downward one above 1 g
+(faster than free fall). Accelerations are second differences of the pelvis at the clip's frame rate.
 """
 
 from __future__ import annotations
@@ -90,9 +97,52 @@ def family_table(rows: list[dict]) -> str:
         planned, found = sum(r["planned"] for r in rs), sum(r["found"] for r in rs)
         cov = f"{found}/{planned} ({found / planned:.0%})" if planned else "none planned"
         tracked = min(min(r["actor"]["tracked"], r["reactor"]["tracked"]) for r in rs)
-        lines.append(f"| {fam} | {len(rs)} | {m('actor', 'error_mm'):.1f} | {m('reactor', 'error_mm'):.1f} | {mx:.0f} | "
-                     f"{100 * m('actor', 'residual_bw'):.1f} | {100 * m('reactor', 'residual_bw'):.1f} | "
+        lines.append(f"| {fam} | {len(rs)} | {m('actor', 'error_mm'):.1f} | {m('reactor', 'error_mm'):.1f} | "
+                     f"{mx:.0f} | {100 * m('actor', 'residual_bw'):.1f} | {100 * m('reactor', 'residual_bw'):.1f} | "
                      f"{tracked:.2f} | {falls} | {unst} | {cov} |")
+    return "\n".join(lines)
+
+
+def feasibility_flags(x: np.ndarray, skeleton, fps: float) -> dict[str, float]:
+    """Red flags of one person's joint positions (N, J, 3) [m] (see the module doc)."""
+    names = skeleton.joint_names
+    hips = x[:, names.index("left_hip")] - x[:, names.index("right_hip")]
+    hip_yaw = np.unwrap(np.arctan2(hips[:, 1], hips[:, 0]))
+    twist = 0.0
+    for a, t in zip(skeleton.ankles, skeleton.toes, strict=True):
+        foot = x[:, t] - x[:, a]
+        foot_yaw = np.unwrap(np.arctan2(foot[:, 1], foot[:, 0]))
+        planted = x[:, a, 2] < x[:, a, 2].min() + 0.01  # the ankle at its stance height
+        edges = np.flatnonzero(np.diff(np.r_[0, planted.astype(int), 0]))
+        for s0, s1 in zip(edges[::2], edges[1::2], strict=True):  # each planted run [s0, s1)
+            rel = (hip_yaw[s0:s1] - hip_yaw[s0]) - (foot_yaw[s0:s1] - foot_yaw[s0])
+            twist = max(twist, float(np.abs(rel).max()))
+    acc = np.diff(x[:, 0], 2, axis=0) * fps * fps
+    g = 9.81
+    return {"twist_deg": float(np.degrees(twist)),
+            "pelvis_horizontal_g": float(np.linalg.norm(acc[:, :2], axis=-1).max() / g) if len(acc) else 0.0,
+            "pelvis_down_g": float(-acc[:, 2].min() / g) if len(acc) else 0.0}
+
+
+def feasibility_table(folder: Path, families: list[str]) -> str:
+    """A Markdown table: per family, persons with each red flag (and the largest value)."""
+    from remos_sim.motion.clip import load_pair
+
+    lines = ["| family | persons | hips turn > 90 deg on a planted foot (max) | pelvis horizontal > 1 g (max) | "
+             "pelvis down > 1 g (max) |", "|---|---|---|---|---|"]
+    for fam in families:
+        flags = []
+        for p in sorted(folder.glob(f"{fam}_*.npz")):
+            clip = load_pair(p)
+            for x in (clip.actor, clip.reactor):
+                if x is not None:
+                    flags.append(feasibility_flags(np.asarray(x, np.float64), clip.skeleton, clip.fps))
+        if not flags:
+            continue
+        col = {k: np.array([f[k] for f in flags]) for k in flags[0]}
+        tw, h, d = col["twist_deg"], col["pelvis_horizontal_g"], col["pelvis_down_g"]
+        lines.append(f"| {fam} | {len(flags)} | {(tw > 90).sum()} ({tw.max():.0f} deg) | {(h > 1).sum()} "
+                     f"({h.max():.1f} g) | {(d > 1).sum()} ({d.max():.1f} g) |")
     return "\n".join(lines)
 
 
@@ -102,7 +152,11 @@ def main() -> None:
     ap.add_argument("--per-family", type=int, default=3)
     ap.add_argument("--families", default="handshake,high_five,push,dance,spar,pull,shadow_walk")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
+    ap.add_argument("--feasibility", action="store_true", help="only the input red flags, every clip of --dir")
     args = ap.parse_args()
+    if args.feasibility:
+        print(feasibility_table(args.dir, args.families.split(",")))
+        return
     rows = []
     for fam in args.families.split(","):
         paths = sorted(args.dir.glob(f"{fam}_*.npz"))[: args.per_family]

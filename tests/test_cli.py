@@ -18,3 +18,10 @@ def test_unknown_verb_is_one_error_line(cli):
 def test_console_entry_point_exit_code():
     p = subprocess.run([sys.executable, "-m", "remos_sim.cli", "--version"], capture_output=True, text=True)
     assert p.returncode == 0 and p.stdout.startswith("remos-sim ")
+
+
+def test_python_api_exports_every_lazy_name():
+    import remos_sim
+
+    for name in remos_sim._LAZY:
+        assert callable(getattr(remos_sim, name)) or isinstance(getattr(remos_sim, name), type), name

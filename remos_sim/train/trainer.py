@@ -47,7 +47,8 @@ class TrainConfig:
       d_model, layers, heads, ff_mult, dropout, encoder_layers: the size of each stage's denoiser.
       mask_threshold: [m] of the hand-interaction masks (Eq. 4).
       ablation: None or one of ABLATIONS (flags of the same model and loss, never a copy).
-      batch_size, lr: Adam's batch and base learning rate.
+      batch_size, lr: Adam's batch and base learning rate (the paper: 64 and 1e-5 over 64K iterations; 1e-3
+        suits the few thousand steps a CPU affords).
       lr_step_epochs, lr_gamma: StepLR: multiply the LR by `lr_gamma` every `lr_step_epochs` epochs
         (the paper: 5 epochs, 0.99).
       grad_clip: per-stage gradient norm clip (0: none).
@@ -73,11 +74,11 @@ class TrainConfig:
     mask_threshold: float = 0.25
     ablation: str | None = None
     batch_size: int = 32
-    lr: float = 5e-4
+    lr: float = 1e-3
     lr_step_epochs: float = 5.0
     lr_gamma: float = 0.99
     grad_clip: float = 1.0
-    foot_after_epoch: float = 5.0
+    foot_after_epoch: float = 1.0
     weights: LossWeights = dataclasses.field(default_factory=LossWeights)
     mirror: bool = True
     swap: bool = True
@@ -236,6 +237,17 @@ def _to(b: Batch, device: str) -> Batch:
     return Batch(actor_n=b.actor_n.to(device), reactor_n=b.reactor_n.to(device), root_w=b.root_w.to(device))
 
 
+def _any_rank(flag: bool, distributed: bool) -> bool:
+    """`flag` of any rank (every rank must stop at the same step)."""
+    if not distributed:
+        return flag
+    import torch.distributed as dist
+
+    t = torch.tensor([1 if flag else 0])
+    dist.all_reduce(t, op=dist.ReduceOp.MAX)
+    return bool(t.item())
+
+
 def _param_groups(model) -> list[dict]:
     groups = []
     for name in ("body", "hands", "joint"):
@@ -371,7 +383,8 @@ def train(
     log_cm = (run / "log.jsonl").open("a") if main else contextlib.nullcontext()
     with log_cm as log:
         while step < max_steps:
-            if config.time_limit is not None and time.monotonic() - t_start >= config.time_limit:
+            if config.time_limit is not None and _any_rank(time.monotonic() - t_start >= config.time_limit,
+                                                           distributed):
                 stopped_by = "time_limit"
                 break
             model.train()
@@ -399,6 +412,8 @@ def train(
                         last["val_loss"] = round(validation_loss(stepper, val_b, config.seed), 7)
                     ckpt = save_state(run, step=step, model=model, optimizer=opt, scheduler=sched, meta=meta,
                                       keep=config.keep)
+                else:
+                    ckpt = run / "checkpoints" / f"step_{step:06d}"
                 if distributed:
                     ddp.barrier()
             if main:  # under data parallelism, rank 0's losses (its rows of the batch)
