@@ -101,7 +101,13 @@ def _terms(mode: str, model, args):
     if mode in ("spatial", "all"):
         out.append(SpatialGuidance(gamma=args.gamma, threshold=model.config.mask_threshold))
     if mode in ("contact", "all"):
-        out += contact_terms(ContactGuidanceConfig(start_t=args.start_t, sim_at=tuple(args.sim_at)))
+        weights = {}
+        for item in (args.contact_weights or "").split(","):
+            if item:
+                k, v = item.split("=")
+                weights[k.strip()] = float(v)
+        out += contact_terms(ContactGuidanceConfig.from_weights(weights, start_t=args.start_t,
+                                                                sim_at=tuple(args.sim_at)))
     return out
 
 
@@ -128,19 +134,28 @@ def _fit_skeleton(clip, model):
                         extras={})
 
 
-def _metrics(actor, reactor, ref, skeleton, fps) -> dict:
+def _metrics(actor, reactor, ref, skeleton, fps, soles_from=None) -> dict:
+    """The physical metrics of one sample; ground metrics on the soles of the person `soles_from`
+    (N, J, 3) (the reference reactor on synthetic clips, the actor on CMU), so that a sample sinking or
+    floating as a whole is seen (physics notes, "the offset caveat")."""
     from remos_sim.eval.metrics import mpjpe
     from remos_sim.physics import plausibility as pl
+    from remos_sim.physics.ground import sole_model
+    from remos_sim.physics.mjcf import person_geometry
     from remos_sim.physics.tracker import track_arrays
 
     body = list(range(22))
     a, r = actor[:, body], reactor[:, body]
+    soles = None
+    if soles_from is not None:
+        soles = sole_model(person_geometry(SMPLH22, np.asarray(soles_from, np.float64)[:, body]))
     res = track_arrays([a, r], SMPLH22, fps)
-    skate = pl.foot_skating_mm(r, SMPLH22)
+    skate = pl.foot_skating_mm(r, SMPLH22, soles=soles)
     return {
         "inter_person_penetration_mm": float(pl.inter_person_penetration_mm(a, r, SMPLH22).mean()),
-        "ground_penetration_mm": float(pl.ground_penetration_mm(r, SMPLH22).mean()),
-        "floating_mm": float(pl.floating_mm(r, SMPLH22).mean()),
+        "inter_person_penetration_max_mm": float(pl.inter_person_penetration_mm(a, r, SMPLH22).max()),
+        "ground_penetration_mm": float(pl.ground_penetration_mm(r, SMPLH22, soles=soles).mean()),
+        "floating_mm": float(pl.floating_mm(r, SMPLH22, soles=soles).mean()),
         "skating_mm": float(np.mean(skate)) if len(skate) else 0.0,
         "residual_force_N": float(np.linalg.norm(res.residual_wrench[1, 1:, :3], axis=-1).mean()),
         "tracking_error_mm": float(res.tracking_error_mm[1].mean()),
@@ -152,41 +167,62 @@ def bench_compare(args) -> None:
     from remos_sim.eval.features import default_extractor_dir, load_extractor
     from remos_sim.eval.metrics import fid
     from remos_sim.motion.convert import convert_bvh
-    from remos_sim.motion.dataset import load_split
     from remos_sim.nn.checkpoint import load_model
     from remos_sim.sampling import SampleConfig, synthesize_clip
 
+    torch.set_num_threads(args.threads)
     model, _ = load_model(args.checkpoint)
     sets = {}
     if args.data:
-        sets["synthetic " + args.split] = [_fit_skeleton(c, model) for c in load_split(args.data, args.split)[
-            : args.clips]]
+        from remos_sim.motion.dataset import list_split
+
+        paths = list(list_split(args.data, args.split))
+        if args.families:
+            picked = []
+            for fam in args.families.split(","):
+                hits = [q for q in paths if Path(q).name.startswith(fam + "_")]
+                if not hits:
+                    raise SystemExit(f"no clip of family {fam!r} in {args.data}/{args.split}")
+                picked.append(hits[0])
+            paths = picked
+        else:
+            paths = paths[: args.clips]
+        from remos_sim.motion.clip import load_pair
+
+        args.clip_files = [str(q) for q in paths]
+        sets["synthetic " + args.split] = [_fit_skeleton(load_pair(q), model) for q in paths]
     if args.cmu:
         d = Path(args.cmu)
+        # The real CMU actor (18_01) with its partner (19_01): the partner is no ground truth of the
+        # model's reaction (no MPJPE); the ground metrics use the actor's soles, as the guidance does.
         sets["CMU 18_01/19_01"] = [_fit_skeleton(convert_bvh(d / "18_01.bvh", d / "19_01.bvh"), model)]
     extractor = None
     try:
         extractor = load_extractor(args.features or default_extractor_dir())
     except Exception as e:  # noqa: BLE001 (FID is optional where no extractor ships)
         print(f"(no FID: {e})")
-    cfg = SampleConfig(steps=args.steps, samples=1)
+    cfg = SampleConfig(steps=args.steps, samples=args.samples)
     results: dict = {}
     for set_name, clips in sets.items():
         rows: dict = {m: [] for m in MODES}
         emb: dict = {m: [] for m in MODES}
         emb_real = []
+        synthetic = set_name.startswith("synthetic")
         for i, clip in enumerate(clips):
-            ref = clip.reactor
+            ref = clip.reactor if synthetic else None
+            soles_from = clip.reactor if synthetic else clip.actor
             for mode in MODES:
                 terms = _terms(mode, model, args)
                 t0 = time.perf_counter()
-                s = synthesize_clip(clip, model, cfg, guidance=terms, seed=args.seed)[0]
+                samples = synthesize_clip(clip, model, cfg, guidance=terms, seed=args.seed)
                 dt = time.perf_counter() - t0
-                m = _metrics(clip.actor, s, ref, clip.skeleton, clip.fps)
+                per = [_metrics(clip.actor, s, ref, clip.skeleton, clip.fps, soles_from) for s in samples]
+                m = {k: float(np.mean([p[k] for p in per])) for k in per[0]}
                 m["seconds"] = dt
                 rows[mode].append(m)
                 if extractor is not None and clip.skeleton.joint_names == extractor.skeleton.joint_names:
-                    emb[mode].append(extractor.embed(clip.actor, s, "body"))
+                    for s in samples:
+                        emb[mode].append(extractor.embed(clip.actor, s, "body"))
                 print(f"{set_name} clip {i}: {mode:>8} " + " ".join(f"{k}={v:.2f}" for k, v in m.items()),
                       flush=True)
             if extractor is not None and ref is not None and clip.skeleton.joint_names == \
@@ -197,18 +233,43 @@ def bench_compare(args) -> None:
             real = np.concatenate(emb_real)
             for m in MODES:
                 agg[m]["fid"] = fid(np.concatenate(emb[m]), real)
-        results[set_name] = {"clips": len(clips), "modes": agg}
+        results[set_name] = {"clips": len(clips), "samples": args.samples, "modes": agg}
+        if synthetic:
+            results[set_name]["files"] = args.clip_files
+    results["_checkpoint"] = _checkpoint_label(args.checkpoint)
     _write(results, args)
+
+
+def _checkpoint_label(path: str) -> dict:
+    """What checkpoint the results come from (its training step where the folder says)."""
+    out = {"path": str(path)}
+    for name in ("state.json", "last.json"):
+        f = Path(path) / name
+        if f.exists():
+            try:
+                out["step"] = json.loads(f.read_text()).get("step")
+            except (ValueError, AttributeError):
+                pass
+    return out
 
 
 def _write(results: dict, args) -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    ck = results.get("_checkpoint", {})
     lines = ["# Contact-feedback guidance: unguided vs spatial vs contact vs both", "",
              f"Command: `python bench/bench_contact_guidance.py compare {' '.join(sys.argv[2:])}`", "",
-             f"Sampler: DDIM {args.steps} steps, seed {args.seed}; contact guidance start_t={args.start_t}, "
-             f"sim_at={tuple(args.sim_at)}; spatial gamma={args.gamma}. Ratio = mode / none.", ""]
+             f"Checkpoint: `{ck.get('path')}` (training step {ck.get('step', '?')}).", "",
+             f"Sampler: DDIM {args.steps} steps, {args.samples} sample(s) per clip (metrics averaged over "
+             f"samples, then clips), seed {args.seed}; contact guidance start_t={args.start_t}, "
+             f"sim_at={tuple(args.sim_at)}, weights {args.contact_weights or 'default'}; spatial "
+             f"gamma={args.gamma}. Ratio = mode / none. Ground metrics on the soles of the reference "
+             "person (synthetic: the clip's reference reactor; CMU: the actor 18_01, whose soles "
+             "the guidance uses too); seconds = wall time of "
+             "sampling one clip (all samples), not the metrics.", ""]
     for set_name, r in results.items():
+        if set_name.startswith("_"):
+            continue
         keys = list(r["modes"]["none"])
         header = "| metric | " + " | ".join(MODES) + " | " + " | ".join(f"{m}/none" for m in MODES[1:]) + " |"
         lines += [f"## {set_name} ({r['clips']} clips)", "", header,
@@ -245,6 +306,11 @@ def main() -> None:
     c.add_argument("--start-t", type=int, default=ContactGuidanceConfig().start_t)
     c.add_argument("--sim-at", type=int, nargs="*", default=list(ContactGuidanceConfig().sim_at))
     c.add_argument("--out", default=str(REPO / "bench" / "results"))
+    c.add_argument("--families", default=None, help="comma list: the first test clip of each family")
+    c.add_argument("--samples", type=int, default=1)
+    c.add_argument("--threads", type=int, default=1, help="torch threads")
+    c.add_argument("--contact-weights", default=None, help="NAME=W,... (see ContactGuidanceConfig)")
+    c.add_argument("--no-cmu", dest="cmu", action="store_const", const=None)
     args = p.parse_args()
     bench_kernels(args) if args.what == "kernels" else bench_compare(args)
 

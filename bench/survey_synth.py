@@ -6,7 +6,8 @@
 
 For every clip (the first `--per-family` files ``<family>_<seed>.npz`` of the folder, by name) it runs
 ``track(clip, TrackConfig())`` and prints one row per clip and a mean row per family:
-tracking error per person [mm] (mean over frames), residual force [% body weight] (mean), tracked share
+tracking error per person [mm] (mean over all frames; STATS.json's ``tracking_error_mm`` covers only
+the frames before an instability), residual force [% body weight] (mean), tracked share
 (frames within 0.5 m), falls and the unstable frame, and the planned hand-contact frames found in the
 simulation (a contact or near contact between a capsule of the planned hand and of the planned part,
 as in tests/test_track_synth.py).
@@ -63,9 +64,10 @@ def survey_clip(path: Path) -> dict:
     row = {"clip": path.stem, "family": path.stem.rsplit("_", 1)[0], "frames": int(clip.num_frames)
            if hasattr(clip, "num_frames") else int(clip.actor.shape[0]), "unstable_frame": r.unstable_frame,
            "planned": planned, "found": found, "seconds": wall}
-    for who in s["persons"]:
+    err = r.tracking_error_mm  # (P, N) over every frame: after an instability the frozen frames count too
+    for i, who in enumerate(s["persons"]):
         t = s["tracking"][who]
-        row[who] = {"error_mm": t["tracking_error_mm"]["mean"], "error_max_mm": t["tracking_error_mm"]["max"],
+        row[who] = {"error_mm": float(err[i].mean()), "error_max_mm": float(err[i].max()),
                     "residual_bw": t["residual_force_share_of_weight"]["mean"], "tracked": t["tracked_share"],
                     "fall": t["fall_frame"]}
     return row

@@ -163,6 +163,21 @@ def _guidance_hook(model: ReMoS, part: Tensor | slice, terms: Sequence[GuidanceT
     return hook
 
 
+def _hand_guidance_hook(model: ReMoS, terms: Sequence, ctx: GuidanceContext, body_n: Tensor):
+    """Eq. 11 on the finger estimate of the hand stage, in normalized coordinates [m] (fingers relative
+    to their wrist), for terms with ``hand_objective(reactor_hands, reactor_body, ctx, t)``; the
+    generated (S, W, J_B, 3) normalized body `body_n` is held fixed."""
+
+    def hook(z0: Tensor, t: Tensor) -> Tensor:
+        x = model.destandardize(z0, "hands")
+        for term in terms:
+            objective = lambda xh, tt, term=term: term.hand_objective(xh, body_n, ctx, tt)  # noqa: E731
+            x = GradientGuidance(gamma=term.gamma, objective=objective)(x, t)
+        return model.standardize(x, "hands")
+
+    return hook
+
+
 def synthesize(
     actor_w: np.ndarray,
     model: ReMoS,
@@ -182,7 +197,9 @@ def synthesize(
       actor_w: (N, J, 3) the actor's world joints [m], on the model's skeleton; N >= model.window.
       model: a ReMoS model (run in eval mode; its mode is restored afterwards).
       config: sampler, steps, samples S, window overlap.
-      guidance: Eq. 11 terms applied to the body stage at every step.
+      guidance: Eq. 11 terms applied to the body stage at every step; terms that also define
+        ``hand_objective(reactor_hands, reactor_body, ctx, t)`` (the contact guidance) are applied to the
+        hand stage as well, with the generated body fixed.
       edit: known reactor joints/frames (App. D.4), returned exactly.
       seed, generator: the noise source; `generator` wins over `seed`. Same seed, same output.
       body_only: skip the hand stage (the clip has no real finger motion).
@@ -236,7 +253,7 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
         if callback is not None:
             callback(done[0], total)
 
-    def run_stage(part, num_j: int, make_denoiser, terms) -> Tensor:
+    def run_stage(part, num_j: int, make_denoiser, terms, make_hook=None) -> Tensor:
         out = torch.zeros(S, N, num_j, 3, device=device)
         filled = torch.zeros(N, dtype=torch.bool, device=device)
         for s in starts:
@@ -252,7 +269,7 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
             if terms:
                 ctx = GuidanceContext(actor=actor_n[sl][None].expand(S, W, J, 3),
                                       root_w=root_w[sl][None].expand(S, W, 3), skeleton=sk, start=s, fps=fps)
-                hooks = (_guidance_hook(model, part, terms, ctx),)
+                hooks = (_guidance_hook(model, part, terms, ctx) if make_hook is None else make_hook(ctx, sl),)
             shape = (S, W, num_j, 3)
             if model.config.diffusion:
                 z0 = sample(denoiser, shape, schedule, sconf, generator=generator, hooks=hooks, known=known,
@@ -284,7 +301,13 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
                     cond, ma, mr = zb[:, sl], mask_a[:, sl], mask_r[:, sl]
                     return lambda zt, t: model.denoise_hands(zt, t, None, cond, ma, mr, memory=mem)
 
-                z[:, :, hidx] = run_stage(hidx, len(hidx), hand_den, ())
+                hand_terms = [g for g in guidance if callable(getattr(g, "hand_objective", None))]
+                body_n = model.destandardize(zb, "body")  # (S, N, J_B, 3) normalized [m], fixed
+
+                def hand_hook(ctx, sl):
+                    return _hand_guidance_hook(model, hand_terms, ctx, body_n[:, sl])
+
+                z[:, :, hidx] = run_stage(hidx, len(hidx), hand_den, hand_terms, hand_hook)
         else:
 
             def joint_den(sl):

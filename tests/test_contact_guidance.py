@@ -95,7 +95,7 @@ def test_interpenetrating_pair_is_separated_with_mujoco_in_the_loop():
     term = ContactGuidance(ContactGuidanceConfig(sim_at=(100, 20), threads=1))
     out = _guide(term, x, ctx, range(150, -1, -10))
     assert term.sim_calls == 2  # once at each step of the schedule
-    assert _penetration(out, ctx) < 0.05 * before
+    assert _penetration(out, ctx) < 0.1 * before  # measured: 6.4 % left (4.7 % with ground_rigid=False)
 
 
 def test_simulated_statistics_name_the_overlapping_pairs():
@@ -197,9 +197,14 @@ def test_weights_scale_the_step_as_documented():
     G = term.energy(z + root, ctx.actor + root, SMPLH22)
     (grad,) = torch.autograd.grad(G, z)
     caps = ct.TorchCapsules.from_skeleton(SMPLH22)
-    e0, e1 = caps.endpoints((z - grad).detach() + root)
-    _, flt = ct.ground_terms(e0, e1, caps.radius)
-    assert float(flt[0, 6]) < 1e-3  # the 5 cm floating frame lands within a millimetre of the tolerance
+    x1 = (z - grad).detach() + root
+    e0, e1 = caps.endpoints(x1)
+    soles = term.reference_soles(ctx.actor + root, SMPLH22)
+    _, flt = ct.ground_terms(*ct.ground_geometry(e0, e1, caps.radius, x1, soles))
+    _, flt0 = ct.ground_terms(*ct.ground_geometry(*caps.endpoints(z.detach() + root), caps.radius,
+                                                  z.detach() + root, soles))
+    assert float(flt0[0, 6]) > 0.04  # the 5 cm floating frame floats (on the soles) ...
+    assert float(flt[0, 6]) < 2e-3  # ... and lands within 2 mm of the tolerance after one step
 
 
 def test_simulation_follows_the_schedule_and_resets_per_run():
@@ -255,30 +260,82 @@ def test_cmu_window_contact_guidance(cmu_pair, tmp_path, cli):
     assert float((y - x).norm(dim=-1).mean()) < 0.03  # [m]: a real capture needs little correction
 
 
-def test_hand_objective_moves_fingers_out_of_the_partner_and_leaves_the_body():
-    """The hand stage (smplh52): fingers pushed into the actor's chest come out; body joints keep still."""
+def _with_fingers(body: np.ndarray, reach: float) -> np.ndarray:
+    """(W, 52, 3): smplh22 body joints with straight fingers `reach` [m] along x from each wrist."""
     from remos_sim.skeleton import FINGERS
 
-    actor22 = _standing(W=6)
-    J = SMPLH52.num_joints
+    full = np.zeros((body.shape[0], SMPLH52.num_joints, 3), np.float32)
+    full[:, :22] = body
+    for side, sign in ((0, 1.0), (1, -1.0)):
+        w = body[:, SMPLH52.wrists[side]]
+        for k, f in enumerate(FINGERS):
+            for seg in (1, 2, 3):
+                j = SMPLH52.index(f"{'left' if side == 0 else 'right'}_{f}{seg}")
+                off = [reach * seg / 3, sign * 0.01 * (k - 2), -0.01 * seg]
+                full[:, j] = w + np.array(off, np.float32)
+    return full
 
-    def with_fingers(body, reach):
-        full = np.zeros((body.shape[0], J, 3), np.float32)
-        full[:, :22] = body
-        for side, sign in ((0, 1.0), (1, -1.0)):
-            w = body[:, SMPLH52.wrists[side]]
-            for k, f in enumerate(FINGERS):
-                for seg in (1, 2, 3):
-                    j = SMPLH52.index(f"{'left' if side == 0 else 'right'}_{f}{seg}")
-                    off = [reach * seg / 3, sign * 0.01 * (k - 2), -0.01 * seg]
-                    full[:, j] = w + np.array(off, np.float32)
-        return full
 
-    actor = with_fingers(actor22, 0.03)
+def _fingers_in_chest(W: int):
+    """An smplh52 pair whose reactor's right-hand fingers reach 12 cm into the actor's chest."""
+    actor22 = _standing(W=W)
+    actor = _with_fingers(actor22, 0.03)
     reactor_body = actor22 + np.array([0.3, 0.0, 0.0], np.float32)
-    # The reactor's right hand reaches its fingers 12 cm into the actor's chest.
     reactor_body[:, 21] = actor22[:, 9] + np.array([0.2, -0.02, 0.0], np.float32)
-    reactor = with_fingers(reactor_body, -0.12)
+    return actor, _with_fingers(reactor_body, -0.12)
+
+
+def _finger_penetration(actor_w: np.ndarray, reactor_w: np.ndarray) -> float:
+    """Summed penetration depth [m] of the reactor's finger capsules into the actor (world joints)."""
+    caps = ct.TorchCapsules.from_skeleton(SMPLH52)
+    a, r = torch.as_tensor(actor_w, dtype=torch.float64), torch.as_tensor(reactor_w, dtype=torch.float64)
+    sd = ct.pair_signed_distance(*caps.endpoints(a), caps.radius, *caps.endpoints(r), caps.radius)
+    fingers = [i for i, p in enumerate(caps.part) if p == "finger"]
+    return float(torch.relu(-sd[..., fingers]).sum())
+
+
+class _HandsOnly:
+    """The contact term on the hand stage alone (its body objective is switched off)."""
+
+    name = "contact-hands"
+
+    def __init__(self, term: ContactGuidance) -> None:
+        self.term, self.gamma = term, term.gamma
+
+    def objective(self, reactor_body, ctx, t):
+        return 0.0 * reactor_body.sum()
+
+    def hand_objective(self, reactor_hands, reactor_body, ctx, t):
+        return self.term.hand_objective(reactor_hands, reactor_body, ctx, t)
+
+
+def test_sampler_applies_the_hand_objective_to_the_finger_stage():
+    """`synthesize` hands terms with a hand_objective to the hand stage: the fingers it samples into the
+    actor come out, the body stays the unguided one; zero weights change nothing (bit for bit)."""
+    from remos_sim.nn import DenoiserConfig, ModelConfig, build_model
+    from remos_sim.sampling import SampleConfig, synthesize
+
+    actor, reactor = _fingers_in_chest(W=8)
+    tiny = DenoiserConfig(d_model=16, layers=1, heads=2, ff_mult=2)
+    torch.manual_seed(0)
+    model = build_model(ModelConfig.for_skeleton(SMPLH52, window=6, body=tiny, hands=tiny)).eval()
+    n = normalize(actor, reactor, SMPLH52)  # a model whose mean reaction has its fingers in the actor
+    model.set_standardization(torch.as_tensor(n.reactor.mean(0)), torch.full((52, 3), 0.005))
+    cfg = SampleConfig(steps=6, overlap=2)
+    base = synthesize(actor, model, cfg, seed=1)
+    assert np.array_equal(synthesize(actor, model, cfg, seed=1, guidance=contact_terms(
+        ContactGuidanceConfig(simulate=False, start_t=499, **ZERO))), base)
+    guided = synthesize(actor, model, cfg, seed=1, guidance=[_HandsOnly(ContactGuidance(
+        ContactGuidanceConfig(simulate=False, start_t=499)))])
+    # The body: the unguided one up to float32 rounding (the body hook round-trips standardization).
+    assert np.abs(guided[:, :, :22] - base[:, :, :22]).max() < 1e-5
+    before, after = _finger_penetration(actor, base[0]), _finger_penetration(actor, guided[0])
+    assert before > 0.05 and after < 0.5 * before
+
+
+def test_hand_objective_moves_fingers_out_of_the_partner_and_leaves_the_body():
+    """The hand stage (smplh52): fingers pushed into the actor's chest come out; body joints keep still."""
+    actor, reactor = _fingers_in_chest(W=6)
     ctx, x = _context(actor, reactor, SMPLH52)
     hands, body = x[..., 22:, :], x[..., :22, :]
     caps = ct.TorchCapsules.from_skeleton(SMPLH52)

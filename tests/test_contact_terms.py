@@ -233,3 +233,78 @@ def test_hand_capsule_groups_and_partner_distance():
         h = int(caps.hands[side, 0])
         want = sd[..., :, h].amin(-1)
         torch.testing.assert_close(d[..., side], want)
+
+
+# The soles (ground, floating, skating on the geometry MuJoCo collides with) ------------------------
+
+
+def _sole_setup(seed: int = 0, N: int = 6):
+    """A synthetic handshake clip's reactor body (planted feet) with some jitter, and its sole model."""
+    from remos_sim.physics.ground import sole_model
+    from remos_sim.physics.mjcf import person_geometry
+    from remos_sim.synth.generate import generate_clip
+
+    clip = generate_clip("handshake", 0)
+    x = clip.reactor[:, :22].astype(np.float64)
+    soles = sole_model(person_geometry(SMPLH22, x))
+    return x, soles
+
+
+def test_sole_corners_equal_the_physics_sole_corners():
+    from remos_sim.physics.ground import sole_corners_w
+
+    x, soles = _sole_setup()
+    rng = np.random.default_rng(1)
+    y = x[:10] + rng.normal(scale=0.05, size=x[:10].shape)  # feet pitched, rolled, yawed at random
+    ts = ct.TorchSoles.from_sole_model(soles, SMPLH22)
+    got = ct.sole_corners(torch.tensor(y), ts).numpy()
+    assert np.abs(got - sole_corners_w(y, soles)).max() < 1e-12
+
+
+def test_planted_feet_are_not_pushed_up_any_more():
+    """Correctly planted synthetic feet: no ground penetration on the soles (the foot capsule, which the
+    first pass used, sits below z = 0 there and would push the feet up)."""
+    x, soles = _sole_setup()
+    ts = ct.TorchSoles.from_sole_model(soles, SMPLH22)
+    caps = ct.TorchCapsules.from_skeleton(SMPLH22)
+    xt = torch.tensor(x, requires_grad=True)
+    e0, e1 = caps.endpoints(xt)
+    old, _ = ct.ground_terms(e0, e1, caps.radius)
+    assert float(old.detach().max()) > 0.005  # the foot capsule: several mm "in the floor"
+    for mod in (ct, wk):
+        pen, _ = mod.ground_terms(*ct.ground_geometry(e0, e1, caps.radius, xt, ts), power=2.0)
+        assert float(pen.detach().max()) < 1e-8
+        (g,) = torch.autograd.grad(pen.sum(), xt, retain_graph=True)
+        assert float(g.abs().max()) < 1e-6
+
+
+def test_sole_terms_warp_equals_torch_and_finite_differences():
+    x, soles = _sole_setup()
+    ts = ct.TorchSoles.from_sole_model(soles, SMPLH22)
+    caps = ct.TorchCapsules.from_skeleton(SMPLH22)
+    rng = np.random.default_rng(2)
+    y = x[20:28] + rng.normal(scale=0.01, size=x[20:28].shape) - np.array([0, 0, 0.01])  # some corners below
+    outs = {}
+    for name, mod in (("torch", ct), ("warp", wk)):
+        xt = torch.tensor(y, requires_grad=True)
+        e0, e1 = caps.endpoints(xt)
+        pen, flt = mod.ground_terms(*ct.ground_geometry(e0, e1, caps.radius, xt, ts), power=2.0)
+        sk = mod.point_skating(ct.foot_points(xt, ts), contact_height=0.03, power=2.0)
+        vals = (pen, flt, sk)
+        grads = [torch.autograd.grad(v.sum(), xt, retain_graph=True)[0] for v in vals]
+        outs[name] = (vals, grads)
+    pen, flt, sk = outs["torch"][0]
+    assert float(pen.sum()) > 0 and float(sk.sum()) > 0  # both exercised
+    for a, b in zip(outs["torch"][0] + tuple(outs["torch"][1]), outs["warp"][0] + tuple(outs["warp"][1]),
+                    strict=True):
+        assert float((a - b).abs().max()) < TOL
+    # Gradients of the Warp path (sole posing in torch, the kernel under wp.Tape) vs central differences.
+    y0 = torch.tensor(y[:3], requires_grad=True)
+
+    def f(z):
+        e0, e1 = caps.endpoints(z)
+        pen, flt = wk.ground_terms(*ct.ground_geometry(e0, e1, caps.radius, z, ts), power=2.0)
+        return pen + flt + torch.cat([wk.point_skating(ct.foot_points(z, ts), contact_height=0.03),
+                                      z.new_zeros(1)])
+
+    assert torch.autograd.gradcheck(f, (y0,), eps=1e-6, atol=1e-6, rtol=1e-5)

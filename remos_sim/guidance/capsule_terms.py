@@ -271,3 +271,115 @@ def hand_partner_distance(sd: torch.Tensor, hands: torch.Tensor, hands_first: bo
     else:
         per = sd.transpose(-1, -2)[..., hands, :]  # (..., 2, H, Ca)
     return per.amin((-1, -2))
+
+
+# The soles: what the humanoid's feet touch the ground with ---------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class TorchSoles:
+    """The box soles of one person (:class:`remos_sim.physics.ground.SoleModel`) as tensors, fixed.
+
+    The MJCF humanoid stands on these boxes; the foot and shin capsules do not collide with the
+    floor (:func:`remos_sim.physics.ground.ground_capsules`). The guidance's ground, floating and
+    skating terms use the same geometry as the plausibility metrics and MuJoCo.
+
+    Attributes:
+      ankles, toes: (2,) int64 joint indices (left, right).
+      f0: (2, 3) float64 unit rest ankle->toe direction (zero where the skeleton has no toe bone).
+      corners: (2, 8, 3) float64 box corners in the ankle body frame [m].
+      ground: (C,) bool, the body capsules that collide with the ground.
+    """
+
+    ankles: torch.Tensor
+    toes: torch.Tensor
+    f0: torch.Tensor
+    corners: torch.Tensor
+    ground: torch.Tensor
+
+    @classmethod
+    def from_sole_model(cls, soles, skeleton: Skeleton, device: torch.device | str = "cpu") -> TorchSoles:
+        """From a ``SoleModel`` (held fixed: no gradient reaches the sole geometry)."""
+        from remos_sim.physics.ground import ground_capsules
+
+        rest = np.asarray(soles.toe_rest, dtype=np.float64)
+        n = np.linalg.norm(rest, axis=-1, keepdims=True)
+        f0 = np.where(n > 1e-9, rest / np.maximum(n, 1e-12), 0.0)
+        t = lambda v, dt: torch.as_tensor(np.asarray(v), dtype=dt, device=device)  # noqa: E731
+        return cls(ankles=t(soles.ankles, torch.int64), toes=t(soles.toes, torch.int64), f0=t(f0, torch.float64),
+                   corners=t(soles.corners, torch.float64), ground=t(ground_capsules(skeleton), torch.bool))
+
+
+def _flat_frame(f: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 3) columns (f, lateral, up') of unit foot directions f (..., 3), the lateral axis
+    horizontal: ``F(f) = [f, norm(z x f), f x norm(z x f)]`` (as ``physics.ground._flat_frame``)."""
+    z = torch.zeros_like(f)
+    z[..., 2] = 1.0
+    lat = torch.linalg.cross(z, f, dim=-1)
+    n2 = (lat * lat).sum(-1, keepdim=True)
+    vertical = n2 <= 1e-18
+    x_axis = torch.zeros_like(f)
+    x_axis[..., 0] = 1.0
+    lat = torch.where(vertical, x_axis, lat / torch.sqrt(torch.where(vertical, torch.ones_like(n2), n2)))
+    up = torch.linalg.cross(f, lat, dim=-1)
+    return torch.stack([f, lat, up], dim=-1)
+
+
+def sole_corners(x: torch.Tensor, soles: TorchSoles) -> torch.Tensor:
+    """(..., 2, 8, 3) world sole corners [m] posed on joint positions x (..., J, 3) [m].
+
+    ``corner = ankle + F(f) F(f0)^T c`` with f the unit ankle->toe direction (no roll about the foot),
+    f0 and c the fixed sole model; identity rotation where the skeleton has no toe bone. Equals
+    :func:`remos_sim.physics.ground.sole_corners_w` (tested to 1e-12 m) and is differentiable in x.
+    """
+    x = x.to(torch.float64)
+    ankle = x[..., soles.ankles, :]  # (..., 2, 3)
+    d = x[..., soles.toes, :] - ankle
+    has_toe = (soles.f0 * soles.f0).sum(-1) > 0.5  # (2,)
+    n2 = (d * d).sum(-1, keepdim=True)
+    ok = (n2 > 1e-18) & has_toe[:, None]
+    f0 = torch.where(has_toe[:, None], soles.f0, torch.tensor([1.0, 0.0, 0.0], dtype=torch.float64,
+                                                              device=x.device))
+    f = torch.where(ok, d / torch.sqrt(torch.where(ok, n2, torch.ones_like(n2))), f0.expand_as(d))
+    R = _flat_frame(f) @ _flat_frame(f0).transpose(-1, -2)  # (..., 2, 3, 3)
+    return ankle[..., None, :] + torch.einsum("...sij,skj->...ski", R, soles.corners)
+
+
+def ground_geometry(
+    e0: torch.Tensor, e1: torch.Tensor, radius: torch.Tensor, x: torch.Tensor, soles: TorchSoles
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The geometry that collides with the ground, as capsules for :func:`ground_terms`.
+
+    The ground-colliding body capsules plus the 16 sole corners as capsules of zero length and radius.
+    Args:
+      e0, e1: (..., C, 3) capsule end points [m]; radius: (C,); x: (..., J, 3) joints [m].
+    Returns:
+      g0, g1: (..., C_g + 16, 3), g_radius: (C_g + 16,).
+    """
+    corners = sole_corners(x, soles).flatten(-3, -2)  # (..., 16, 3)
+    sel = soles.ground
+    g0 = torch.cat([e0[..., sel, :].to(torch.float64), corners], dim=-2)
+    g1 = torch.cat([e1[..., sel, :].to(torch.float64), corners], dim=-2)
+    return g0, g1, torch.cat([radius[sel].to(torch.float64), radius.new_zeros(corners.shape[-2],
+                                                                               dtype=torch.float64)])
+
+
+def foot_points(x: torch.Tensor, soles: TorchSoles) -> torch.Tensor:
+    """(..., 2, 3) per foot: x, y the mean of ankle and toe (the point ``plausibility.foot_skating_mm``
+    follows), z the sole's lowest corner (which decides ground contact; no gradient) [m]."""
+    x = x.to(torch.float64)
+    xy = 0.5 * (x[..., soles.ankles, :2] + x[..., soles.toes, :2])
+    with torch.no_grad():
+        z = sole_corners(x, soles)[..., 2].amin(-1)  # (..., 2)
+    return torch.cat([xy, z[..., None]], dim=-1)
+
+
+def point_skating(pts: torch.Tensor, contact_height: float = 0.01, power: float = 1.0) -> torch.Tensor:
+    """(..., N-1) summed horizontal displacement^power of points (..., N, P, 3) [m] that are below
+    `contact_height` at both frames n and n+1 (the contact mask carries no gradient)."""
+    with torch.no_grad():
+        touch = pts[..., 2] < contact_height
+        both = touch[..., 1:, :] & touch[..., :-1, :]
+    dxy = pts[..., 1:, :, :2] - pts[..., :-1, :, :2]
+    speed = torch.sqrt((dxy * dxy).sum(-1) + EPS_DIST2)
+    return (speed**power * both).sum(-1)

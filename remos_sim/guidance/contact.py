@@ -11,7 +11,11 @@ simulation's contact statistics shape a differentiable objective G of X_B^(0):
     simulation shows not touching is pulled onto the actor, ``1/2 max(0, d_hand)^2``; a hand that
     touches where the mask expects none is pushed off to `push_margin`;
   - ground: ``1/2 sum_c max(0, -bottom_c)^2`` and floating ``1/2 max(0, lowest - 5 mm)^2`` per frame,
-    foot skating ``1/2 |dx_foot|^2`` of foot capsule ends in ground contact;
+    over the geometry MuJoCo collides with the floor (the 8 corners of each box sole, posed from the
+    ankle and toe with the actor's sole model held fixed, and the ground-colliding capsules; not the
+    foot and shin capsules, see :mod:`remos_sim.physics.ground`), and foot skating
+    ``1/2 |dx_foot|^2`` of each foot (mean of ankle and toe) while its sole is below 1 cm at both frames
+    (the plausibility metrics' definitions);
   - projection (PhysDiff-style): where tracking needed a residual root force above
     `residual_threshold`, ``1/2 c_n |X_n - X_sim,n|^2`` pulls the estimate toward the simulated pose;
   - bones: ``1/2 sum (|bone_n| - mean_n |bone_n|)^2`` (the mean held fixed) keeps the joints the
@@ -44,7 +48,7 @@ from torch import Tensor
 from remos_sim.capsules import body_capsules
 from remos_sim.errors import InputError
 from remos_sim.guidance import capsule_terms
-from remos_sim.guidance.capsule_terms import TorchCapsules
+from remos_sim.guidance.capsule_terms import TorchCapsules, TorchSoles
 from remos_sim.motion.masks import DEFAULT_THRESHOLD, hand_interaction
 from remos_sim.motion.normalize import fingers_from_wrist
 from remos_sim.skeleton import SMPLH22, Skeleton
@@ -72,7 +76,12 @@ class ContactGuidanceConfig:
       push_margin: [m] where an unexpected hand contact is pushed to.
       mask_threshold: [m] the Eq. 4 hand-interaction threshold.
       float_tol: [m] floating tolerance (SPEC: 5 mm).
-      foot_contact_height: [m] a foot capsule end whose bottom is below this is on the ground.
+      foot_contact_height: [m] a foot whose sole's lowest corner is below this is on the ground (as
+        ``plausibility.FOOT_CONTACT_HEIGHT``).
+      ground_rigid: True: ground penetration is that of each frame's deepest point and it, like
+        floating, moves the frame's whole body up or down (a rigid vertical translation; a sample sunk
+        as a whole is lifted without bending its legs); False: every sole corner and ground capsule
+        below z = 0 is pushed up on its own (through the Warp kernel).
       inner_steps: K > 1: each guided step descends G in K gradient steps of size gamma (the terms,
         bones included, balance each other) and the Eq. 11 step lands on the result: the objective
         is then ``|X - X_K|^2 / (2 gamma)``. 1: one plain Eq. 11 step on G.
@@ -100,7 +109,8 @@ class ContactGuidanceConfig:
     push_margin: float = 0.02
     mask_threshold: float = DEFAULT_THRESHOLD
     float_tol: float = 0.005
-    foot_contact_height: float = 0.02
+    foot_contact_height: float = 0.01
+    ground_rigid: bool = True
     inner_steps: int = 1
     backend: Literal["warp", "torch"] = "warp"
     threads: int = 2
@@ -210,6 +220,7 @@ class ContactGuidance:
         self.gamma = self.config.gamma
         self._simulator = simulator or _track
         self._state: dict[tuple[int, int], dict] = {}
+        self._soles: dict[tuple, TorchSoles] = {}
         self._lock = threading.Lock()
         self.sim_calls = 0  # simulations run (windows x samples), for reports
         self.sim_seconds = 0.0
@@ -223,8 +234,35 @@ class ContactGuidance:
             return warp_kernels
         return capsule_terms
 
+    def reference_soles(self, actor_w: Tensor, skeleton: Skeleton) -> TorchSoles:
+        """The sole model the reactor's ground terms use: that of the humanoid ``track`` builds for the
+        actor of this window (``sole_model(person_geometry(skeleton, actor))``: the reference person's
+        ankle height above the sole and foot length), held fixed (no gradient). Taken from the actor,
+        not from the sample, so that a sample sinking or floating as a whole is not absorbed into its
+        own sole height (physics notes, "the offset caveat"). Cached per actor window."""
+        from remos_sim.physics.ground import sole_model
+        from remos_sim.physics.mjcf import person_geometry
+
+        a = actor_w.detach()
+        while a.ndim > 3:  # the first sample's window: the actor is shared by the samples
+            a = a[0]
+        if a.ndim != 3 or a.shape[0] == 0:
+            raise InputError(f"contact guidance: actor joints must be (..., W, J, 3), got {tuple(actor_w.shape)}")
+        a = a.cpu().double().numpy()
+        key = (skeleton.name, str(actor_w.device), a.shape, hash(a.tobytes()))
+        with self._lock:
+            hit = self._soles.get(key)
+        if hit is None:
+            hit = TorchSoles.from_sole_model(sole_model(person_geometry(skeleton, a)), skeleton, actor_w.device)
+            with self._lock:
+                if len(self._soles) > 64:
+                    self._soles.clear()
+                self._soles[key] = hit
+        return hit
+
     def terms(
-        self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton, feedback: ContactFeedback | None = None
+        self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton, feedback: ContactFeedback | None = None,
+        soles: TorchSoles | None = None,
     ) -> dict[str, Tensor]:
         """The unweighted terms of G, each a scalar (summed over samples and frames) [m^2].
 
@@ -232,6 +270,7 @@ class ContactGuidance:
           reactor_w, actor_w: (B, W, J_B, 3) world body joints [m] (`actor_w` may broadcast).
           skeleton: the body skeleton of both.
           feedback: contact statistics; None: from the capsules (kinematic).
+          soles: the reactor's sole model; None: :meth:`reference_soles` of the actor.
         """
         cfg, mod = self.config, self._mod()
         caps = _capsules(skeleton, reactor_w.device)
@@ -258,11 +297,23 @@ class ContactGuidance:
         push = (~expect & touch).to(d_hand.dtype)
         out["hand_pull"] = 0.5 * (pull * torch.relu(d_hand) ** 2).sum()
         out["hand_push"] = 0.5 * (push * torch.relu(cfg.push_margin - d_hand) ** 2).sum()
-        # Ground, floating, skating of the reactor.
-        g_pen, g_float = mod.ground_terms(eb0, eb1, r, float_tol=cfg.float_tol, power=2.0)
+        # Ground, floating, skating of the reactor, on what MuJoCo collides with the floor: the box soles
+        # (posed from ankle and toe, the sole model fixed) and the ground-colliding capsules.
+        if soles is None:
+            soles = self.reference_soles(actor_w, skeleton)
+        if cfg.ground_rigid:
+            xg = _rigid_height(reactor_w)
+            g0, g1, g_r = capsule_terms.ground_geometry(*caps.endpoints(xg), r, xg, soles)
+        else:
+            g0, g1, g_r = capsule_terms.ground_geometry(eb0, eb1, r, reactor_w, soles)
+        g_pen, g_float = mod.ground_terms(g0, g1, g_r, float_tol=cfg.float_tol, power=2.0)
+        if cfg.ground_rigid:  # the frame's deepest point, lifting the frame as a whole
+            lowest = (torch.minimum(g0[..., 2], g1[..., 2]) - g_r).amin(-1)
+            g_pen = torch.relu(-lowest) ** 2
         out["ground"] = 0.5 * g_pen.sum()
         out["floating"] = 0.5 * g_float.sum()
-        skate = mod.foot_skating(eb0, eb1, r, caps.feet, contact_height=cfg.foot_contact_height, power=2.0)
+        feet = capsule_terms.foot_points(reactor_w, soles)  # (B, W, 2, 3)
+        skate = mod.point_skating(feet, contact_height=cfg.foot_contact_height, power=2.0)
         out["skating"] = 0.5 * skate.sum()
         # Projection toward the simulated pose where tracking needed a large residual force.
         if feedback is not None and feedback.reactor_sim_w is not None:
@@ -278,9 +329,9 @@ class ContactGuidance:
         return out
 
     def energy(self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
-               feedback: ContactFeedback | None = None) -> Tensor:
+               feedback: ContactFeedback | None = None, soles: TorchSoles | None = None) -> Tensor:
         """G = sum of weighted terms, a scalar [m^2]; see :meth:`terms`."""
-        terms = self.terms(reactor_w, actor_w, skeleton, feedback)
+        terms = self.terms(reactor_w, actor_w, skeleton, feedback, soles)
         weights = self.config.weights
         return sum(weights[k] * v for k, v in terms.items() if weights[k] > 0) + 0.0 * reactor_w.sum()
 
@@ -422,6 +473,16 @@ class ContactGuidance:
         reactor_w = fingers_from_wrist(x, sk) + root
         actor_w = fingers_from_wrist(ctx.actor.to(reactor_hands.dtype), sk) + root
         return self.energy(reactor_w, actor_w, sk, None).to(reactor_hands.dtype) + zero
+
+def _rigid_height(x: Tensor) -> Tensor:
+    """x (..., W, J, 3) [m] with the same values, but the gradient of each joint's height replaced by the
+    sum over its frame: an Eq. 11 step then moves every frame up or down as a whole (a rigid vertical
+    translation by the frame's total height gradient), not the lowest joints alone."""
+    z = x[..., 2:3]
+    m = z.sum(-2, keepdim=True)
+    zr = z.detach() + (m - m.detach())
+    return torch.cat([x[..., :2], zr], dim=-1)
+
 
 def _person_capsule(part: str, person: str, index: dict[str, int]) -> int | None:
     """The capsule index of ``person:<capsule>`` (a foot's sole counts as its foot); None otherwise."""

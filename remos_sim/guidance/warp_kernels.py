@@ -9,6 +9,9 @@ reference at 1e-9 m and their gradients to finite differences). Each function la
   2. a differentiable kernel under a ``wp.Tape`` that is smooth given those choices; torch's
      backward replays the tape with the incoming gradient and hands the end-point gradients back.
 
+The sole geometry of the ground terms (:func:`capsule_terms.ground_geometry`, :func:`capsule_terms.foot_points`)
+is posed in torch and fed to these kernels as zero-radius capsules / points, so autograd chains through it.
+
 Kernels run on the device of the input tensors (``cpu`` or ``cuda:N``). Warp compiles the module
 once per machine and caches it (``~/.cache/warp``); the first call in a fresh cache takes seconds.
 """
@@ -343,6 +346,27 @@ def foot_skating(e0, e1, radius, feet, contact_height: float = 0.02, power: floa
     device = _device(e0)
     if N < 2:
         return pts.new_zeros((*lead, 0), dtype=torch.float64) + 0.0 * pts.sum()
+
+    def launch(w):
+        w_pts, w_r = w
+        out = wp.zeros((B, N - 1), dtype=wp.float64, device=device, requires_grad=True)
+        wp.launch(_skating_kernel, dim=(B, N - 1, P),
+                  inputs=[w_pts, w_r, wp.float64(contact_height), wp.float64(power)],
+                  outputs=[out], device=device)
+        return [out]
+
+    (out,) = _apply(launch, (True, False), pts.reshape(B, N, P, 3), r)
+    return out.reshape(*lead, N - 1)
+
+
+def point_skating(pts, contact_height: float = 0.01, power: float = 1.0) -> torch.Tensor:
+    """(..., N-1) horizontal displacement of points in ground contact; see capsule_terms.point_skating."""
+    lead, N, P = pts.shape[:-3], pts.shape[-3], pts.shape[-2]
+    B = math.prod(lead)
+    device = _device(pts)
+    if N < 2:
+        return pts.new_zeros((*lead, 0), dtype=torch.float64) + 0.0 * pts.sum()
+    r = torch.zeros(P, dtype=torch.float64, device=pts.device)
 
     def launch(w):
         w_pts, w_r = w

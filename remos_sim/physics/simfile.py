@@ -49,7 +49,12 @@ def _stats(x: np.ndarray) -> dict[str, float]:
 
 def track_stats(result: TrackResult, skeleton) -> dict:
     """The plausibility metrics (SPEC names) of the input and the simulation, tracking, residuals,
-    contacts and stability, JSON-ready."""
+    contacts and stability, JSON-ready.
+
+    The tracking error and residual statistics cover the frames before ``stability.unstable_frame``
+    (all frames of a stable run); after an instability the simulation repeats its last stable frame,
+    which ``tracked_share`` and :attr:`TrackResult.tracking_error_mm` (every frame) do count.
+    """
     P = result.num_persons
     inputs = [result.input_positions[i] for i in range(P)]
     sims = [result.sim_positions[i] for i in range(P)]
