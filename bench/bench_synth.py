@@ -2,7 +2,9 @@
 
 Prints the wall time of the whole data set (generation and atomic compressed writes), the clips per
 second, and the ratio against the target (1,000 clips of 4 s in under 120 s on a 2-core machine),
-for 1 and for 2 worker processes side by side. Also prints the acceptance measures over the clips.
+for 1 and for 2 worker processes side by side. Also prints the acceptance measures over the clips,
+the feasibility ones included (peak pelvis accelerations over 3-frame windows [g], the largest hip
+turn against a planted foot [deg]).
 
     python bench/bench_synth.py                 # 1000 clips, 4 s, workers 2 (the target)
     python bench/bench_synth.py --clips 200 --workers 1 2
@@ -28,18 +30,34 @@ TARGET_S_PER_1000 = 120.0
 
 def measure(paths: list[Path]) -> dict:
     bone = slide = pen = 0.0
-    cin = 0.0
+    cin = horiz = down = up = twist = 0.0
     for p in paths:
         c = load_pair(p)
         for x in (c.actor, c.reactor):
             bl = SMPLH52.bone_lengths(x.astype(np.float64))
             bone = max(bone, float(np.abs(bl - bl[0]).max()))
             slide = max(slide, float(checks.foot_sliding(x).max()))
+            h, v = checks.pelvis_acceleration(x, c.fps)
+            horiz, down, up = (
+                max(horiz, h.max() / checks.G),
+                max(down, -v.min() / checks.G),
+                max(up, v.max() / checks.G),
+            )
+            twist = max(twist, float(np.degrees(checks.planted_twist(x))))
         pen = max(pen, float(checks.penetration_outside_contacts(c.actor, c.reactor, c.meta["contacts"]).max()))
         for ct in c.meta["contacts"]:
             d = checks.contact_distance(c.actor, c.reactor, ct)
             cin = max(cin, float(d[ct["start"] : ct["end"]].max()))
-    return {"bone_drift_m": bone, "foot_slide_m_per_frame": slide, "penetration_m": pen, "contact_gap_m": cin}
+    return {
+        "bone_drift_m": bone,
+        "foot_slide_m_per_frame": slide,
+        "penetration_m": pen,
+        "contact_gap_m": cin,
+        "pelvis_horizontal_g": float(horiz),
+        "pelvis_down_g": float(down),
+        "pelvis_up_g": float(up),
+        "planted_twist_deg": twist,
+    }
 
 
 def main() -> None:

@@ -294,10 +294,10 @@ def test_sole_terms_warp_equals_torch_and_finite_differences():
         grads = [torch.autograd.grad(v.sum(), xt, retain_graph=True)[0] for v in vals]
         outs[name] = (vals, grads)
     pen, flt, sk = outs["torch"][0]
-    assert float(pen.sum()) > 0 and float(sk.sum()) > 0  # both exercised
+    assert float(pen.detach().sum()) > 0 and float(sk.detach().sum()) > 0  # both exercised
     for a, b in zip(outs["torch"][0] + tuple(outs["torch"][1]), outs["warp"][0] + tuple(outs["warp"][1]),
                     strict=True):
-        assert float((a - b).abs().max()) < TOL
+        assert float((a - b).detach().abs().max()) < TOL
     # Gradients of the Warp path (sole posing in torch, the kernel under wp.Tape) vs central differences.
     y0 = torch.tensor(y[:3], requires_grad=True)
 

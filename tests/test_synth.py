@@ -323,3 +323,57 @@ def test_dataset_is_the_same_with_one_or_two_workers(tmp_path):
     for n in names:
         a, b = load_pair(tmp_path / "w1" / "train" / n), load_pair(tmp_path / "w2" / "train" / n)
         assert np.array_equal(a.actor, b.actor) and np.array_equal(a.reactor, b.reactor)
+
+
+# Clips the tracking survey found infeasible before the feasibility pass (physics notes, test split):
+# dance underarm turns pivoting the hips 237-283 degrees over a planted foot, spar dodges at 3.2-3.5 g
+# sideways, a pelvis jump of 11.9 g (shadow_walk), a kneel-and-rise (handshake) and a 1.2 g start of
+# a short walk (high five).
+FORMERLY_INFEASIBLE = (
+    ("dance", 2000003),
+    ("dance", 2000017),
+    ("spar", 2000004),
+    ("spar", 2000011),
+    ("spar", 2000018),
+    ("spar", 2000046),
+    ("shadow_walk", 2000272),
+    ("handshake", 2000014),
+    ("high_five", 2000092),
+)
+MAX_HORIZONTAL_G = 1.0  # pelvis, 3-frame window: what friction (mu ~ 1) can give
+MAX_DOWN_G = 1.0  # pelvis: with only the floor to push on nothing pulls down faster than gravity
+MAX_UP_G = 3.0  # pelvis: no spikes (the glitch was 11.9 g)
+MAX_TWIST_DEG = 90.0  # hips against a planted foot: beyond this no hip and knee can turn
+
+
+def test_motion_is_physically_feasible(clips):
+    todo = {**clips, **{(f, s): generate_clip(f, s) for f, s in FORMERLY_INFEASIBLE}}
+    for (fam, seed), c in todo.items():
+        for who, x in (("actor", c.actor), ("reactor", c.reactor)):
+            horiz, vert = checks.pelvis_acceleration(x, c.fps)
+            assert horiz.max() < MAX_HORIZONTAL_G * checks.G, (fam, seed, who, horiz.max() / checks.G)
+            assert -vert.min() < MAX_DOWN_G * checks.G, (fam, seed, who, vert.min() / checks.G)
+            assert vert.max() < MAX_UP_G * checks.G, (fam, seed, who, vert.max() / checks.G)
+            assert np.degrees(checks.planted_twist(x)) < MAX_TWIST_DEG, (fam, seed, who)
+            # A pelvis never sinks to a kneel: it stays above 70 % of its standing height.
+            assert x[:, 0, 2].min() > 0.7 * x[:, 0, 2].max(), (fam, seed, who)
+
+
+def test_feasibility_measures_catch_infeasible_motion():
+    # A 0.18 m sideways shift in 0.1 s (two frames, smoothstep) is 0.5 * 0.18 m * 400 / s^2 = 3.7 g at
+    # 20 fps; a 180-degree hip turn over fixed feet is pi; dropping the pelvis 0.1 m in one frame is a spike.
+    c = generate_clip("handshake", 0)
+    x = c.actor.astype(np.float64).copy()
+    n = np.arange(len(x)) / c.fps
+    u = np.clip((n - 1.0) / 0.1, 0, 1)
+    shifted = x + (0.18 * (3 * u**2 - 2 * u**3))[:, None, None] * np.array([0.0, 1.0, 0.0])
+    assert checks.pelvis_acceleration(shifted, c.fps)[0].max() > 3.5 * checks.G
+    # Rotating the whole person would turn the feet with it: turn only the hips about the pelvis.
+    twisted = x.copy()
+    for j in ("left_hip", "right_hip"):
+        d = x[:, SMPLH52.index(j)] - x[:, 0]
+        twisted[:, SMPLH52.index(j), :2] = x[:, 0, :2] - d[:, :2] * (n >= 1.0)[:, None] + d[:, :2] * (n < 1.0)[:, None]
+    assert np.degrees(checks.planted_twist(twisted)) > 170.0
+    dropped = x.copy()
+    dropped[40:, 0, 2] -= 0.1
+    assert -checks.pelvis_acceleration(dropped, c.fps)[1].min() > 3 * checks.G

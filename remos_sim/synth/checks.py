@@ -104,3 +104,36 @@ def foot_sliding(joints: np.ndarray, *, contact_height: float = 0.005) -> np.nda
         )
         out[:, k] = np.where(both, d, 0.0)
     return out
+
+
+G = 9.81  # [m/s^2]
+
+
+def pelvis_acceleration(joints: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pelvis accelerations over 3-frame windows (central second differences) of one person's
+    joints (N, J, 3) [m] at `fps`: (N-2,) horizontal magnitude and (N-2,) vertical (+ up) [m/s^2].
+
+    Friction bounds the horizontal one (about 0.8-1 g for a person on a floor); with only the
+    ground to push on the vertical one is never below -1 g (falling is the most downward there is).
+    """
+    acc = np.diff(np.asarray(joints[:, 0], np.float64), 2, axis=0) * fps * fps
+    return np.linalg.norm(acc[:, :2], axis=-1), acc[:, 2]
+
+
+def planted_twist(joints: np.ndarray, *, stance_height: float = 0.01) -> float:
+    """The largest turn [rad] of the hips' yaw relative to a planted foot's yaw over any run of
+    frames in which that foot's ankle stays within `stance_height` [m] of its lowest height
+    (what the hip and knee rotation ranges must absorb; beyond about 90 degrees no leg can)."""
+    x = np.asarray(joints, np.float64)
+    hips = x[:, SMPLH52.index("left_hip")] - x[:, SMPLH52.index("right_hip")]
+    hip_yaw = np.unwrap(np.arctan2(hips[:, 1], hips[:, 0]))
+    worst = 0.0
+    for a, t in zip(SMPLH52.ankles, SMPLH52.toes, strict=True):
+        foot = x[:, t] - x[:, a]
+        foot_yaw = np.unwrap(np.arctan2(foot[:, 1], foot[:, 0]))
+        planted = x[:, a, 2] < x[:, a, 2].min() + stance_height
+        edges = np.flatnonzero(np.diff(np.r_[0, planted.astype(int), 0]))
+        for s0, s1 in zip(edges[::2], edges[1::2], strict=True):
+            rel = (hip_yaw[s0:s1] - hip_yaw[s0]) - (foot_yaw[s0:s1] - foot_yaw[s0])
+            worst = max(worst, float(np.abs(rel).max()))
+    return worst

@@ -26,6 +26,9 @@ class GaitStyle:
       width: half the lateral distance between the feet [m] (from the pelvis mid-line).
       threshold: how far [m] the ideal foot place must drift before the foot steps.
       stance_fwd: forward offset [m] of the ankle from under the hip (negative: stance behind).
+      pivot_deg: largest turn [deg] of the pelvis heading against a planted foot; beyond it the
+        planted foot pivots on its heel (ankle fixed in the world, ball lifted off the ground).
+      pivot_lift: how high [m] the ball of a pivoting foot rises.
     """
 
     swing_s: float = 0.36
@@ -34,6 +37,8 @@ class GaitStyle:
     width: float = 0.10
     threshold: float = 0.07
     stance_fwd: float = -0.03
+    pivot_deg: float = 30.0
+    pivot_lift: float = 0.02
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,11 +59,13 @@ class Feet:
 
 
 def plan_feet(
-    root_xy: np.ndarray, heading: np.ndarray, body: Body, fps: float, style: GaitStyle, *, max_step: float = 0.75
+    root_xy: np.ndarray, heading: np.ndarray, body: Body, fps: float, style: GaitStyle, *, max_step: float = 1.25
 ) -> Feet:
     """Footsteps for a pelvis path `root_xy` (N, 2) [m] and `heading` (N,) [rad].
 
-    `max_step` [m] caps one step's length (scaled by leg length / 0.8 m).
+    `max_step` [m] caps how far one foot moves in a step (scaled by leg length / 0.8 m). That is a
+    stride, twice the distance between the feet: a brisk walk at 1.2-1.4 m/s strides about 1.5 leg
+    lengths, and a shorter cap leaves the planted foot behind the pelvis, out of the leg's reach.
     """
     N = len(heading)
     side = np.array([1.0, -1.0])  # left foot on +y of the person
@@ -78,6 +85,8 @@ def plan_feet(
     yaw = np.zeros((N, 2))
     lift_u = np.zeros((N, 2))
     stance = np.ones((N, 2), dtype=bool)
+    pivot_turn = np.zeros((N, 2))  # yaw a planted foot pivots by in each frame [rad]
+    limit = np.radians(style.pivot_deg)
     planted = ideal[0].copy()
     planted_yaw = np.array([heading[0], heading[0]])
     swing = None  # (foot, start frame, end frame, from xy, to xy, from yaw, to yaw)
@@ -87,6 +96,16 @@ def plan_feet(
             f = swing[0]
             planted[f], planted_yaw[f] = swing[4], swing[6]
             swing, last_land = None, swing[2]
+        # A heading turned further than the limit from a planted foot makes that foot pivot on its
+        # heel: the ankle stays put, the foot's yaw follows the heading at the limit.
+        for f in range(2):
+            if swing is not None and swing[0] == f:
+                continue
+            rel = wrap_angle(heading[i] - planted_yaw[f])
+            if abs(rel) > limit:
+                turn = rel - np.sign(rel) * limit
+                planted_yaw[f] += turn
+                pivot_turn[i, f] = turn
         if swing is None and i - last_land >= ds_n and i < N - 1:
             j = min(i + look, N - 1)
             err = np.linalg.norm(ideal[j] - planted, axis=-1) + 0.25 * np.abs(wrap_angle(heading[j] - planted_yaw))
@@ -98,7 +117,12 @@ def plan_feet(
                 n = np.linalg.norm(step)
                 if n > cap:
                     dst = planted[f] + step * (cap / n)
-                to_yaw = planted_yaw[f] + wrap_angle(heading[k] - planted_yaw[f])
+                # The heading's own (unwrapped) change over the swing: a fast spin turns the foot the
+                # way the body turns even past half a turn.
+                to_yaw = planted_yaw[f] + wrap_angle(heading[i] - planted_yaw[f]) + (heading[k] - heading[i])
+                # It lands within the pivot limit of the heading it lands at.
+                h1 = to_yaw - (heading[k] - heading[min(i + swing_n, N - 1)])
+                to_yaw = h1 + np.clip(to_yaw - h1, -limit, limit)
                 swing = (f, i, i + swing_n, planted[f].copy(), dst, planted_yaw[f], to_yaw)
         pos[i], yaw[i] = planted, planted_yaw
         if swing is not None:
@@ -111,7 +135,14 @@ def plan_feet(
             stance[i, f] = u == 0.0
     z = style.lift * lift_u
     ankle = np.concatenate([pos, (body.ankle_z + z)[..., None]], -1)
-    drop = body.ankle_z - body.toe_z
+    # The ball of a pivoting foot is up from 2 frames before its first turning frame to 2 after its
+    # last (a smooth bump), so it never turns while on the ground; the foot keeps its length.
+    turning = np.abs(pivot_turn) > 0.0
+    up = np.zeros((N, 2))
+    pad = np.pad(turning, ((2, 2), (0, 0)))
+    for d in range(-2, 3):
+        up = np.maximum(up, pad[2 + d : 2 + d + N] * (1.0 - 0.3 * abs(d)))
+    drop = body.ankle_z - body.toe_z - style.pivot_lift * up * stance
     horiz = np.sqrt(body.foot**2 - drop**2)
-    toe = ankle + np.stack([horiz * np.cos(yaw), horiz * np.sin(yaw), np.full_like(yaw, -drop)], -1)
+    toe = ankle + np.stack([horiz * np.cos(yaw), horiz * np.sin(yaw), -drop], -1)
     return Feet(ankle_w=ankle, toe_w=toe, yaw=yaw, stance=stance)

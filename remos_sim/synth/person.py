@@ -26,6 +26,25 @@ FINGER_IDX = np.array(
 )
 
 
+PELVIS_DOWN_ACC = 4.0  # the largest downward acceleration [m/s^2] of the pelvis's height profile
+PELVIS_UP_ACC = 8.0  # the largest upward acceleration [m/s^2] it is smoothed to (where the reach allows)
+
+
+def bounded_drop(z: np.ndarray, fps: float, acc: float) -> np.ndarray:
+    """(N,) the highest height profile [m] at or below `z` (N,) [m] whose downward acceleration
+    never exceeds `acc` [m/s^2]: the morphological opening of `z` by a parabola of curvature `acc`.
+
+    The erosion (min over j of z_j + acc/2 (t_i - t_j)^2) and then the dilation (max over j of
+    f_j - acc/2 (t_i - t_j)^2) stay below `z` (so a pelvis lowered to reach planted feet stays low
+    enough), and a maximum of downward parabolas has a second difference >= -acc dt^2 everywhere:
+    where `z` dips suddenly (a long step, a leg at full reach) the pelvis starts down in time.
+    """
+    t = np.arange(len(z)) / fps
+    q = 0.5 * acc * (t[:, None] - t[None, :]) ** 2
+    f = (z[None, :] + q).min(1)
+    return (f[None, :] - q).max(1)
+
+
 class Person:
     """One person's plan and pose over N frames.
 
@@ -64,13 +83,18 @@ class Person:
         hips = np.stack([apply(R_pelvis, np.broadcast_to(b.offset(f"{s}_hip"), (N, 3))) for s in SIDES], 1)
         # Pelvis height: standing height lowered by crouch and a small bob while a foot swings,
         # then low enough that both ankles are reachable (so planted feet never slide).
-        bob = 0.012 * (~feet.stance).any(1)
+        swinging = (~feet.stance).any(1).astype(np.float64)
+        bob = 0.012 * np.convolve(np.pad(swinging, 2, mode="edge"), np.full(5, 0.2), mode="valid")
         z = b.pelvis_z - self.crouch - bob
         reach = 0.995 * b.leg
         hip_xy = self.root_xy[:, None, :] + hips[..., :2]
         dxy = np.linalg.norm(hip_xy - feet.ankle_w[..., :2], axis=-1)
         z_max = feet.ankle_w[..., 2] + np.sqrt(np.maximum(reach**2 - dxy**2, 0.0)) - hips[..., 2]
-        z = np.minimum(z, z_max.min(1))
+        z_cap = np.minimum(z, z_max.min(1))
+        z = bounded_drop(z_cap, self.fps, PELVIS_DOWN_ACC)
+        # Where the profile turns back up it may do so sharply: round those corners too (a rise
+        # bounded the same way, capped again by the reach) and bound the drop once more.
+        z = bounded_drop(np.minimum(-bounded_drop(-z, self.fps, PELVIS_UP_ACC), z_cap), self.fps, PELVIS_DOWN_ACC)
         pelvis = np.concatenate([self.root_xy, z[:, None]], 1)
         J[:, IDX["pelvis"]] = pelvis
         for k, s in enumerate(SIDES):

@@ -114,6 +114,16 @@ def ease(t: np.ndarray, t0: float, duration: float) -> np.ndarray:
     return x**3 * (10 - 15 * x + 6 * x * x)
 
 
+PELVIS_ACC = 5.5  # [m/s^2] peak horizontal pelvis acceleration one planned move may ask for (~0.56 g)
+
+
+def move_duration(distance: float, duration: float, acc: float = PELVIS_ACC) -> float:
+    """The duration [s] of a minimum-jerk move (:func:`ease`) over `distance` [m]: `duration`, or
+    longer so that its peak acceleration 10 / sqrt(3) * distance / T^2 stays within `acc` [m/s^2]
+    (what friction lets a person push the pelvis sideways with is about 0.8-1 g)."""
+    return max(duration, float(np.sqrt(10.0 / np.sqrt(3.0) * abs(distance) / acc)))
+
+
 def ramp(t: np.ndarray, t0: float, duration: float) -> np.ndarray:
     """C1 ramp (smoothstep) from 0 at `t0` to 1 at `t0 + duration` [s]."""
     return smoothstep((t - t0) / max(duration, 1e-6))

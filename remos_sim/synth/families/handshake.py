@@ -12,6 +12,7 @@ from remos_sim.synth.families._common import (
     face_each_other,
     frame_axes,
     hold_interval,
+    move_duration,
     ramp,
     relaxed,
     to_world,
@@ -41,7 +42,10 @@ def build(ctx: Ctx) -> Scene:
     walk = float(rng.uniform(0.3, 1.4))
     t_walk = float(rng.uniform(0.0, 0.3))
     speed = rng.uniform(0.6, 1.0) * sa.tempo
-    dur_walk = min(1.875 * walk / speed, 0.38 * T)
+    # A short clip shortens the approach, never speeds it up past the drawn walking speed (a walk
+    # squeezed into the clip outran the feet: the pelvis sank to a kneel to reach the planted foot).
+    walk = min(walk, speed * 0.38 * T / 1.875)
+    dur_walk = move_duration(walk, 1.875 * walk / speed)
     t_arrive = t_walk + dur_walk
     b_step = float(rng.uniform(0.0, 0.25)) * (walk / 1.4)  # the reactor meets a long approach halfway
     xa = -0.5 * d_meet - walk + (walk - b_step) * ease(t, t_walk, dur_walk)

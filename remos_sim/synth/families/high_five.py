@@ -12,6 +12,7 @@ from remos_sim.synth.families._common import (
     face_each_other,
     frame_axes,
     hold_interval,
+    move_duration,
     ramp,
     relaxed,
     to_world,
@@ -39,7 +40,11 @@ def build(ctx: Ctx) -> Scene:
     d_meet = float(sum(horiz)) + 0.08
     walk = float(rng.uniform(0.0, 1.2))
     t_walk = float(rng.uniform(0.0, 0.3))
-    dur_walk = min(1.875 * walk / (rng.uniform(0.6, 1.0) * sa.tempo), 0.3 * T) if walk > 0 else 0.0
+    speed = float(rng.uniform(0.6, 1.0) * sa.tempo)  # peak walking speed [m/s]
+    # A short clip shortens the walk rather than speeding it up; a short walk takes long enough for
+    # its acceleration to stay within what friction gives (move_duration).
+    walk = min(walk, speed * 0.3 * T / 1.875)
+    dur_walk = move_duration(walk, 1.875 * walk / speed) if walk > 0 else 0.0
     xa = -0.5 * d_meet - walk + walk * ease(t, t_walk, max(dur_walk, 1e-3))
     xb = np.full_like(t, 0.5 * d_meet)
     A.root_xy[:] = to_world(origin, yaw, np.stack([xa, np.full_like(t, rng.uniform(-0.05, 0.05))], -1))

@@ -9,9 +9,11 @@ import numpy as np
 
 from remos_sim.synth.families._common import (
     Ctx,
+    ease,
     face_each_other,
     frame_axes,
     hold_interval,
+    move_duration,
     ramp,
     relaxed,
     to_world,
@@ -64,19 +66,30 @@ def build(ctx: Ctx) -> Scene:
     xa = np.full_like(t, -0.5 * gap)
     xb = np.full_like(t, 0.5 * gap)
     yb = np.zeros_like(t)
+    free_at = 0.0  # when the reactor's last move ends [s]
+    # Pelvis moves are minimum-jerk and last long enough for friction to allow them (move_duration);
+    # a quick slip of the head comes from the trunk's lean over the pelvis, not from the pelvis.
     for p in punches:
-        step = 0.08 * ramp(t, p["t"], p["dur"]) * (1 - ramp(t, p["t"] + p["dur"] + 0.1, 0.4))
+        step = 0.08 * ease(t, p["t"], move_duration(0.08, p["dur"]))
+        step *= 1 - ease(t, p["t"] + p["dur"] + 0.1, move_duration(0.08, 0.4))
         xa += step
-        # The reactor gives ground a lag later and comes back only after the fist is gone.
-        xb += 0.07 * ramp(t, p["t"] + lag, p["dur"]) * (1 - ramp(t, p["t"] + p["dur"] + 0.6, 0.4))
+        # The reactor gives ground a lag later (and, dodging, slips away from the punching hand: the
+        # actor's right fist passes the reactor's left side) in one move, and comes back once the fist
+        # is gone. Moves never overlap, so their accelerations never add.
+        away = SIGN[p["hand"]] * 0.1 if p["answer"] == "dodge" else 0.0
+        back = 0.12 if p["answer"] == "dodge" and not p["head"] else 0.0
+        dist = float(np.hypot(0.07 + back, away))
+        t_out = max(p["t"] + lag, free_at)
+        d_out = move_duration(dist, p["dur"])
+        t_back = max(p["t"] + p["dur"] + (0.15 if p["answer"] == "dodge" else 0.6), t_out + d_out)
+        d_back = move_duration(dist, 0.4)
+        free_at = t_back + d_back
+        w = ease(t, t_out, d_out) * (1 - ease(t, t_back, d_back))
+        xb += (0.07 + back) * w
+        yb += away * w
         if p["answer"] == "dodge":
-            # Slip away from the punching hand (the actor's right fist passes the reactor's left side).
-            away = SIGN[p["hand"]] * 0.18
-            w = ramp(t, p["t"] + lag, 0.18) * (1 - ramp(t, p["t"] + p["dur"] + 0.15, 0.35))
-            yb += away * w
-            if not p["head"]:
-                xb += 0.2 * w
-            p["w_dodge"] = w
+            # The trunk leans away fast: it turns over the pelvis, the feet need not push for it.
+            p["w_dodge"] = ramp(t, p["t"] + lag, 0.18) * (1 - ramp(t, p["t"] + p["dur"] + 0.15, 0.35))
     bob = 0.015 * np.sin(2 * np.pi * 1.6 * sa.tempo * t)
     A.root_xy[:] = to_world(origin, yaw, np.stack([xa, np.zeros_like(t)], -1))
     B.root_xy[:] = to_world(origin, yaw, np.stack([xb, yb], -1))
@@ -85,7 +98,7 @@ def build(ctx: Ctx) -> Scene:
     B.crouch[:] = 0.06 + 0.015 * np.sin(2 * np.pi * 1.5 * sb.tempo * t + 1.0)
     for p in punches:
         if p["answer"] == "dodge":
-            B.side_lean[:] += -SIGN[p["hand"]] * 0.25 * p["w_dodge"] * (1.0 if p["head"] else 0.3)
+            B.side_lean[:] += -SIGN[p["hand"]] * 0.4 * p["w_dodge"] * (1.0 if p["head"] else 0.3)
             B.lean[:] += (0.15 if p["head"] else -0.1) * p["w_dodge"]
     # Where each punch aims: the reactor's head or chest as it stood before it moved.
     B.build_trunk()
