@@ -21,15 +21,6 @@ from remos_sim.diffusion import (
 )
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """One torch thread: the CI machine's 2 cores are shared, and 2 threads under contention run ~10x slower."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 @pytest.fixture(scope="module")
 def sched() -> NoiseSchedule:
     return NoiseSchedule(T=500, beta_start=1e-4, beta_end=0.02)

@@ -14,16 +14,6 @@ from remos_sim.nn import DenoiserConfig, ModelConfig, build_model, interaction_m
 from remos_sim.nn.attention import HXA, CoSTXA, SpatialTemporalXA
 from remos_sim.skeleton import SMPLH22, SMPLH52
 
-
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """One torch thread: the CI machine's 2 cores are shared, and 2 threads under contention run ~10x slower."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 TINY = DenoiserConfig(d_model=32, layers=1, heads=2, ff_mult=2)
 
 

@@ -10,23 +10,14 @@ import torch
 from test_nn_poses import moving_person
 
 from remos_sim.errors import InputError, SkeletonError
-from remos_sim.skeleton import Skeleton
 from remos_sim.motion.clip import PairClip, load_pair, save_pair
 from remos_sim.motion.normalize import normalize
 from remos_sim.nn import DenoiserConfig, ModelConfig, build_model, load_model, save_model
 from remos_sim.sampling import Edit, SampleConfig, synthesize, synthesize_clip, window_plan
-from remos_sim.skeleton import SMPLH22, SMPLH52
+from remos_sim.skeleton import SMPLH22, SMPLH52, Skeleton
 
 W = 8
 TINY = DenoiserConfig(d_model=32, layers=1, heads=2, ff_mult=2)
-
-
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
 
 
 def toy_clip(N: int = 20, skeleton=SMPLH52, body_only: bool = False) -> PairClip:
