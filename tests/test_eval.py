@@ -17,14 +17,6 @@ from remos_sim.eval.table import markdown_table, text_table
 from remos_sim.skeleton import SMPLH52
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
-
 def test_mpjpe_and_mpjve_hand_example():
     gt = np.zeros((3, 2, 3))
     pred = gt.copy()

@@ -17,14 +17,6 @@ from remos_sim.train.trainer import TrainConfig, parse_duration, train
 TINY = dict(d_model=16, layers=1, heads=2, batch_size=4, window=10, stride=10, val_windows=4)
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """One torch thread: on a shared 2-core machine, two threads per test are many times slower."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
-
 
 @pytest.fixture(scope="module")
 def data_dir(tmp_path_factory) -> Path:

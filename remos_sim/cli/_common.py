@@ -22,6 +22,17 @@ def add_seed(p: argparse.ArgumentParser, default: int = 0) -> None:
     p.add_argument("--seed", type=int, default=default, help=f"random seed (default {default})")
 
 
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return v
+
+
 def progress(items: Iterable[T], *, quiet: bool = False, total: int | None = None, desc: str = "") -> Iterator[T]:
     """`items` with a progress bar on stderr, hidden with `quiet` or when stdout is not a terminal."""
     if quiet or not sys.stdout.isatty():

@@ -6,21 +6,11 @@ import argparse
 import json
 from pathlib import Path
 
-from remos_sim.cli._common import add_overwrite, add_quiet, add_seed
+from remos_sim.cli._common import add_overwrite, add_quiet, add_seed, positive_int
 
 HELP = "metrics (MPJPE, MPJVE, FID body/hands, Diversity, Multimodality) of a checkpoint or of pair files"
 
 _MODELS = Path(__file__).resolve().parents[2] / "models"
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -33,13 +23,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pairs", nargs="+", default=None, metavar="PAIR",
                    help="evaluate these pair files (or folders of them) with reactor_samples instead of sampling; "
                         "the ground truth is the same-named clip in --data/--split, else the file's reactor_reference")
-    p.add_argument("--samples", type=_positive_int, default=5, help="reactors per actor (default 5)")
+    p.add_argument("--samples", type=positive_int, default=5, help="reactors per actor (default 5)")
     p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim")
-    p.add_argument("--steps", type=_positive_int, default=25, help="DDIM steps (default 25)")
+    p.add_argument("--steps", type=positive_int, default=25, help="DDIM steps (default 25)")
     p.add_argument("--guidance", choices=("spatial", "none"), default="spatial",
                    help="spatial guidance of Eq. 11, or none (the no-guidance ablation)")
     p.add_argument("--gamma", type=float, default=1e-3, help="guidance scale (default 1e-3)")
-    p.add_argument("--max-clips", type=_positive_int, default=None, help="evaluate only the first N clips")
+    p.add_argument("--max-clips", type=positive_int, default=None, help="evaluate only the first N clips")
     p.add_argument("--features", default=None,
                    help=f"feature extractor folder for FID/Div (default {_MODELS / 'features-synth'})")
     p.add_argument("--no-features", action="store_true", help="skip FID, Diversity and Multimodality")

@@ -4,23 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from remos_sim.cli._common import add_overwrite, add_quiet, add_seed, args_record
+from remos_sim.cli._common import add_overwrite, add_quiet, add_seed, args_record, positive_int
 
 HELP = (
     "synthesize S reactions for the actor of a pair file with a ReMoS checkpoint (body, then hands); "
     "writes reactor_samples (S, N, J, 3) and reactor = sample 0 into a copy of the input"
 )
 
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return v
 
 
 def _nonneg_float(text: str) -> float:
@@ -78,9 +68,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="model directory (default: the shipped models/remos-synth)")
     p.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddim",
                    help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")
-    p.add_argument("--steps", type=_positive_int, default=25, help="DDIM steps (default 25)")
+    p.add_argument("--steps", type=positive_int, default=25, help="DDIM steps (default 25)")
     p.add_argument("--eta", type=_nonneg_float, default=0.0, help="DDIM noise, 0 deterministic (default 0)")
-    p.add_argument("--samples", type=_positive_int, default=1, help="reactions per actor S (default 1)")
+    p.add_argument("--samples", type=positive_int, default=1, help="reactions per actor S (default 1)")
     p.add_argument("--guidance", choices=("none", "spatial", "contact", "all"), default="spatial",
                    help="Eq. 11 guidance: the paper's spatial guidance at every step, contact feedback from "
                         "MuJoCo at late steps, all (both) or none (default spatial)")
@@ -96,7 +86,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--contact-weights", type=_weights, default={}, metavar="NAME=W,...",
                    help="term weights: penetration, hand_pull, hand_push, ground, floating, skating, "
                         "projection, bones (defaults 0.5, 0.05, 0.2, 0.5, 0.1, 0.2, 0.3, 0.3)")
-    p.add_argument("--overlap", type=_positive_int, default=5,
+    p.add_argument("--overlap", type=positive_int, default=5,
                    help="frames each window continues from the last, for clips longer than the window (default 5)")
     p.add_argument("--control-joints", type=_names, default=None, metavar="NAMES",
                    help="pose completion (Eq. D.1): keep these joints of the input's reactor on every frame")
