@@ -268,3 +268,17 @@ def random_walk_path(
     vel = v * prof[:, None] * np.stack([np.cos(heading), np.sin(heading)], -1)
     xy = np.cumsum(vel, 0) * dt
     return xy - xy[0], heading
+
+
+def hand_to_hand(ka: int, kb: int, start: int, end: int, kind: str, curl_actor: float, curl_reactor: float) -> list:
+    """The two planned contacts of a hand hold: the actor's hand `ka` on the reactor's hand `kb` and back
+    (0 left, 1 right), on frames [start, end)."""
+    from remos_sim.synth.scene import Contact
+
+    sides = ("left", "right")
+    return [
+        Contact(who="actor", hand=f"{sides[ka]}_hand", part=f"{sides[kb]}_hand", start=start, end=end, kind=kind,
+                curl=curl_actor),
+        Contact(who="reactor", hand=f"{sides[kb]}_hand", part=f"{sides[ka]}_hand", start=start, end=end, kind=kind,
+                curl=curl_reactor),
+    ]

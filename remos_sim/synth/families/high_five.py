@@ -11,6 +11,7 @@ from remos_sim.synth.families._common import (
     ease,
     face_each_other,
     frame_axes,
+    hand_to_hand,
     hold_interval,
     move_duration,
     ramp,
@@ -19,7 +20,7 @@ from remos_sim.synth.families._common import (
 )
 from remos_sim.synth.geometry import normalize
 from remos_sim.synth.person import SIGN
-from remos_sim.synth.scene import Contact, Scene
+from remos_sim.synth.scene import Scene
 
 NAME = "high_five"
 MIN_SECONDS = 2.5
@@ -94,29 +95,7 @@ def build(ctx: Ctx) -> Scene:
             p.curl[:, k] = (1 - w[:, None]) * p.curl[:, k]
             p.spread[:, k] = 0.15 + 0.85 * w
         start, end = hold_interval(np.minimum(w_a, w_b))
-        sides = ("left", "right")
-        contacts.append(
-            Contact(
-                who="actor",
-                hand=f"{sides[ka]}_hand",
-                part=f"{sides[kb]}_hand",
-                start=start,
-                end=end,
-                kind="palm",
-                curl=0.0,
-            )
-        )
-        contacts.append(
-            Contact(
-                who="reactor",
-                hand=f"{sides[kb]}_hand",
-                part=f"{sides[ka]}_hand",
-                start=start,
-                end=end,
-                kind="palm",
-                curl=0.0,
-            )
-        )
+        contacts += hand_to_hand(ka, kb, start, end, "palm", 0.0, 0.0)
         close[("actor", ka)] = w_a
         close[("reactor", kb)] = w_b
     A.build_arms()

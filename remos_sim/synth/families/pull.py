@@ -12,12 +12,13 @@ from remos_sim.synth.families._common import (
     face_each_other,
     frame_axes,
     hand_on_hand,
+    hand_to_hand,
     hold_interval,
     ramp,
     relaxed,
     to_world,
 )
-from remos_sim.synth.scene import Contact, Scene
+from remos_sim.synth.scene import Scene
 
 NAME = "pull"
 MIN_SECONDS = 3.0
@@ -65,7 +66,6 @@ def build(ctx: Ctx) -> Scene:
     u = np.zeros((ctx.n_frames, 3))
     u[:, :2] = B.root_xy - A.root_xy
     contacts, close = [], {}
-    sides = ("left", "right")
     for ka in (0, 1):
         kb = 1 - ka  # the actor's left hand holds the reactor's right hand, across
         M = 0.5 * (A.shoulder(ka) + B.shoulder(kb))
@@ -75,28 +75,7 @@ def build(ctx: Ctx) -> Scene:
             p.curl[:, k] = (1 - w[:, None]) * p.curl[:, k] + w[:, None] * 0.05
             p.spread[:, k] = 0.15 + 0.2 * w
         start, end = hold_interval(np.minimum(w_a, w_b))
-        contacts.append(
-            Contact(
-                who="actor",
-                hand=f"{sides[ka]}_hand",
-                part=f"{sides[kb]}_hand",
-                start=start,
-                end=end,
-                kind="grasp",
-                curl=0.85,
-            )
-        )
-        contacts.append(
-            Contact(
-                who="reactor",
-                hand=f"{sides[kb]}_hand",
-                part=f"{sides[ka]}_hand",
-                start=start,
-                end=end,
-                kind="grasp",
-                curl=0.8,
-            )
-        )
+        contacts += hand_to_hand(ka, kb, start, end, "grasp", 0.85, 0.8)
         close[("actor", ka)] = np.minimum(ramp(t, t_grip - 0.15, 0.15), 1 - ramp(t, t_release - 0.1, 0.1))
         close[("reactor", kb)] = np.minimum(ramp(t, t_grip - 0.1, 0.15), 1 - ramp(t, t_release - 0.1, 0.1))
     A.build_arms()
