@@ -1,7 +1,8 @@
 """Synthesis: an actor clip and a ReMoS model to S sampled reactions in world coordinates.
 
-The clip is normalized once (Sec. 5.1; the normalization is per frame, so windows need no
-re-normalization), standardized with the model's statistics, and synthesized window by window:
+The clip is normalized once (Sec. 5.1; the translation is per frame, and checkpoints with
+``face_actor`` turn the whole clip once by the actor's facing, so windows need no re-normalization),
+standardized with the model's statistics, and synthesized window by window:
 each window of W frames starts `overlap` frames before the end of the last one (the final window
 sits flush with the clip's end) and its frames already synthesized are known keyframes (the
 in-betweening of Eq. D.2), so every window continues the last with no seam. The body stage runs over
@@ -33,7 +34,7 @@ from remos_sim.errors import InputError, SkeletonError
 from remos_sim.guidance import GuidanceContext, GuidanceTerm
 from remos_sim.motion.augment import swap_roles
 from remos_sim.motion.clip import PairClip
-from remos_sim.motion.normalize import denormalize, fingers_to_wrist, normalize
+from remos_sim.motion.normalize import denormalize, facing_yaw, normalize, rotate_z, to_normalized
 from remos_sim.nn.cascade import ReMoS
 
 __all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan", "check_actor", "swap_roles",
@@ -233,13 +234,16 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
     schedule = NoiseSchedule.from_config(model.config)
     sconf = config.sampler_config()
     n_steps = len(timesteps(schedule, sconf)) if model.config.diffusion else 1
-    norm = normalize(actor_w, None, sk)
+    # the clip is turned once, by the actor's facing over the whole clip (training turns each window by
+    # its own; the synthetic actors turn by less than 15 degrees in 4 s)
+    norm = normalize(actor_w, None, sk, face=model.config.face_actor)
     actor_n = torch.as_tensor(norm.actor, device=device)  # (N, J, 3) [m]
-    root_w = torch.as_tensor(norm.root_w, device=device)  # (N, 3)
+    root_w = torch.as_tensor(norm.root_w, device=device)  # (N, 3) world, or facing frame with yaw
+    yaw = None if norm.yaw is None else torch.as_tensor(norm.yaw, dtype=torch.float32, device=device)
     za = model.standardize(actor_n)  # (N, J, 3)
     known_z = known_m = None
     if edit is not None:
-        rn = fingers_to_wrist(edit.reactor_w - norm.root_w[:, None, :], sk)
+        rn = to_normalized(edit.reactor_w, norm, sk)
         known_z = model.standardize(torch.as_tensor(rn, device=device))
         known_m = torch.as_tensor(edit.mask, device=device)[..., None]  # (N, J, 1)
 
@@ -316,7 +320,7 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
 
             z = run_stage(slice(None), J, joint_den, guidance)
         x = model.destandardize(z)
-        out_w = denormalize(x, root_w[None].expand(S, N, 3), sk).cpu().numpy().astype(np.float32)
+        out_w = denormalize(x, root_w[None].expand(S, N, 3), sk, yaw).cpu().numpy().astype(np.float32)
     if edit is not None:  # known values come back exactly (not up to float rounding of the transforms)
         out_w = np.where(edit.mask[None, :, :, None], edit.reactor_w[None], out_w)
     return out_w
@@ -360,7 +364,10 @@ def fit_to_model(actor: PairClip, model: ReMoS) -> PairClip:
     def full(x):
         out = np.zeros((x.shape[0], target.num_joints, 3), np.float32)
         out[:, :jb] = x
-        out[:, target.hand_indices] = x[:, target.hand_wrist] + mean[target.hand_indices]
+        fingers = np.broadcast_to(mean[target.hand_indices], (x.shape[0], len(target.hand_indices), 3))
+        if model.config.face_actor:  # the mean is in the facing frame: turn it with this person
+            fingers = rotate_z(fingers, facing_yaw(x, actor.skeleton))
+        out[:, target.hand_indices] = x[:, target.hand_wrist] + fingers
         return out
 
     return PairClip(actor=full(actor.actor), skeleton=target, fps=actor.fps, body_only=True,

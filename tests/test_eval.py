@@ -178,6 +178,24 @@ def test_eval_cli_writes_table2_json(trained, tmp_path, cli):
     assert code == 2 and "already exists" in err
 
 
+def test_eval_on_ray_equals_serial(trained, tmp_path, cli):
+    pytest.importorskip("ray")
+    data, ckpt, fx = trained
+    rows = {}
+    for name, extra in (("serial", ()), ("ray", ("--ray",))):
+        out = tmp_path / f"{name}.json"
+        code, _, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--features", fx, "--samples", "2",
+                           "--steps", "3", "--no-baselines", "-o", out, "--quiet", *extra)
+        assert code == 0, err
+        rows[name] = json.loads(out.read_text())["rows"]
+    for row in ("GT", "ReMoS"):
+        a, b = rows["serial"][row], rows["ray"][row]
+        assert {k: v for k, v in a.items() if k != "seconds_per_clip"} == \
+            {k: v for k, v in b.items() if k != "seconds_per_clip"}, row
+    code, _, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--address", "auto", "--no-features")
+    assert code == 2 and err.startswith("error:") and "--ray" in err
+
+
 def test_eval_pairs_of_samples(trained, tmp_path, cli):
     from remos_sim.motion.clip import load_pair, save_pair
 

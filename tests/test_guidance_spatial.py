@@ -8,7 +8,7 @@ import torch
 from test_nn_poses import moving_person
 
 from remos_sim.guidance import GuidanceContext, GuidanceTerm, SpatialGuidance
-from remos_sim.motion.normalize import normalize
+from remos_sim.motion.normalize import normalize, to_normalized
 from remos_sim.nn import DenoiserConfig, ModelConfig, build_model
 from remos_sim.sampling import SampleConfig, synthesize
 from remos_sim.skeleton import SMPLH52
@@ -80,7 +80,7 @@ def test_sampling_with_spatial_guidance_lowers_g():
     N = 8  # one window
     actor_w = moving_person(N)
     reactor_w = moving_person(N, y=0.2, face_back=True, phase=0.3)
-    n = normalize(actor_w, reactor_w, SMPLH52)
+    n = normalize(actor_w, reactor_w, SMPLH52, face=True)  # the model's frame (face_actor)
     tiny = DenoiserConfig(d_model=32, layers=1, heads=2)
     model = build_model(ModelConfig.for_skeleton(SMPLH52, window=8, body=tiny, hands=tiny)).eval()
     model.set_standardization(torch.as_tensor(n.reactor.mean(0)), torch.full((52, 3), 0.05))
@@ -88,7 +88,7 @@ def test_sampling_with_spatial_guidance_lowers_g():
     term = SpatialGuidance(gamma=0.02)
 
     def G(out_w: np.ndarray) -> float:
-        x = torch.as_tensor(out_w - n.root_w[None, :, None, :], dtype=torch.float64)[..., :JB, :]
+        x = torch.as_tensor(to_normalized(out_w, n, SMPLH52), dtype=torch.float64)[..., :JB, :]
         a = torch.as_tensor(n.actor, dtype=torch.float64)[None].expand(x.shape[0], N, 52, 3)
         return float(term.objective(x, _ctx(a), None))
 

@@ -6,7 +6,7 @@ import torch
 
 from remos_sim import InputError, PairClip
 from remos_sim.motion import augment, dataset, masks
-from remos_sim.motion.normalize import denormalize, normalize
+from remos_sim.motion.normalize import denormalize, facing_yaw, normalize, rotate_z
 from remos_sim.skeleton import SMPLH22, SMPLH52
 
 
@@ -24,6 +24,35 @@ def test_normalize_and_inverse_agree_to_1e6(skeleton):
     assert np.abs(n.actor[:, 0]).max() == 0.0  # the actor's root is the origin at every frame
     np.testing.assert_allclose(denormalize(n.actor, n.root_w, skeleton), a, atol=1e-6)
     np.testing.assert_allclose(denormalize(n.reactor, n.root_w, skeleton), r, atol=1e-6)
+
+
+@pytest.mark.parametrize("skeleton", [SMPLH52, SMPLH22])
+def test_facing_normalization_inverts_to_1e6_and_ignores_the_world_heading(skeleton):
+    a, r = _pair(skeleton=skeleton)
+    n = normalize(a, r, skeleton, face=True)
+    np.testing.assert_allclose(denormalize(n.actor, n.root_w, skeleton, n.yaw), a, atol=1e-6)
+    np.testing.assert_allclose(denormalize(n.reactor, n.root_w, skeleton, n.yaw), r, atol=1e-6)
+    # the same pair turned by any heading and moved on the floor normalizes to the same arrays
+    for turn in (0.7, -2.5, np.pi):
+        a2, r2 = (rotate_z(x, np.float64(turn)) + [3.0, -1.0, 0.0] for x in (a, r))
+        t = normalize(a2, r2, skeleton, face=True)
+        np.testing.assert_allclose(t.actor, n.actor, atol=1e-9)
+        np.testing.assert_allclose(t.reactor, n.reactor, atol=1e-9)
+        assert np.isclose(np.angle(np.exp(1j * (t.yaw - n.yaw - turn))), 0.0, atol=1e-9)
+
+
+def test_facing_yaw_reads_the_hip_line():
+    a = np.zeros((3, SMPLH22.num_joints, 3))
+    a[:, SMPLH22.index("left_hip")] = [0.0, 0.1, 0.9]  # left hip at +Y: the person faces +X
+    a[:, SMPLH22.index("right_hip")] = [0.0, -0.1, 0.9]
+    assert facing_yaw(a, SMPLH22) == pytest.approx(0.0, abs=1e-12)
+    b = rotate_z(a, np.float64(np.pi / 2))  # now facing +Y
+    assert facing_yaw(b, SMPLH22) == pytest.approx(np.pi / 2, abs=1e-12)
+    assert float(facing_yaw(torch.tensor(b), SMPLH22)) == pytest.approx(np.pi / 2, abs=1e-6)
+    n = normalize(b, None, SMPLH22, face=True)  # after the turn the hip line is along Y again
+    hips = n.actor[0, [SMPLH22.index("left_hip"), SMPLH22.index("right_hip")]]
+    np.testing.assert_allclose(hips[:, 0], 0.0, atol=1e-12)
+    assert hips[0, 1] > hips[1, 1]
 
 
 def test_normalize_fingers_relative_to_their_wrist():

@@ -11,7 +11,7 @@ from test_nn_poses import moving_person
 
 from remos_sim.errors import InputError, SkeletonError
 from remos_sim.motion.clip import PairClip, load_pair, save_pair
-from remos_sim.motion.normalize import normalize
+from remos_sim.motion.normalize import facing_yaw, normalize, rotate_z
 from remos_sim.nn import DenoiserConfig, ModelConfig, build_model, load_model, save_model
 from remos_sim.sampling import Edit, SampleConfig, synthesize, synthesize_clip, window_plan
 from remos_sim.skeleton import SMPLH22, SMPLH52, Skeleton
@@ -92,7 +92,8 @@ def test_body_only_skips_the_hand_stage(model):
     clip = toy_clip(10, body_only=True)
     out = synthesize_clip(clip, model, SampleConfig(steps=3))
     offsets = out[0][:, 22:] - out[0][:, SMPLH52.hand_wrist]
-    np.testing.assert_allclose(offsets, np.broadcast_to(model.mean[22:].numpy(), offsets.shape), atol=1e-5)
+    mean = np.broadcast_to(model.mean[22:].numpy(), offsets.shape)  # in the actor's facing frame
+    np.testing.assert_allclose(offsets, rotate_z(mean, facing_yaw(clip.actor, SMPLH52)), atol=1e-5)
 
 
 @pytest.mark.parametrize("kw", [{"cascade": False}, {"diffusion": False}])

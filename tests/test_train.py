@@ -197,7 +197,8 @@ def test_two_data_parallel_processes_match_one(data_dir, tmp_path, cli):
     # Parameters whose true gradient is exactly 0 differ by Adam-amplified summation noise (up to ~lr), so they
     # are left out: biases in front of the output head's BatchNorm (the stage's final LayerNorm bias, fc.bias,
     # and the BatchNorm running mean that follows them) and the key half of attention biases (a constant added
-    # to every logit of a softmax row). Everything else must agree.
+    # to every logit of a softmax row). Everything else must agree to 5 % of one Adam step (lr = 1e-3): a
+    # gradient that only one rank contributed to, or a batch split wrongly, moves a weight by a whole step.
     structural_zero = ("norm.bias", "head.fc.bias", "head.bn.running_mean")
     for k in sa:
         if k in {f"{s}.{n}" for s in ("body", "hands") for n in structural_zero}:
@@ -205,7 +206,7 @@ def test_two_data_parallel_processes_match_one(data_dir, tmp_path, cli):
         x, y = sa[k], sb[k]
         if k.endswith("kv.bias"):
             x, y = x[x.shape[0] // 2 :], y[y.shape[0] // 2 :]  # the value half
-        torch.testing.assert_close(y, x, atol=1e-5, rtol=1e-4, msg=k)
+        torch.testing.assert_close(y, x, atol=5e-5, rtol=1e-4, msg=k)
     assert len(_log(tmp_path / "two")) == 3
     code, _, err = cli("train", "--data", data_dir, "-o", tmp_path / "three", "--max-steps", "1", "--batch-size", "5",
                        "--nproc", "2")

@@ -35,6 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-features", action="store_true", help="skip FID, Diversity and Multimodality")
     p.add_argument("--no-baselines", action="store_true", help="no mean-pose and mirrored-actor rows")
     p.add_argument("--name", default=None, help="the row label of the evaluated method")
+    p.add_argument("--ray", action="store_true",
+                   help="sample each clip of a checkpoint evaluation as a Ray task (a local Ray without --address)")
+    p.add_argument("--address", help="with --ray: the Ray cluster to join (auto, HOST:6379, ray://HOST:10001)")
     p.add_argument("-o", "--output", default=None, metavar="RESULTS.json", help="write the results as JSON")
     add_seed(p)
     add_overwrite(p)
@@ -75,6 +78,10 @@ def run(args: argparse.Namespace) -> int:
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
     if args.data is None and not args.pairs:
         raise InputError("evaluating a checkpoint needs --data DIR with the ground-truth clips")
+    if args.address is not None and not args.ray:
+        raise InputError("--address names the Ray cluster of --ray; add --ray or leave --address out")
+    if args.ray and args.pairs:
+        raise InputError("--ray fans out the sampling of a checkpoint; --pairs files are already sampled")
     ref_files = list_split(args.data, args.split) if args.data is not None else []
     extractor = None if args.no_features else load_extractor(args.features or _MODELS / "features-synth")
 
@@ -109,8 +116,15 @@ def run(args: argparse.Namespace) -> int:
             except InputError:
                 place = None
         bar = iter(progress(range(len(clips)), quiet=args.quiet, total=len(clips), desc="eval"))
+        kw = {}
+        if args.ray:
+            from functools import partial
+
+            from remos_sim.distributed.ray_jobs import RayConfig, model_samples_ray
+
+            kw["sampler"] = partial(model_samples_ray, config=RayConfig(address=args.address))
         results = evaluate_checkpoint(model, clips, extractor, cfg, name=args.name or "ReMoS",
-                                      callback=lambda i, n: next(bar, None), place=place)
+                                      callback=lambda i, n: next(bar, None), place=place, **kw)
     results["checkpoint"] = None if checkpoint is None else str(checkpoint)
     results["data"] = str(args.data)
     results["split"] = args.split

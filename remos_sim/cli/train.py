@@ -27,6 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--layers", type=int, default=2)
     p.add_argument("--heads", type=int, default=4)
     p.add_argument("--checkpoint-every", type=int, default=200, help="steps between checkpoints (default 200)")
+    p.add_argument("--keep", type=int, default=3, help="checkpoints kept, the newest (default 3)")
     p.add_argument("--foot-after-epoch", type=float, default=1.0, help="epoch from which L_foot counts (default 1)")
     p.add_argument("--no-augment", action="store_true", help="no mirror / swap augmentation")
     p.add_argument("--bf16", action="store_true", help="bfloat16 autocast of the forward passes")
@@ -51,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         foot_after_epoch=args.foot_after_epoch, mirror=not args.no_augment, swap=not args.no_augment,
         seed=args.seed, bf16=args.bf16, max_steps=args.max_steps,
         time_limit=None if args.time_limit is None else parse_duration(args.time_limit),
-        checkpoint_every=args.checkpoint_every,
+        checkpoint_every=args.checkpoint_every, keep=args.keep,
     )
     bar = None
     if not args.quiet and sys.stdout.isatty():

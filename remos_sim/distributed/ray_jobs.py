@@ -266,6 +266,34 @@ def evaluate_files(items: Sequence, *, metric_fn: Callable[[Any], dict] = clip_m
     return gather_metrics(dict(zip(names, res, strict=True)))
 
 
+# --- sampling for evaluation: one Ray task per clip ---------------------------------------------------------
+
+
+def _sample_task(args: tuple) -> np.ndarray:
+    import dataclasses as dc
+
+    from remos_sim.eval.evaluate import model_samples
+
+    model, clip, cfg, i = args
+    (samples,), _ = model_samples(model, [clip], dc.replace(cfg, seed=cfg.seed + i))  # clip i's seed, as serially
+    return samples
+
+
+def model_samples_ray(model, clips: Sequence, cfg, *, callback: Callable[[int, int], None] | None = None,
+                      config: RayConfig | None = None) -> tuple[list[np.ndarray], float]:
+    """:func:`remos_sim.eval.evaluate.model_samples` with each clip sampled in its own Ray task (clip i with
+    seed ``cfg.seed + i``, as serially); returns the (S, N, J, 3) samples in clip order and the wall time
+    per clip [s]. Equal to the serial samples where both use the same number of torch threads (Ray runs
+    one-CPU tasks with one thread), else up to float rounding."""
+    import time
+
+    t0 = time.perf_counter()
+    out = map_items(_sample_task, [(model, c, cfg, i) for i, c in enumerate(clips)], config=config)
+    if callback is not None:
+        callback(len(clips), len(clips))
+    return out, (time.perf_counter() - t0) / max(1, len(clips))
+
+
 # --- the command-line hooks (called from cli/track.py and cli/eval.py; no argparse objects here) -----------
 
 

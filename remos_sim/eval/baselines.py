@@ -1,8 +1,9 @@
 """Two trivial reactors to compare the model with (the "must beat" rows of the results table).
 
-- ``mean_pose``: the reactor holds the training set's mean pose in the normalized frame of Sec. 5.1
-  (relative to the actor's root, fingers relative to the wrist), carried along with the actor's root.
-  It uses nothing of the test reactor.
+- ``mean_pose``: the reactor holds the training set's mean pose in the model's normalized frame
+  (Sec. 5.1: relative to the actor's root, fingers relative to the wrist; turned with the actor's
+  facing for checkpoints that turn it), carried along with the actor's root. It uses nothing of the
+  test reactor.
 - ``mirrored_actor``: the actor's motion reflected, at each frame, in the vertical plane half-way
   between the actor's root and a reactor root, with left and right joints exchanged (a mirror
   image facing the actor). Two variants of the reactor root: the ground-truth trajectory ("oracle
@@ -14,15 +15,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from remos_sim.motion.normalize import denormalize
+from remos_sim.motion.normalize import denormalize, facing_yaw, hip_joints, rotate_z
 from remos_sim.skeleton import Skeleton
 
 
-def mean_pose(actor_w: np.ndarray, mean_n: np.ndarray, skeleton: Skeleton) -> np.ndarray:
-    """(N, J, 3) world reactor [m]: the (J, 3) normalized mean pose placed on the actor's root (N, J, 3)."""
-    root_w = actor_w[:, 0, :]
-    x = np.broadcast_to(np.asarray(mean_n, np.float64), actor_w.shape).copy()
-    return denormalize(x, root_w, skeleton).astype(np.float32)
+def mean_pose(actor_w: np.ndarray, mean_n: np.ndarray, skeleton: Skeleton, *, face: bool = False) -> np.ndarray:
+    """(N, J, 3) world reactor [m]: the (J, 3) normalized mean pose placed on the actor's root (N, J, 3);
+    `face`: the mean pose is in the actor's facing frame (see motion.normalize)."""
+    a = np.asarray(actor_w, np.float64)
+    x = np.broadcast_to(np.asarray(mean_n, np.float64), a.shape).copy()
+    if not face:
+        return denormalize(x, a[:, 0, :], skeleton).astype(np.float32)
+    yaw = facing_yaw(a, skeleton)
+    return denormalize(x, rotate_z(a, -yaw)[:, 0, :], skeleton, yaw).astype(np.float32)
 
 
 def mirrored_actor(actor_w: np.ndarray, reactor_root_w: np.ndarray, skeleton: Skeleton) -> np.ndarray:
@@ -41,10 +46,10 @@ def mirrored_actor(actor_w: np.ndarray, reactor_root_w: np.ndarray, skeleton: Sk
 def heading(actor_w: np.ndarray, skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
     """(N, 3) unit horizontal forward and side vectors of a person (N, J, 3), from the hip line.
 
-    The hips are the grandparents of the ankles; side points from the right hip to the left one.
+    Side points from the right hip to the left one.
     """
     a = np.asarray(actor_w, np.float64)
-    lh, rh = (skeleton.parents[skeleton.parents[k]] for k in skeleton.ankles)
+    lh, rh = hip_joints(skeleton)
     side = a[:, lh] - a[:, rh]
     side[:, 2] = 0.0
     side /= np.maximum(np.linalg.norm(side, axis=-1, keepdims=True), 1e-9)

@@ -131,14 +131,15 @@ def ground_truth_row(clips: Sequence[PairClip], extractor: FeatureExtractor | No
 
 
 def baseline_samples(clips: Sequence[PairClip], mean_n: np.ndarray,
-                     place: np.ndarray | None = None) -> dict[str, list[np.ndarray]]:
+                     place: np.ndarray | None = None, *, face: bool = False) -> dict[str, list[np.ndarray]]:
     """(1, N, J, 3) reactors of the trivial baselines for each clip.
 
     `place` is the (forward, side) mean reactor offset of the training set (see baselines.mean_place);
-    with it, a mirrored actor that uses nothing of the test reactor is added.
+    with it, a mirrored actor that uses nothing of the test reactor is added. `face`: `mean_n` is in the
+    actor's facing frame (the model's ``face_actor``).
     """
     sk = clips[0].skeleton
-    out = {"Mean pose": [baselines.mean_pose(c.actor, mean_n, sk)[None] for c in clips]}
+    out = {"Mean pose": [baselines.mean_pose(c.actor, mean_n, sk, face=face)[None] for c in clips]}
     if place is not None:
         out["Mirrored actor (mean place)"] = [
             baselines.mirrored_actor(c.actor, baselines.place_root(c.actor, place, sk), sk)[None] for c in clips
@@ -176,19 +177,21 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
 
 def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtractor | None, cfg: EvalConfig, *,
                         name: str = "ReMoS", callback: Callable[[int, int], None] | None = None,
-                        place: np.ndarray | None = None) -> dict:
+                        place: np.ndarray | None = None, sampler: Callable = model_samples) -> dict:
     """Table 2 rows (GT, the model, and the baselines) for `model` on the ground-truth `clips`.
 
     `place`: the training set's mean reactor place (baselines.mean_place) for the fair mirrored baseline.
+    `sampler`: :func:`model_samples` or a function with its signature that fans the clips out (e.g.
+    ``distributed.ray_jobs.model_samples_ray``); it must return the same samples.
     """
     clips = list(clips)[: cfg.max_clips]
     _check_clips(clips)
-    samples, sec = model_samples(model, clips, cfg, callback=callback)
+    samples, sec = sampler(model, clips, cfg, callback=callback)
     rows = {"GT": ground_truth_row(clips, extractor, cfg)}
     rows[name] = {**score(clips, samples, extractor, cfg), "seconds_per_clip": sec}
     if cfg.baselines:
         mean_n = model.mean.detach().cpu().numpy()
-        for bname, bs in baseline_samples(clips, mean_n, place).items():
+        for bname, bs in baseline_samples(clips, mean_n, place, face=model.config.face_actor).items():
             rows[bname] = score(clips, bs, extractor, cfg)
     return {"rows": rows, "clips": len(clips), "frames": int(sum(c.num_frames for c in clips)),
             "config": dataclasses.asdict(cfg)}

@@ -25,7 +25,9 @@ class GuidanceContext:
     Attributes:
       actor: (B, W, J, 3) the actor's normalized joints [m] (fingers relative to their wrist).
       root_w: (B, W, 3) the actor's root in the world frame [m]; world joints are normalized + root_w
-        (body joints; fingers also need their wrist added).
+        (body joints; fingers also need their wrist added). For checkpoints with ``face_actor`` this
+        "world" is turned about Z by the actor's facing: the floor is still z = 0 and every distance,
+        height and contact is the same.
       skeleton: the skeleton of both persons.
       start: the window's first frame in the clip.
       fps: frames per second of the clip [1/s].

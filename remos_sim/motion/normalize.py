@@ -1,15 +1,25 @@
 """The paper's normalization (Sec. 5.1) and its exact inverse.
 
 Both persons are translated together so that the actor's root is at the origin at every frame; each
-person's finger joints are then expressed relative to that person's own wrist. No rotation is
-applied. Works on numpy arrays and torch tensors alike (anything with ``[..., idx, :]`` indexing),
-so samplers can map their estimates back to the world frame inside the graph.
+person's finger joints are then expressed relative to that person's own wrist. That is the paper's
+normalization, and all of it with ``face=False``.
+
+With ``face=True`` (an addition to the paper, the default of new checkpoints) both persons are first
+turned together about the world Z axis, once per window, so that the actor's mean facing direction
+over the window is +X. The paper's capture data all face one way; the synthetic generator and real
+data sets place pairs at any heading, and without the turn the model must also learn where "in front
+of the actor" is. The turn is rigid and the same for every frame of the window, so velocities,
+heights and contacts are unchanged. Works on numpy arrays and torch tensors alike (anything with
+``[..., idx, :]`` indexing), so samplers can map their estimates back to the world frame inside the
+graph.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from typing import Any
+
+import numpy as np
 
 from remos_sim.skeleton import Skeleton
 
@@ -21,12 +31,16 @@ class Normalized:
     Attributes:
       actor, reactor: (..., N, J, 3) joints relative to the actor's root [m]; finger joints relative to
         their own wrist. `reactor` may be None for an actor-only clip.
-      root_w: (..., N, 3) the actor's root in the world frame [m], to undo the translation.
+      root_w: (..., N, 3) the actor's root [m], to undo the translation: in the world frame, or with
+        `yaw` set, in the world frame turned by -yaw about Z (the facing frame: floor still at z = 0).
+      yaw: (...,) [rad] the actor's mean facing direction about world Z (0 = facing +X), or None
+        when the pair was not turned.
     """
 
     actor: Any
     reactor: Any
     root_w: Any
+    yaw: Any = None
 
 
 def _clone(x: Any) -> Any:
@@ -51,17 +65,63 @@ def fingers_from_wrist(x: Any, skeleton: Skeleton) -> Any:
     return out
 
 
-def normalize(actor_w: Any, reactor_w: Any, skeleton: Skeleton) -> Normalized:
+def hip_joints(skeleton: Skeleton) -> tuple[int, int]:
+    """(left, right) hip joints: the grandparents of the ankles (ankle <- knee <- hip)."""
+    left, right = (skeleton.parents[skeleton.parents[k]] for k in skeleton.ankles)
+    return left, right
+
+
+def facing_yaw(actor_w: Any, skeleton: Skeleton) -> Any:
+    """(...,) [rad] the mean facing direction about world Z of (..., N, J, 3) joints (0 = facing +X).
+
+    From the hip line averaged over the N frames: forward = side x up, side from the right hip to the
+    left one.
+    """
+    left, right = hip_joints(skeleton)
+    side = (actor_w[..., left, :] - actor_w[..., right, :]).mean(-2)  # (..., 3)
+    # forward = side x (0, 0, 1) = (side_y, -side_x, 0)
+    if hasattr(side, "atan2"):
+        return (-side[..., 0]).atan2(side[..., 1])
+    return np.arctan2(-side[..., 0], side[..., 1])
+
+
+def rotate_z(x: Any, yaw: Any) -> Any:
+    """(..., N, J, 3) points turned by (...,) `yaw` [rad] about the world Z axis (a copy)."""
+    if hasattr(yaw, "cos"):
+        c, s = yaw.cos()[..., None, None], yaw.sin()[..., None, None]
+    else:
+        c, s = np.cos(yaw)[..., None, None], np.sin(yaw)[..., None, None]
+    out = _clone(x)
+    out[..., 0] = c * x[..., 0] - s * x[..., 1]
+    out[..., 1] = s * x[..., 0] + c * x[..., 1]
+    return out
+
+
+def normalize(actor_w: Any, reactor_w: Any, skeleton: Skeleton, *, face: bool = False) -> Normalized:
     """Sec. 5.1: (..., N, J, 3) world joints of both persons to the normalized pair.
 
-    `reactor_w` may be None (actor only).
+    `reactor_w` may be None (actor only). `face` first turns the pair so the actor faces +X.
     """
-    root_w = actor_w[..., 0:1, :]  # (..., N, 1, 3): the root is joint 0
-    actor = fingers_to_wrist(actor_w - root_w, skeleton)
-    reactor = None if reactor_w is None else fingers_to_wrist(reactor_w - root_w, skeleton)
-    return Normalized(actor=actor, reactor=reactor, root_w=root_w[..., 0, :])
+    yaw = facing_yaw(actor_w, skeleton) if face else None
+    if face:
+        actor_w = rotate_z(actor_w, -yaw)
+    root_w = actor_w[..., 0, :]  # (..., N, 3): the root is joint 0
+    norm = Normalized(actor=fingers_to_wrist(actor_w - root_w[..., None, :], skeleton), reactor=None,
+                      root_w=root_w, yaw=yaw)
+    if reactor_w is None:
+        return norm
+    return dataclasses.replace(norm, reactor=to_normalized(reactor_w, norm, skeleton))
 
 
-def denormalize(x: Any, root_w: Any, skeleton: Skeleton) -> Any:
-    """One normalized person (..., N, J, 3) back to world joints, given the actor's root (..., N, 3)."""
-    return fingers_from_wrist(x, skeleton) + root_w[..., None, :]
+def to_normalized(x_w: Any, norm: Normalized, skeleton: Skeleton) -> Any:
+    """Another person's (..., N, J, 3) world joints in the normalized frame of `norm`."""
+    if norm.yaw is not None:
+        x_w = rotate_z(x_w, -norm.yaw)
+    return fingers_to_wrist(x_w - norm.root_w[..., None, :], skeleton)
+
+
+def denormalize(x: Any, root_w: Any, skeleton: Skeleton, yaw: Any = None) -> Any:
+    """One normalized person (..., N, J, 3) back to world joints, given the actor's root (..., N, 3)
+    and, for a turned pair, its (...,) `yaw` [rad] (see :class:`Normalized`)."""
+    x_w = fingers_from_wrist(x, skeleton) + root_w[..., None, :]
+    return x_w if yaw is None else rotate_z(x_w, yaw)

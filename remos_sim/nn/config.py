@@ -61,6 +61,8 @@ class ModelConfig:
       diffusion: False for the ``no-diffusion`` ablation: the same transformer as a direct regressor,
         called with t = 0 and z_t = 0.
       mask_threshold: [m] wrist-to-other-body distance below which a hand interacts (Eq. 4 masks).
+      face_actor: normalize with the pair turned so the actor faces +X (motion.normalize; not in the
+        paper, whose normalization is the translation alone: False).
       T, beta_start, beta_end: the linear beta schedule (Sec. 5.1; see diffusion.schedule).
     """
 
@@ -73,6 +75,7 @@ class ModelConfig:
     cascade: bool = True
     diffusion: bool = True
     mask_threshold: float = 0.25
+    face_actor: bool = True
     T: int = 500
     beta_start: float = 1e-4
     beta_end: float = 0.02
@@ -121,6 +124,7 @@ class ModelConfig:
             raise CheckpointError(f"model config has unknown keys {unknown}; known: {sorted(known)}")
         try:
             kw = dict(d)
+            kw.setdefault("face_actor", False)  # written before the option: the translation alone
             for stage in ("body", "hands"):
                 if stage in kw:
                     kw[stage] = DenoiserConfig(**kw[stage])

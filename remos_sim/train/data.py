@@ -1,7 +1,8 @@
 """The training set as tensors of windows, with mirror/swap augmentation and a resumable batch order.
 
-Windows are cut from the clips in the world frame and normalized per batch (Sec. 5.1) after the
-augmentation, so a swapped pair is normalized about its new actor. The batch of step k depends only
+Windows are cut from the clips in the world frame and normalized per batch (Sec. 5.1, and turned to
+the actor's facing with ``face``) after the augmentation, so a swapped pair is normalized about its
+new actor. The batch of step k depends only
 on (seed, k): the epoch's permutation comes from a generator seeded with (seed, epoch) and the
 augmentation from one seeded with (seed, k). A resumed run therefore sees exactly the batches an
 uninterrupted run sees, with no generator state to carry.
@@ -29,7 +30,7 @@ class Batch:
 
     Attributes:
       actor_n, reactor_n: (B, N, J, 3) [m], actor root at the origin, fingers relative to the wrist.
-      root_w: (B, N, 3) the actor's world root [m].
+      root_w: (B, N, 3) the actor's root [m] in the world frame (the facing frame with ``face``).
     """
 
     actor_n: torch.Tensor
@@ -45,7 +46,7 @@ class WindowData:
     """All windows of a split (world frame) and the batch for each training step."""
 
     def __init__(self, clips: Sequence[PairClip], *, window: int, stride: int, mirror: bool = True,
-                 swap: bool = True) -> None:
+                 swap: bool = True, face: bool = False) -> None:
         if not clips:
             raise InputError("the training set is empty")
         self.skeleton: Skeleton = clips[0].skeleton
@@ -55,6 +56,7 @@ class WindowData:
         self.window = window
         self.mirror = mirror
         self.swap = swap
+        self.face = face
         self._mirror_idx = torch.as_tensor(self.skeleton.mirror, dtype=torch.long)
 
     def __len__(self) -> int:
@@ -86,12 +88,12 @@ class WindowData:
             m = u[1] < 0.5
             a[m] = mirror_joints(a[m], self.skeleton)
             r[m] = mirror_joints(r[m], self.skeleton)
-        n = normalize(a, r, self.skeleton)
+        n = normalize(a, r, self.skeleton, face=self.face)
         return Batch(actor_n=n.actor, reactor_n=n.reactor, root_w=n.root_w)
 
     def all_normalized(self) -> Batch:
         """Every window, not augmented (for standardization statistics and validation)."""
-        n = normalize(self.actor_w, self.reactor_w, self.skeleton)
+        n = normalize(self.actor_w, self.reactor_w, self.skeleton, face=self.face)
         return Batch(actor_n=n.actor, reactor_n=n.reactor, root_w=n.root_w)
 
 
@@ -107,13 +109,11 @@ def standardization(data: WindowData, *, chunk: int = 2048) -> tuple[torch.Tenso
     def variants():
         for i in range(0, len(data), chunk):
             a, r = data.actor_w[i : i + chunk], data.reactor_w[i : i + chunk]
-            xs = [normalize(a, r, sk).reactor]
-            if data.swap:
-                xs.append(normalize(r, a, sk).reactor)
-            if data.mirror:
-                xs += [mirror_joints(x, sk) for x in list(xs)]
-            for x in xs:
-                yield x.double().reshape(-1, sk.num_joints, 3)
+            pairs = [(a, r), (r, a)] if data.swap else [(a, r)]
+            if data.mirror:  # in the world frame, as in training (a mirrored pair faces its own way)
+                pairs += [(mirror_joints(p, sk), mirror_joints(q, sk)) for p, q in list(pairs)]
+            for p, q in pairs:
+                yield normalize(p, q, sk, face=data.face).reactor.double().reshape(-1, sk.num_joints, 3)
 
     n, total = 0, torch.zeros(sk.num_joints, 3, dtype=torch.float64)
     for x in variants():

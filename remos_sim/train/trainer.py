@@ -46,6 +46,8 @@ class TrainConfig:
       window, stride: frames per training window and the step between window starts.
       d_model, layers, heads, ff_mult, dropout, encoder_layers: the size of each stage's denoiser.
       mask_threshold: [m] of the hand-interaction masks (Eq. 4).
+      face_actor: turn each window so the actor faces +X before the translation of Sec. 5.1 (see
+        motion.normalize; False: the paper's normalization).
       ablation: None or one of ABLATIONS (flags of the same model and loss, never a copy).
       batch_size, lr: Adam's batch and base learning rate (the paper: 64 and 1e-5 over 64K iterations; 1e-3
         suits the few thousand steps a CPU affords).
@@ -72,6 +74,7 @@ class TrainConfig:
     dropout: float = 0.0
     encoder_layers: int = 1
     mask_threshold: float = 0.25
+    face_actor: bool = True
     ablation: str | None = None
     batch_size: int = 32
     lr: float = 1e-3
@@ -117,6 +120,7 @@ class TrainConfig:
     def from_dict(cls, d: dict) -> TrainConfig:
         d = dict(d)
         d["weights"] = LossWeights(**d.get("weights", {}))
+        d.setdefault("face_actor", False)  # runs started before the option
         return cls(**d)
 
     def model_config(self, skeleton):
@@ -129,7 +133,7 @@ class TrainConfig:
         return ModelConfig.for_skeleton(
             skeleton, window=self.window, body=body, hands=DenoiserConfig(**stage),
             cascade=self.ablation != "no-cascade", diffusion=self.ablation != "no-diffusion",
-            mask_threshold=self.mask_threshold,
+            mask_threshold=self.mask_threshold, face_actor=self.face_actor,
         )
 
     @property
@@ -312,8 +316,9 @@ def train(
     except InputError:
         val_clips = []
     data = WindowData(train_clips, window=config.window, stride=config.stride, mirror=config.mirror,
-                      swap=config.swap)
-    val = WindowData(val_clips, window=config.window, stride=config.window, mirror=False, swap=False) \
+                      swap=config.swap, face=config.face_actor)
+    val = WindowData(val_clips, window=config.window, stride=config.window, mirror=False, swap=False,
+                     face=config.face_actor) \
         if val_clips else None
     train_hands = skel.has_hands and not all(c.body_only for c in train_clips)
 
