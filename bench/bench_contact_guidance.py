@@ -111,56 +111,15 @@ def _terms(mode: str, model, args):
     return out
 
 
-def _fit_skeleton(clip, model):
-    """A body-only smplh22 clip for a smplh52 model: fingers at the model's mean pose."""
-    from remos_sim.motion.normalize import fingers_from_wrist
-
-    want = model.skeleton
-    if clip.skeleton.joint_names == want.joint_names:
-        return clip
-    if clip.skeleton.joint_names != SMPLH22.joint_names or want.joint_names[:22] != SMPLH22.joint_names:
-        raise SystemExit(f"cannot fit skeleton {clip.skeleton.name} to the model's {want.name}")
-    mean = model.mean.detach().cpu().numpy()  # (J, 3) normalized, fingers relative to their wrist
-
-    def lift(x):
-        if x is None:
-            return None
-        full = np.zeros((x.shape[0], want.num_joints, 3), np.float32)
-        full[:, :22] = x
-        full[:, 22:] = mean[None, 22:]
-        return fingers_from_wrist(full, want).astype(np.float32)
-
-    return clip.replace(actor=lift(clip.actor), reactor=lift(clip.reactor), skeleton=want, body_only=True,
-                        extras={})
-
-
 def _metrics(actor, reactor, ref, skeleton, fps, soles_from=None) -> dict:
-    """The physical metrics of one sample; ground metrics on the soles of the person `soles_from`
-    (N, J, 3) (the reference reactor on synthetic clips, the actor on CMU), so that a sample sinking or
-    floating as a whole is seen (physics notes, "the offset caveat")."""
+    """The physical metrics of one sample (physics.plausibility.reaction_report; ground metrics on the soles
+    of `soles_from`: the reference reactor on synthetic clips, the actor on CMU) and its MPJPE [mm]."""
     from remos_sim.eval.metrics import mpjpe
-    from remos_sim.physics import plausibility as pl
-    from remos_sim.physics.ground import sole_model
-    from remos_sim.physics.mjcf import person_geometry
-    from remos_sim.physics.tracker import track_arrays
+    from remos_sim.physics.plausibility import reaction_report
 
-    body = list(range(22))
-    a, r = actor[:, body], reactor[:, body]
-    soles = None
-    if soles_from is not None:
-        soles = sole_model(person_geometry(SMPLH22, np.asarray(soles_from, np.float64)[:, body]))
-    res = track_arrays([a, r], SMPLH22, fps)
-    skate = pl.foot_skating_mm(r, SMPLH22, soles=soles)
-    return {
-        "inter_person_penetration_mm": float(pl.inter_person_penetration_mm(a, r, SMPLH22).mean()),
-        "inter_person_penetration_max_mm": float(pl.inter_person_penetration_mm(a, r, SMPLH22).max()),
-        "ground_penetration_mm": float(pl.ground_penetration_mm(r, SMPLH22, soles=soles).mean()),
-        "floating_mm": float(pl.floating_mm(r, SMPLH22, soles=soles).mean()),
-        "skating_mm": float(np.mean(skate)) if len(skate) else 0.0,
-        "residual_force_N": float(np.linalg.norm(res.residual_wrench[1, 1:, :3], axis=-1).mean()),
-        "tracking_error_mm": float(res.tracking_error_mm[1].mean()),
-        "mpjpe_mm": mpjpe(reactor, ref) if ref is not None else float("nan"),
-    }
+    out = reaction_report(actor, reactor, skeleton, fps, soles_from=soles_from)
+    out["mpjpe_mm"] = mpjpe(reactor, ref) if ref is not None else float("nan")
+    return out
 
 
 def bench_compare(args) -> None:
@@ -168,7 +127,7 @@ def bench_compare(args) -> None:
     from remos_sim.eval.metrics import fid
     from remos_sim.motion.convert import convert_bvh
     from remos_sim.nn.checkpoint import load_model
-    from remos_sim.sampling import SampleConfig, synthesize_clip
+    from remos_sim.sampling import SampleConfig, fit_to_model, synthesize_clip
 
     torch.set_num_threads(args.threads)
     model, _ = load_model(args.checkpoint)
@@ -190,12 +149,12 @@ def bench_compare(args) -> None:
         from remos_sim.motion.clip import load_pair
 
         args.clip_files = [str(q) for q in paths]
-        sets["synthetic " + args.split] = [_fit_skeleton(load_pair(q), model) for q in paths]
+        sets["synthetic " + args.split] = [fit_to_model(load_pair(q), model) for q in paths]
     if args.cmu:
         d = Path(args.cmu)
         # The real CMU actor (18_01) with its partner (19_01): the partner is no ground truth of the
         # model's reaction (no MPJPE); the ground metrics use the actor's soles, as the guidance does.
-        sets["CMU 18_01/19_01"] = [_fit_skeleton(convert_bvh(d / "18_01.bvh", d / "19_01.bvh"), model)]
+        sets["CMU 18_01/19_01"] = [fit_to_model(convert_bvh(d / "18_01.bvh", d / "19_01.bvh"), model)]
     extractor = None
     try:
         extractor = load_extractor(args.features or default_extractor_dir())

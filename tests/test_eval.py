@@ -178,6 +178,26 @@ def test_eval_cli_writes_table2_json(trained, tmp_path, cli):
     assert code == 2 and "already exists" in err
 
 
+def test_eval_physics_rows_with_and_without_contact_guidance(trained, tmp_path, cli):
+    from remos_sim.eval.table import PHYSICS_COLUMNS
+
+    data, ckpt, _ = trained
+    out = tmp_path / "phys.json"
+    code, stdout, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--no-features", "--samples", "1",
+                            "--steps", "3", "--max-clips", "1", "--guidance", "none", "contact", "--contact-no-sim",
+                            "--physics", "--no-baselines", "-o", out, "--quiet")
+    assert code == 0, err
+    rows = json.loads(out.read_text())["rows"]
+    assert list(rows) == ["GT", "ReMoS (none guidance)", "ReMoS (contact guidance)"]
+    for name, row in rows.items():
+        for k, _ in PHYSICS_COLUMNS:
+            assert np.isfinite(row["physics"][k]), (name, k)
+    assert rows["ReMoS (contact guidance)"]["guidance"] == "contact"
+    assert "Physical plausibility" in stdout and "Inter-person pen." in stdout
+    # the guidance changed the samples (the same seed otherwise gives the same reaction)
+    assert rows["ReMoS (contact guidance)"]["mpjpe"] != rows["ReMoS (none guidance)"]["mpjpe"]
+
+
 def test_eval_on_ray_equals_serial(trained, tmp_path, cli):
     pytest.importorskip("ray")
     data, ckpt, fx = trained

@@ -165,3 +165,21 @@ def test_ground_metrics():
     assert pl.foot_skating_mm(slide, SMPLH22, soles=soles) == pytest.approx(10.0, abs=1e-6)
     assert pl.foot_skating_mm(lifted, SMPLH22, soles=soles).size == 0  # 10 cm up: no foot on the ground
     assert pl.tracked_share(x, x + np.array([0.6, 0, 0])) == 0.0
+
+
+def test_reaction_report_sees_a_sunk_reaction_and_a_tracked_one():
+    """The per-reaction physical metrics of `remos-sim eval --physics`: the true reaction is tracked closely
+    with little ground penetration; the same reaction 5 cm lower penetrates the ground by about 50 mm on the
+    true reactor's soles (tolerance 10 mm) and floats no more."""
+    from remos_sim.physics.plausibility import reaction_report
+    from remos_sim.synth.generate import SynthConfig, generate_clip
+
+    clip = generate_clip("handshake", 3, SynthConfig(seconds=3.0))
+    true = reaction_report(clip.actor, clip.reactor, clip.skeleton, clip.fps, soles_from=clip.reactor)
+    sunk = reaction_report(clip.actor, clip.reactor - [0.0, 0.0, 0.05], clip.skeleton, clip.fps,
+                           soles_from=clip.reactor)
+    assert set(true) >= {"inter_person_penetration_mm", "ground_penetration_mm", "floating_mm", "foot_skating_mm",
+                         "residual_force_N", "tracking_error_mm", "unstable"}
+    assert true["ground_penetration_mm"] < 5.0 and true["tracking_error_mm"] < 40.0 and true["unstable"] == 0.0
+    assert abs(sunk["ground_penetration_mm"] - true["ground_penetration_mm"] - 50.0) < 10.0
+    assert sunk["floating_mm"] <= true["floating_mm"] + 1e-9

@@ -33,6 +33,76 @@ def positive_int(text: str) -> int:
     return v
 
 
+def nonneg_float(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not 0 <= v < float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return v
+
+
+def _weights(text: str) -> dict[str, float]:
+    """``name=value,...`` contact guidance term weights (names checked by the config)."""
+    out = {}
+    for item in (i.strip() for i in text.split(",") if i.strip()):
+        name, sep, value = item.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep:
+            raise argparse.ArgumentTypeError(f"expected name=value pairs (penetration=0.5), got {item!r}")
+    return out
+
+
+def _steps(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated denoising steps, got {text!r}") from None
+
+
+GUIDANCE_HELP = ("Eq. 11 guidance: the paper's spatial guidance at every step, contact feedback from MuJoCo at "
+                 "late steps, all (both) or none")
+
+
+GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")  # remos_sim.guidance's (not imported here: no torch)
+
+
+def add_guidance_arguments(p: argparse.ArgumentParser, *, several: bool = False) -> None:
+    """``--guidance`` (one choice, or with `several` one or more) and the options of its terms."""
+    if several:
+        p.add_argument("--guidance", choices=GUIDANCE_CHOICES, nargs="+", default=["spatial"],
+                       help=GUIDANCE_HELP + "; several: one row each (default spatial)")
+    else:
+        p.add_argument("--guidance", choices=GUIDANCE_CHOICES, default="spatial", help=GUIDANCE_HELP + " (default "
+                       "spatial)")
+    p.add_argument("--gamma", type=nonneg_float, default=1e-3, help="spatial guidance scale (default 1e-3)")
+    p.add_argument("--contact-gamma", type=nonneg_float, default=1.0,
+                   help="contact guidance scale; the term weights are relative to it (default 1)")
+    p.add_argument("--contact-start", type=int, default=150, metavar="T",
+                   help="contact guidance acts at denoising steps t <= T of T=500 (default 150)")
+    p.add_argument("--contact-sim-at", type=_steps, default=(40, 5), metavar="T1,T2",
+                   help="track the estimate in MuJoCo at the first step t <= each of these (default 40,5)")
+    p.add_argument("--contact-no-sim", action="store_true",
+                   help="contact guidance from the body capsules only, no simulation (cheaper)")
+    p.add_argument("--contact-weights", type=_weights, default={}, metavar="NAME=W,...",
+                   help="term weights: penetration, hand_pull, hand_push, ground, floating, skating, "
+                        "projection, bones (defaults 0.5, 0.05, 0.2, 0.5, 0.1, 0.2, 0.3, 0.3)")
+
+
+def contact_config(args: argparse.Namespace, mask_threshold: float):
+    """The ContactGuidanceConfig of the ``--contact-*`` options (see :func:`add_guidance_arguments`)."""
+    from remos_sim.guidance.contact import ContactGuidanceConfig
+
+    return ContactGuidanceConfig.from_weights(
+        args.contact_weights, gamma=args.contact_gamma, start_t=args.contact_start, sim_at=args.contact_sim_at,
+        simulate=not args.contact_no_sim, mask_threshold=mask_threshold)
+
+
 def progress(items: Iterable[T], *, quiet: bool = False, total: int | None = None, desc: str = "") -> Iterator[T]:
     """`items` with a progress bar on stderr, hidden with `quiet` or when stdout is not a terminal."""
     if quiet or not sys.stdout.isatty():

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from remos_sim.cli._common import add_overwrite, add_quiet, add_seed, positive_int
+from remos_sim.cli._common import add_guidance_arguments, add_overwrite, add_quiet, add_seed, positive_int
 
 HELP = "metrics (MPJPE, MPJVE, FID body/hands, Diversity, Multimodality) of a checkpoint or of pair files"
 
@@ -26,9 +26,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=positive_int, default=5, help="reactors per actor (default 5)")
     p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim")
     p.add_argument("--steps", type=positive_int, default=25, help="DDIM steps (default 25)")
-    p.add_argument("--guidance", choices=("spatial", "none"), default="spatial",
-                   help="spatial guidance of Eq. 11, or none (the no-guidance ablation)")
-    p.add_argument("--gamma", type=float, default=1e-3, help="guidance scale (default 1e-3)")
+    add_guidance_arguments(p, several=True)
+    p.add_argument("--physics", action="store_true",
+                   help="also track every reaction with its actor in MuJoCo and report the physical metrics "
+                        "(inter-person and ground penetration, floating, skating, residual force, tracking error)")
     p.add_argument("--max-clips", type=positive_int, default=None, help="evaluate only the first N clips")
     p.add_argument("--features", default=None,
                    help=f"feature extractor folder for FID/Div (default {_MODELS / 'features-synth'})")
@@ -62,6 +63,13 @@ def _pair_files(items: list[str]) -> list[Path]:
     return files
 
 
+def _reaction_physics(clip, reactor):
+    """The physical metrics of one reaction to `clip`'s actor (ground measures on the true reactor's soles)."""
+    from remos_sim.physics.plausibility import reaction_report
+
+    return reaction_report(clip.actor, reactor, clip.skeleton, clip.fps, soles_from=clip.reactor)
+
+
 def run(args: argparse.Namespace) -> int:
     from remos_sim.cli._common import args_record, progress
     from remos_sim.errors import InputError
@@ -74,8 +82,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.output is not None:
         check_output(args.output, overwrite=args.overwrite)
-    cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, guidance=args.guidance,
+    cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, guidance=args.guidance[0],
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
+    physics = _reaction_physics if args.physics else None
     if args.data is None and not args.pairs:
         raise InputError("evaluating a checkpoint needs --data DIR with the ground-truth clips")
     if args.address is not None and not args.ray:
@@ -99,13 +108,19 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError(f"{f}: no ground truth: the file has no reactor_reference{where}")
             pairs.append(pair)
             refs.append(ref)
-        results = evaluate_pairs(pairs, refs, extractor, cfg, name=args.name or "samples")
+        results = evaluate_pairs(pairs, refs, extractor, cfg, name=args.name or "samples", physics=physics)
         checkpoint = None
     else:
         from remos_sim.nn import load_model
 
         checkpoint = Path(args.checkpoint) if args.checkpoint else _MODELS / "remos-synth"
         model, meta = load_model(checkpoint)
+        if any(g in ("contact", "all") for g in args.guidance):
+            import dataclasses
+
+            from remos_sim.cli._common import contact_config
+
+            cfg = dataclasses.replace(cfg, contact=contact_config(args, model.config.mask_threshold))
         clips = [load_pair(p) for p in ref_files[: cfg.max_clips]]
         place = None
         if cfg.baselines:  # the mirrored baseline's reactor place, from (a sample of) the training split
@@ -115,7 +130,6 @@ def run(args: argparse.Namespace) -> int:
                 place = mean_place([load_pair(p) for p in list_split(args.data, "train")[::10]])
             except InputError:
                 place = None
-        bar = iter(progress(range(len(clips)), quiet=args.quiet, total=len(clips), desc="eval"))
         kw = {}
         if args.ray:
             from functools import partial
@@ -123,8 +137,11 @@ def run(args: argparse.Namespace) -> int:
             from remos_sim.distributed.ray_jobs import RayConfig, model_samples_ray
 
             kw["sampler"] = partial(model_samples_ray, config=RayConfig(address=args.address))
+        bar = iter(progress(range(len(clips) * len(args.guidance)), quiet=args.quiet,
+                            total=len(clips) * len(args.guidance), desc="eval"))
         results = evaluate_checkpoint(model, clips, extractor, cfg, name=args.name or "ReMoS",
-                                      callback=lambda i, n: next(bar, None), place=place, **kw)
+                                      callback=lambda i, n: next(bar, None), place=place, guidances=args.guidance,
+                                      physics=physics, **kw)
     results["checkpoint"] = None if checkpoint is None else str(checkpoint)
     results["data"] = str(args.data)
     results["split"] = args.split

@@ -4,23 +4,22 @@ from __future__ import annotations
 
 import argparse
 
-from remos_sim.cli._common import add_overwrite, add_quiet, add_seed, args_record, positive_int
+from remos_sim.cli._common import (
+    add_guidance_arguments,
+    add_overwrite,
+    add_quiet,
+    add_seed,
+    args_record,
+    contact_config,
+    nonneg_float,
+    positive_int,
+)
 
 HELP = (
     "synthesize S reactions for the actor of a pair file with a ReMoS checkpoint (body, then hands); "
     "writes reactor_samples (S, N, J, 3) and reactor = sample 0 into a copy of the input"
 )
 
-
-
-def _nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
-    if not 0 <= v < float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
-    return v
 
 
 def _names(text: str) -> list[str]:
@@ -40,27 +39,6 @@ def _frames(text: str) -> list[int]:
     return frames
 
 
-def _weights(text: str) -> dict[str, float]:
-    """``name=value,...`` contact guidance term weights (names checked by the config)."""
-    out = {}
-    for item in (i.strip() for i in text.split(",") if i.strip()):
-        name, sep, value = item.partition("=")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            sep = ""
-        if not sep:
-            raise argparse.ArgumentTypeError(f"expected name=value pairs (penetration=0.5), got {item!r}")
-    return out
-
-
-def _steps(text: str) -> tuple[int, ...]:
-    try:
-        return tuple(int(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated denoising steps, got {text!r}") from None
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--actor", required=True, metavar="PAIR.npz", help="the pair (or actor-only) file")
     p.add_argument("-o", "--output", required=True, metavar="OUT.npz", help="the motion file to write")
@@ -69,23 +47,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddim",
                    help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")
     p.add_argument("--steps", type=positive_int, default=25, help="DDIM steps (default 25)")
-    p.add_argument("--eta", type=_nonneg_float, default=0.0, help="DDIM noise, 0 deterministic (default 0)")
+    p.add_argument("--eta", type=nonneg_float, default=0.0, help="DDIM noise, 0 deterministic (default 0)")
     p.add_argument("--samples", type=positive_int, default=1, help="reactions per actor S (default 1)")
-    p.add_argument("--guidance", choices=("none", "spatial", "contact", "all"), default="spatial",
-                   help="Eq. 11 guidance: the paper's spatial guidance at every step, contact feedback from "
-                        "MuJoCo at late steps, all (both) or none (default spatial)")
-    p.add_argument("--gamma", type=_nonneg_float, default=1e-3, help="spatial guidance scale (default 1e-3)")
-    p.add_argument("--contact-gamma", type=_nonneg_float, default=1.0,
-                   help="contact guidance scale; the term weights are relative to it (default 1)")
-    p.add_argument("--contact-start", type=int, default=150, metavar="T",
-                   help="contact guidance acts at denoising steps t <= T of T=500 (default 150)")
-    p.add_argument("--contact-sim-at", type=_steps, default=(40, 5), metavar="T1,T2",
-                   help="track the estimate in MuJoCo at the first step t <= each of these (default 40,5)")
-    p.add_argument("--contact-no-sim", action="store_true",
-                   help="contact guidance from the body capsules only, no simulation (cheaper)")
-    p.add_argument("--contact-weights", type=_weights, default={}, metavar="NAME=W,...",
-                   help="term weights: penetration, hand_pull, hand_push, ground, floating, skating, "
-                        "projection, bones (defaults 0.5, 0.05, 0.2, 0.5, 0.1, 0.2, 0.3, 0.3)")
+    add_guidance_arguments(p)
     p.add_argument("--overlap", type=positive_int, default=5,
                    help="frames each window continues from the last, for clips longer than the window (default 5)")
     p.add_argument("--control-joints", type=_names, default=None, metavar="NAMES",
@@ -134,14 +98,7 @@ def run(args: argparse.Namespace) -> int:
         if args.keyframes:
             kf = Edit.keyframes(clip.reactor, args.keyframes)
             edit = kf if edit is None else edit | kf
-    contact = None
-    if args.guidance in ("contact", "all"):
-        from remos_sim.guidance.contact import ContactGuidanceConfig
-
-        contact = ContactGuidanceConfig.from_weights(
-            args.contact_weights, gamma=args.contact_gamma, start_t=args.contact_start,
-            sim_at=args.contact_sim_at, simulate=not args.contact_no_sim,
-            mask_threshold=model.config.mask_threshold)
+    contact = contact_config(args, model.config.mask_threshold) if args.guidance in ("contact", "all") else None
     guidance = guidance_terms(args.guidance, mask_threshold=model.config.mask_threshold, gamma=args.gamma,
                               contact=contact)
     if contact is not None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -33,8 +34,10 @@ class EvalConfig:
     """Attributes:
       samples: S reactors per actor (5 for Multimodality, as in the literature).
       sampler, steps: ``ddim`` with `steps` steps, or ``ddpm`` (all T steps).
-      guidance: ``spatial`` (the paper's Eq. 11 guidance, gamma) or ``none`` (the no-guidance ablation).
-      gamma: the guidance scale.
+      guidance: ``spatial`` (the paper's Eq. 11 guidance, gamma), ``none`` (the no-guidance ablation),
+        ``contact`` (feedback from MuJoCo, `contact`) or ``all`` (both); see guidance.guidance_terms.
+      gamma: the spatial guidance scale.
+      contact: a guidance.contact.ContactGuidanceConfig for ``contact``/``all`` (None: its defaults).
       max_clips: evaluate only the first clips of the split (None: all).
       seed: clip i is sampled with seed + i.
       baselines: add the mean-pose and mirrored-actor rows.
@@ -46,6 +49,7 @@ class EvalConfig:
     steps: int = 25
     guidance: str = "spatial"
     gamma: float = 1e-3
+    contact: Any = None
     max_clips: int | None = None
     seed: int = 0
     baselines: bool = True
@@ -55,8 +59,8 @@ class EvalConfig:
     def __post_init__(self) -> None:
         if self.samples < 1:
             raise InputError(f"samples must be >= 1, got {self.samples}")
-        if self.guidance not in ("spatial", "none"):
-            raise InputError(f"guidance must be 'spatial' or 'none', got {self.guidance!r}")
+        if self.guidance not in ("none", "spatial", "contact", "all"):
+            raise InputError(f"guidance must be none, spatial, contact or all, got {self.guidance!r}")
         if self.max_clips is not None and self.max_clips < 1:
             raise InputError(f"max_clips must be >= 1, got {self.max_clips}")
 
@@ -73,9 +77,23 @@ def _embed(ex: FeatureExtractor, actor: np.ndarray, reactor: np.ndarray, part: s
     return ex.embed(actor, reactor, part, window=cfg.feature_window, stride=cfg.feature_stride)
 
 
+PhysicsFn = Callable[[PairClip, np.ndarray], dict]
+
+
+def physics_row(clips: Sequence[PairClip], samples: Sequence[np.ndarray], physics: PhysicsFn) -> dict:
+    """The mean over clips of the mean over samples of ``physics(clip, reactor)`` (a dict of numbers), e.g.
+    physics.plausibility.reaction_report wired by the command line."""
+    per_clip = []
+    for c, s in zip(clips, samples, strict=True):
+        runs = [physics(c, np.asarray(x)) for x in s]
+        per_clip.append({k: float(np.mean([r[k] for r in runs])) for k in runs[0]})
+    return {k: float(np.mean([p[k] for p in per_clip])) for k in per_clip[0]}
+
+
 def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: FeatureExtractor | None,
-          cfg: EvalConfig) -> dict:
-    """The metrics of one method: `samples[i]` is the (S, N, J, 3) world reactors of `clips[i]`."""
+          cfg: EvalConfig, *, physics: PhysicsFn | None = None) -> dict:
+    """The metrics of one method: `samples[i]` is the (S, N, J, 3) world reactors of `clips[i]`; with
+    `physics`, also ``out["physics"]`` (see :func:`physics_row`)."""
     _check_clips(clips)
     sk = clips[0].skeleton
     hands = sk.has_hands and not any(c.body_only for c in clips)
@@ -99,6 +117,8 @@ def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: F
     out["mpjpe_body"] = float(np.mean(pe_b) * 1000)
     out["mpjpe_hands"] = float(np.mean(pe_h) * 1000) if hands else None
     out["mpjpe_best"] = float(np.mean(best) * 1000)
+    if physics is not None:
+        out["physics"] = physics_row(clips, samples, physics)
     if extractor is None:
         return out
     parts = ["body"] + (["hands"] if hands and "hands" in extractor.nets else [])
@@ -122,12 +142,17 @@ def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: F
     return out
 
 
-def ground_truth_row(clips: Sequence[PairClip], extractor: FeatureExtractor | None, cfg: EvalConfig) -> dict:
-    """The GT row: the real reactors' Diversity (the target of the Div column)."""
+def ground_truth_row(clips: Sequence[PairClip], extractor: FeatureExtractor | None, cfg: EvalConfig, *,
+                     physics: PhysicsFn | None = None) -> dict:
+    """The GT row: the real reactors' Diversity (the target of the Div column) and, with `physics`, their
+    physical metrics (what a perfect reaction scores)."""
+    out: dict = {}
+    if physics is not None:
+        out["physics"] = physics_row(clips, [c.reactor[None] for c in clips], physics)
     if extractor is None:
-        return {}
+        return out
     real = np.concatenate([_embed(extractor, c.actor, c.reactor, "body", cfg) for c in clips])
-    return {"diversity": metrics.diversity(real, seed=cfg.seed)}
+    return {**out, "diversity": metrics.diversity(real, seed=cfg.seed)}
 
 
 def baseline_samples(clips: Sequence[PairClip], mean_n: np.ndarray,
@@ -153,7 +178,7 @@ def baseline_samples(clips: Sequence[PairClip], mean_n: np.ndarray,
 def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
                   callback: Callable[[int, int], None] | None = None) -> tuple[list[np.ndarray], float]:
     """(S, N, J, 3) reactors of `model` for each clip, and the mean sampling time per clip [s]."""
-    from remos_sim.guidance import SpatialGuidance
+    from remos_sim.guidance import guidance_terms
     from remos_sim.sampling import SampleConfig, synthesize_clip
 
     want = model.skeleton
@@ -164,8 +189,13 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
         if c.num_frames < model.window:
             raise InputError(f"a clip has {c.num_frames} frames; the model's window needs at least {model.window}")
     sconf = SampleConfig(sampler=cfg.sampler, steps=cfg.steps, samples=cfg.samples)
-    guidance = [SpatialGuidance(gamma=cfg.gamma, threshold=model.config.mask_threshold)] \
-        if cfg.guidance == "spatial" and cfg.gamma > 0 else []
+    contact = cfg.contact
+    if contact is None and cfg.guidance in ("contact", "all"):
+        from remos_sim.guidance.contact import ContactGuidanceConfig
+
+        contact = ContactGuidanceConfig(mask_threshold=model.config.mask_threshold)
+    guidance = guidance_terms(cfg.guidance, mask_threshold=model.config.mask_threshold, gamma=cfg.gamma,
+                              contact=contact)
     out = []
     t0 = time.perf_counter()
     for i, c in enumerate(clips):
@@ -177,28 +207,37 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
 
 def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtractor | None, cfg: EvalConfig, *,
                         name: str = "ReMoS", callback: Callable[[int, int], None] | None = None,
-                        place: np.ndarray | None = None, sampler: Callable = model_samples) -> dict:
+                        place: np.ndarray | None = None, sampler: Callable = model_samples,
+                        guidances: Sequence[str] | None = None, physics: PhysicsFn | None = None) -> dict:
     """Table 2 rows (GT, the model, and the baselines) for `model` on the ground-truth `clips`.
 
     `place`: the training set's mean reactor place (baselines.mean_place) for the fair mirrored baseline.
     `sampler`: :func:`model_samples` or a function with its signature that fans the clips out (e.g.
     ``distributed.ray_jobs.model_samples_ray``); it must return the same samples.
+    `guidances`: one model row per guidance choice (default: ``cfg.guidance``), labelled
+    ``"<name> (<guidance> guidance)"`` where there are several; the same seeds for each.
+    `physics`: per-sample physical metrics for every row (see :func:`physics_row`).
     """
     clips = list(clips)[: cfg.max_clips]
     _check_clips(clips)
-    samples, sec = sampler(model, clips, cfg, callback=callback)
-    rows = {"GT": ground_truth_row(clips, extractor, cfg)}
-    rows[name] = {**score(clips, samples, extractor, cfg), "seconds_per_clip": sec}
+    guidances = list(guidances or [cfg.guidance])
+    rows = {"GT": ground_truth_row(clips, extractor, cfg, physics=physics)}
+    for g in guidances:
+        c = dataclasses.replace(cfg, guidance=g)
+        samples, sec = sampler(model, clips, c, callback=callback)
+        label = name if len(guidances) == 1 else f"{name} ({g} guidance)"
+        rows[label] = {**score(clips, samples, extractor, c, physics=physics), "guidance": g,
+                       "seconds_per_clip": sec}
     if cfg.baselines:
         mean_n = model.mean.detach().cpu().numpy()
         for bname, bs in baseline_samples(clips, mean_n, place, face=model.config.face_actor).items():
-            rows[bname] = score(clips, bs, extractor, cfg)
+            rows[bname] = score(clips, bs, extractor, cfg, physics=physics)
     return {"rows": rows, "clips": len(clips), "frames": int(sum(c.num_frames for c in clips)),
             "config": dataclasses.asdict(cfg)}
 
 
 def evaluate_pairs(pairs: Sequence[PairClip], references: Sequence[PairClip], extractor: FeatureExtractor | None,
-                   cfg: EvalConfig, *, name: str = "samples") -> dict:
+                   cfg: EvalConfig, *, name: str = "samples", physics: PhysicsFn | None = None) -> dict:
     """Rows for pair files that already hold ``reactor_samples`` (or one ``reactor``), against references.
 
     `references[i]` holds the ground-truth reactor of `pairs[i]` (the same actor).
@@ -214,5 +253,6 @@ def evaluate_pairs(pairs: Sequence[PairClip], references: Sequence[PairClip], ex
             raise InputError("a pair file holds neither reactor_samples nor reactor")
         samples.append(s if s.ndim == 4 else s[None])
     refs = list(references)
-    rows = {"GT": ground_truth_row(refs, extractor, cfg), name: score(refs, samples, extractor, cfg)}
+    rows = {"GT": ground_truth_row(refs, extractor, cfg, physics=physics),
+            name: score(refs, samples, extractor, cfg, physics=physics)}
     return {"rows": rows, "clips": len(refs), "config": dataclasses.asdict(cfg)}

@@ -146,3 +146,36 @@ def motion_report(persons: list[np.ndarray], skeleton: Skeleton, *, soles: Seque
     if len(persons) == 2:
         out["inter_person_penetration_mm"] = _stats(inter_person_penetration_mm(persons[0], persons[1], skeleton))
     return out
+
+
+def reaction_report(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, fps: float, *,
+                    soles_from: np.ndarray | None = None, config=None) -> dict[str, float]:
+    """The physical metrics of one reaction, kinematic and simulated (means over frames; SPEC names).
+
+    The pair's body joints (N, J, 3) [m] are tracked together in MuJoCo (:func:`track_arrays`, with
+    `config`); the reactor's residual root force [N] and tracking error [mm] come from that run, its
+    ground penetration, floating, foot skating and the inter-person penetration [mm] from the input.
+    Ground measures use the soles of the person `soles_from` (N, J, 3) (e.g. the ground-truth reactor),
+    so that a reaction sinking or floating as a whole is seen; None: the reactor's own soles.
+    """
+    from remos_sim.physics.ground import sole_model
+    from remos_sim.physics.mjcf import person_geometry
+    from remos_sim.physics.tracker import track_arrays
+    from remos_sim.skeleton import body_skeleton
+
+    body = skeleton.body_indices
+    sk = body_skeleton(skeleton) if skeleton.has_hands else skeleton
+    a, r = (np.asarray(x, np.float64)[:, body] for x in (actor, reactor))
+    soles = None if soles_from is None else sole_model(person_geometry(sk, np.asarray(soles_from, np.float64)[:, body]))
+    h = _heights(r, sk, soles, None)
+    skate = foot_skating_mm(r, sk, heights=h)
+    res = track_arrays([a, r], sk, fps, config)
+    return {
+        "inter_person_penetration_mm": float(inter_person_penetration_mm(a, r, sk).mean()),
+        "ground_penetration_mm": float(ground_penetration_mm(r, sk, heights=h).mean()),
+        "floating_mm": float(floating_mm(r, sk, heights=h).mean()),
+        "foot_skating_mm": float(np.mean(skate)) if len(skate) else 0.0,
+        "residual_force_N": float(np.linalg.norm(res.residual_wrench[1, 1:, :3], axis=-1).mean()),
+        "tracking_error_mm": float(res.tracking_error_mm[1].mean()),
+        "unstable": float(res.unstable_frame >= 0),  # averaged over samples: the share of unstable runs
+    }
