@@ -7,7 +7,9 @@ and the speed-up of a batch of 16 clips on 2 worker processes vs 1, side by side
 The machine's load average is printed before and after: on shared cores the batch speed-up is bounded
 by the CPU the other processes leave. CPU seconds are printed too (this process for serial, the workers
 for parallel): equal CPU totals mean the parallel path adds no work, so its wall-time speed-up on idle
-cores is about the worker count.
+cores is about the worker count. Beside each batch the same two processes run pure CPU work (a Python
+loop): that ratio is the most any work gets from this machine's two cores, the ceiling to read the
+tracking speed-up against.
 """
 
 from __future__ import annotations
@@ -26,6 +28,31 @@ from remos_sim.motion.clip import load_pair
 from remos_sim.physics.tracker import GRAVITY, TrackConfig, track, track_batch
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "cmu_pairs"
+
+
+def _spin(n: int) -> int:
+    """Pure CPU work (Python integer arithmetic), for the machine's own 2-process ceiling."""
+    s = 0
+    for i in range(n):
+        s += i * i % 7
+    return s
+
+
+def process_ceiling(jobs: int, n: int = 400_000) -> float:
+    """Wall-time speed-up of `jobs` equal pure-CPU jobs on 2 forked processes against 1: what this machine's
+    two cores give any work at all (below 2 where the cores are shared, hyper-threads or throttled)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    t0 = time.perf_counter()
+    for _ in range(jobs):
+        _spin(n)
+    one = time.perf_counter() - t0
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=2, mp_context=ctx) as ex:
+        list(ex.map(_spin, [n] * jobs))
+    return one / (time.perf_counter() - t0)
 
 
 def main() -> None:
@@ -77,7 +104,7 @@ def main() -> None:
               f"frames within 0.5 m {100 * (r.tracking_error_mm[i] < 500).mean():.0f} %")
     clips = [clip] * args.batch
     print(f"load average before the batch: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    ratios = []
+    ratios, ceilings = [], []
     for rep in range(args.repeats):
         c0 = time.process_time()
         t0 = time.perf_counter()
@@ -90,9 +117,13 @@ def main() -> None:
         ch1 = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu_two = (ch1.ru_utime + ch1.ru_stime) - (ch0.ru_utime + ch0.ru_stime)
         ratios.append(one / two)
+        ceilings.append(process_ceiling(args.batch))
         print(f"batch of {args.batch} [{rep + 1}/{args.repeats}]: 1 process {one:.2f} s (CPU {cpu_one:.2f} s), "
-              f"2 processes {two:.2f} s (worker CPU {cpu_two:.2f} s), speed-up {one / two:.2f}")
-    print(f"batch speed-up, median of {args.repeats}: {float(np.median(ratios)):.2f} "
+              f"2 processes {two:.2f} s (worker CPU {cpu_two:.2f} s), speed-up {one / two:.2f}; "
+              f"the same 2 processes on pure CPU work: {ceilings[-1]:.2f}")
+    print(f"batch speed-up, median of {args.repeats}: {float(np.median(ratios)):.2f}; the machine's ceiling "
+          f"(pure CPU work, 2 processes vs 1): {float(np.median(ceilings)):.2f}; tracking reaches "
+          f"{float(np.median(ratios)) / float(np.median(ceilings)):.0%} of it "
           f"(load average after: {os.getloadavg()[0]:.2f})")
 
 

@@ -38,6 +38,9 @@ def main() -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", default=str(REPO / "bench" / "results_ablations_short"))
     p.add_argument("--variants", nargs="+", default=list(VARIANTS))
+    p.add_argument("--full-run", default=None, metavar="RUN_DIR",
+                   help="take the full model from this run's checkpoint at --steps instead of training it (the same "
+                        "configuration and seed: training is deterministic in (seed, step), so it is the same model)")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
 
@@ -50,6 +53,12 @@ def main() -> int:
 
     costs = {}
     for v in a.variants:
+        if v == "full" and a.full_run is not None:
+            ck = Path(a.full_run) / "checkpoints" / f"step_{a.steps:06d}"
+            if not ck.is_dir():
+                raise SystemExit(f"{ck}: no checkpoint at step {a.steps} in {a.full_run}")
+            costs[v] = {"steps": a.steps, "checkpoint": str(ck), "from_run": str(a.full_run)}
+            continue
         cfg = TrainConfig(ablation=None if v == "full" else v, max_steps=a.steps, batch_size=a.batch_size, lr=a.lr,
                           checkpoint_every=50, foot_after_epoch=1.0)
         t0 = time.time()

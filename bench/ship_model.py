@@ -82,7 +82,8 @@ def main() -> int:
                     for k, v in res["rows"].items() if "mpjpe_body" in v) + ".", "",
         "MPJPE/MPJVE [mm] over all 52 joints (fingers as absolute positions), every sample against the ground "
         "truth, averaged. FID/Div/MModality on the embeddings of `models/features-synth`. Mean pose: the "
-        "training set's mean normalized reactor pose on the actor's root. Mirrored actor: the actor reflected "
+        "training set's mean normalized reactor pose on the actor's root (turned with the actor's facing, as the model "
+        "sees it). Mirrored actor: the actor reflected "
         "onto a reactor root: (mean place) the training set's mean reactor offset in the actor's heading frame, "
         "which uses nothing of the test reactor; (oracle place) the ground-truth reactor root trajectory, an "
         "advantage the model does not have.", "",
@@ -119,6 +120,9 @@ def main() -> int:
         f"ff x{tc['ff_mult']}, {tc['encoder_layers']} actor-encoder layer(s); window {mc['window']} frames "
         f"(1 s at 20 fps); {model.num_parameters():,} parameters; {size_mb:.1f} MB.",
         f"- Diffusion: T = {mc['T']}, linear betas {mc['beta_start']} to {mc['beta_end']}; x0 prediction.",
+        "- Normalization: Sec. 5.1 (actor root at the origin at every frame, fingers relative to their wrist)"
+        + (", after turning each window about Z so that the actor faces +X (`face_actor`, not in the paper: "
+           "the synthetic pairs stand at any heading)." if mc.get("face_actor") else "; no rotation (the paper's)."),
         f"- Loss (Eq. 8-10): lambda_c = lambda_r = lambda_v = 10, lambda_a = lambda_k = lambda_b = 1, lambda_f = 20 "
         f"from epoch {tc['foot_after_epoch']}; Adam lr {tc['lr']}, batch {tc['batch_size']}, StepLR x{tc['lr_gamma']} "
         f"every {tc['lr_step_epochs']} epochs; grad clip {tc['grad_clip']} per stage; seed {tc['seed']}.", "",

@@ -44,6 +44,27 @@ def test_schedule_constants_match_float64_formulas(sched):
     assert 0.005 < abar[-1] < 0.008  # T = 500 linear betas leave ~0.66 % of the signal variance
 
 
+def test_zero_terminal_snr_schedule():
+    """Lin et al.'s rescaling: sqrt(abar) is the plain one mapped affinely so that its first value stays and
+    the last becomes exactly 0 (float64, 1e-12); the first sampling step then sees pure noise."""
+    plain = NoiseSchedule(T=500)
+    z = NoiseSchedule(T=500, zero_snr=True)
+    sq = np.sqrt(plain.alphas_cumprod_64)
+    want = (sq - sq[-1]) * sq[0] / (sq[0] - sq[-1])
+    np.testing.assert_allclose(np.sqrt(z.alphas_cumprod_64), want, rtol=0, atol=1e-12)
+    assert z.alphas_cumprod_64[-1] == 0.0 and z.betas_64[-1] == pytest.approx(1.0, abs=1e-12)
+    assert np.all(np.diff(z.alphas_cumprod_64) < 0) and np.all((z.betas_64 > 0) & (z.betas_64 <= 1.0))
+    g = torch.Generator().manual_seed(0)
+    z0, eps = torch.randn(2, 5, 3, generator=g), torch.randn(2, 5, 3, generator=g)
+    assert torch.equal(z.q_sample(z0, torch.tensor([499, 499]), eps), eps)
+    assert NoiseSchedule.from_config(type("C", (), {"T": 500, "beta_start": 1e-4, "beta_end": 0.02,
+                                                    "zero_snr": True})()).zero_snr
+    # both samplers run through the terminal step (beta = 1) to finite output
+    for cfg in (SamplerConfig(kind="ddim", steps=10), SamplerConfig(kind="ddpm")):
+        out = sample(lambda zt, t: 0.5 * zt, (2, 4, 3), z, cfg, generator=torch.Generator().manual_seed(1))
+        assert torch.isfinite(out).all()
+
+
 def test_q_sample_is_eq1(sched):
     g = torch.Generator().manual_seed(0)
     z0 = torch.randn(4, 3, 2, generator=g, dtype=torch.float64)

@@ -211,3 +211,23 @@ def test_two_data_parallel_processes_match_one(data_dir, tmp_path, cli):
     code, _, err = cli("train", "--data", data_dir, "-o", tmp_path / "three", "--max-steps", "1", "--batch-size", "5",
                        "--nproc", "2")
     assert code == 2 and "multiple of --nproc" in err
+
+
+def test_init_from_copies_a_checkpoint_and_rejects_another_network(data_dir, tmp_path):
+    from remos_sim.errors import InputError
+    from remos_sim.nn.cascade import build_model
+    from remos_sim.train.trainer import _init_from
+
+    src = train(TrainConfig(**TINY, max_steps=2), data_dir, tmp_path / "src")
+    a, _ = load_model(src.checkpoint)
+    cfg = TrainConfig(**TINY, max_steps=2, zero_snr=True, init_from=str(src.checkpoint))
+    fresh = build_model(cfg.model_config(a.skeleton))
+    _init_from(fresh, str(src.checkpoint))
+    for k, v in a.state_dict().items():
+        assert torch.equal(fresh.state_dict()[k], v), k
+    tuned = train(cfg, data_dir, tmp_path / "tuned")  # a fine-tuning run from it trains and checkpoints
+    b, _ = load_model(tuned.checkpoint)
+    assert b.config.zero_snr and not a.config.zero_snr
+    other = build_model(TrainConfig(**{**TINY, "d_model": 8}, max_steps=1).model_config(a.skeleton))
+    with pytest.raises(InputError, match="differs"):
+        _init_from(other, str(src.checkpoint))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from remos_sim.cli._common import add_quiet, add_seed
 
@@ -31,6 +32,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--foot-after-epoch", type=float, default=1.0, help="epoch from which L_foot counts (default 1)")
     p.add_argument("--no-augment", action="store_true", help="no mirror / swap augmentation")
     p.add_argument("--bf16", action="store_true", help="bfloat16 autocast of the forward passes")
+    p.add_argument("--zero-snr", action="store_true",
+                   help="noise schedule rescaled to zero terminal SNR (Lin et al. 2024; not in the paper)")
+    p.add_argument("--paper-normalization", action="store_true",
+                   help="Sec. 5.1's translation only: do not turn each window to the actor's facing")
+    p.add_argument("--init-from", metavar="CHECKPOINT", default=None,
+                   help="start a new run from this checkpoint's weights (fine-tuning; same network sizes)")
     p.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda (default cpu)")
     p.add_argument("--nproc", type=int, default=1,
                    help="data-parallel processes on this machine (gloo on the CPU, NCCL on GPUs); the batch is split")
@@ -52,7 +59,9 @@ def run(args: argparse.Namespace) -> int:
         foot_after_epoch=args.foot_after_epoch, mirror=not args.no_augment, swap=not args.no_augment,
         seed=args.seed, bf16=args.bf16, max_steps=args.max_steps,
         time_limit=None if args.time_limit is None else parse_duration(args.time_limit),
-        checkpoint_every=args.checkpoint_every, keep=args.keep,
+        checkpoint_every=args.checkpoint_every, keep=args.keep, zero_snr=args.zero_snr,
+        face_actor=not args.paper_normalization,
+        init_from=None if args.init_from is None else str(Path(args.init_from).resolve()),
     )
     bar = None
     if not args.quiet and sys.stdout.isatty():

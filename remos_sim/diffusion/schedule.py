@@ -5,6 +5,14 @@ product of alphas in (0, 1), so it falls from ~1 towards 0 and cannot rise from 
 numbers are a beta range, and we use Ho et al.'s linear betas from 1e-4 to 0.02 (the issue's reading),
 here over T = 500 steps (alpha-bar_{T-1} ~ 6.6e-3).
 
+``zero_snr`` (not in the paper; Lin et al. 2024, "Common diffusion noise schedules and sample steps
+are flawed", Alg. 1) rescales sqrt(alpha-bar) so that it falls to exactly 0 at the last step and keeps
+its first value: with the plain schedule, z_{T-1} still holds sqrt(6.6e-3) = 8 % of the clean motion,
+a global offset shared by all N x J tokens that a network learns to read (where the reactor stands)
+instead of reading the actor, and pure noise at sampling has none of it. With zero terminal SNR the
+first step sees only noise in training too, and must place the reactor from the actor. The last beta
+is then 1 (alpha_{T-1} = 0), which x0 prediction handles.
+
 Steps are 0-based: t in [0, T). ``alphas_cumprod[t] = prod_{s <= t} (1 - beta_s)``. Every constant is
 computed in float64 with numpy and cast once to float32 tensors.
 """
@@ -23,17 +31,33 @@ class ScheduleConfig:
     T: int = 500
     beta_start: float = 1e-4
     beta_end: float = 0.02
+    zero_snr: bool = False
+
+
+def zero_terminal_snr(betas: np.ndarray) -> np.ndarray:
+    """(T,) betas rescaled so that sqrt(alpha-bar) keeps its first value and ends at exactly 0 (float64)."""
+    sq = np.sqrt(np.cumprod(1.0 - betas))
+    first, last = sq[0], sq[-1]
+    sq = (sq - last) * first / (first - last)
+    ac = sq**2
+    a = np.append(ac[0], ac[1:] / ac[:-1])
+    return 1.0 - a
 
 
 class NoiseSchedule:
-    """Linear-beta DDPM schedule. The float64 arrays are kept as ``*_64`` numpy attributes."""
+    """Linear-beta DDPM schedule (optionally rescaled to zero terminal SNR). The float64 arrays are kept as
+    ``*_64`` numpy attributes."""
 
-    def __init__(self, *, T: int = 500, beta_start: float = 1e-4, beta_end: float = 0.02) -> None:
+    def __init__(self, *, T: int = 500, beta_start: float = 1e-4, beta_end: float = 0.02,
+                 zero_snr: bool = False) -> None:
         if T < 2 or not 0 < beta_start < beta_end < 1:
             raise ValueError(f"need T >= 2 and 0 < beta_start < beta_end < 1, got {T}, {beta_start}, {beta_end}")
         self.T = int(T)
         self.beta_start, self.beta_end = float(beta_start), float(beta_end)
+        self.zero_snr = bool(zero_snr)
         b = np.linspace(beta_start, beta_end, T, dtype=np.float64)
+        if zero_snr:
+            b = zero_terminal_snr(b)
         a = 1.0 - b
         ac = np.cumprod(a)
         ac_prev = np.append(1.0, ac[:-1])
@@ -60,8 +84,9 @@ class NoiseSchedule:
 
     @classmethod
     def from_config(cls, cfg) -> NoiseSchedule:
-        """From any object with ``T``, ``beta_start`` and ``beta_end`` (ModelConfig, ScheduleConfig)."""
-        return cls(T=cfg.T, beta_start=cfg.beta_start, beta_end=cfg.beta_end)
+        """From any object with ``T``, ``beta_start``, ``beta_end`` and optionally ``zero_snr`` (ModelConfig,
+        ScheduleConfig)."""
+        return cls(T=cfg.T, beta_start=cfg.beta_start, beta_end=cfg.beta_end, zero_snr=getattr(cfg, "zero_snr", False))
 
     @staticmethod
     def _at(c: Tensor, t: Tensor, like: Tensor) -> Tensor:

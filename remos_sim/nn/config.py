@@ -64,6 +64,7 @@ class ModelConfig:
       face_actor: normalize with the pair turned so the actor faces +X (motion.normalize; not in the
         paper, whose normalization is the translation alone: False).
       T, beta_start, beta_end: the linear beta schedule (Sec. 5.1; see diffusion.schedule).
+      zero_snr: rescale it to zero terminal SNR (diffusion.schedule; not in the paper).
     """
 
     skeleton: str
@@ -79,6 +80,7 @@ class ModelConfig:
     T: int = 500
     beta_start: float = 1e-4
     beta_end: float = 0.02
+    zero_snr: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "joint_names", tuple(str(n) for n in self.joint_names))

@@ -46,6 +46,8 @@ class TrainConfig:
       window, stride: frames per training window and the step between window starts.
       d_model, layers, heads, ff_mult, dropout, encoder_layers: the size of each stage's denoiser.
       mask_threshold: [m] of the hand-interaction masks (Eq. 4).
+      zero_snr: the noise schedule rescaled to zero terminal SNR (diffusion.schedule; not in the paper).
+      init_from: a checkpoint (same architecture) whose weights start a new run (fine-tuning); None: random.
       face_actor: turn each window so the actor faces +X before the translation of Sec. 5.1 (see
         motion.normalize; False: the paper's normalization).
       ablation: None or one of ABLATIONS (flags of the same model and loss, never a copy).
@@ -75,6 +77,8 @@ class TrainConfig:
     encoder_layers: int = 1
     mask_threshold: float = 0.25
     face_actor: bool = True
+    zero_snr: bool = False
+    init_from: str | None = None
     ablation: str | None = None
     batch_size: int = 32
     lr: float = 1e-3
@@ -120,7 +124,9 @@ class TrainConfig:
     def from_dict(cls, d: dict) -> TrainConfig:
         d = dict(d)
         d["weights"] = LossWeights(**d.get("weights", {}))
-        d.setdefault("face_actor", False)  # runs started before the option
+        d.setdefault("face_actor", False)  # runs started before the options
+        d.setdefault("zero_snr", False)
+        d.setdefault("init_from", None)
         return cls(**d)
 
     def model_config(self, skeleton):
@@ -133,7 +139,7 @@ class TrainConfig:
         return ModelConfig.for_skeleton(
             skeleton, window=self.window, body=body, hands=DenoiserConfig(**stage),
             cascade=self.ablation != "no-cascade", diffusion=self.ablation != "no-diffusion",
-            mask_threshold=self.mask_threshold, face_actor=self.face_actor,
+            mask_threshold=self.mask_threshold, face_actor=self.face_actor, zero_snr=self.zero_snr,
         )
 
     @property
@@ -241,6 +247,19 @@ def _to(b: Batch, device: str) -> Batch:
     return Batch(actor_n=b.actor_n.to(device), reactor_n=b.reactor_n.to(device), root_w=b.root_w.to(device))
 
 
+def _init_from(model, path: str) -> None:
+    """Copies the weights (and standardization buffers) of the checkpoint at `path` into `model`."""
+    from remos_sim.nn.checkpoint import load_model
+
+    src, _ = load_model(path)
+    want, have = model.state_dict(), src.state_dict()
+    bad = sorted(k for k in set(want) | set(have) if k not in want or k not in have or want[k].shape != have[k].shape)
+    if bad:
+        raise InputError(f"--init-from {path}: its network differs from this run's (e.g. {bad[:3]}); use the same "
+                         "sizes, skeleton and ablation")
+    model.load_state_dict(have)
+
+
 def _any_rank(flag: bool, distributed: bool) -> bool:
     """`flag` of any rank (every rank must stop at the same step)."""
     if not distributed:
@@ -327,6 +346,8 @@ def train(
     model = build_model(mcfg)
     mean, std = standardization(data)
     model.set_standardization(mean, std)
+    if config.init_from is not None:  # fine-tuning: its weights and standardization (resuming overrides them)
+        _init_from(model, config.init_from)
     model.to(device)
     # data parallelism (remos_sim.distributed.ddp): every rank builds the same model from the seed, computes
     # its rows of the global batch, DDP averages the gradients; only rank 0 writes.
