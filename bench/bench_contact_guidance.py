@@ -133,7 +133,7 @@ def bench_compare(args) -> None:
     model, _ = load_model(args.checkpoint)
     sets = {}
     if args.data:
-        from remos_sim.motion.dataset import list_split
+        from remos_sim.motion.dataset import list_split, spread
 
         paths = list(list_split(args.data, args.split))
         if args.families:
@@ -145,7 +145,7 @@ def bench_compare(args) -> None:
                 picked.append(hits[0])
             paths = picked
         else:
-            paths = paths[: args.clips]
+            paths = spread(paths, args.clips)
         from remos_sim.motion.clip import load_pair
 
         args.clip_files = [str(q) for q in paths]

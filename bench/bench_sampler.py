@@ -32,7 +32,7 @@ def peak_rss_mb() -> float:
 
 
 def load_clips(data: str | None, n: int, frames: int):
-    from remos_sim.motion.dataset import list_split
+    from remos_sim.motion.dataset import list_split, spread
 
     if data:
         from remos_sim.motion.clip import load_pair
@@ -50,7 +50,7 @@ def load_clips(data: str | None, n: int, frames: int):
         sys.exit(f"no test clip has {frames} frames")
     # evenly spaced over the (name-sorted, so family-grouped) files; the window in the middle of each
     # clip, where the interaction happens (the first frames are mostly the approach)
-    pick = [clips[i] for i in np.unique(np.linspace(0, len(clips) - 1, n).round().astype(int))]
+    pick = spread(clips, n)
     out = []
     for c in pick:
         s = (c.num_frames - frames) // 2

@@ -124,6 +124,15 @@ def test_windows_cover_the_clip():
     assert w["clip"].tolist() == [0, 0, 0, 1, 1, 1]
 
 
+def test_spread_samples_every_part_of_a_sorted_split():
+    items = [f"{fam}_{i}" for fam in "abcdefg" for i in range(50)]  # 7 families of 50, sorted by name
+    picked = dataset.spread(items, 14)
+    order = [items.index(p) for p in picked]
+    assert len(picked) == 14 and order == sorted(set(order)) and picked[0] == items[0] and picked[-1] == items[-1]
+    assert {p[0] for p in picked} == set("abcdefg")  # the first 14 would all be family "a"
+    assert dataset.spread(items, None) == items and dataset.spread(items, 999) == items
+
+
 def test_splits_are_by_whole_clip_and_disjoint():
     names = [f"c{i}" for i in range(20)]
     parts = dataset.split_by_clip(names, [0.8, 0.1, 0.1], seed=3)

@@ -30,7 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--physics", action="store_true",
                    help="also track every reaction with its actor in MuJoCo and report the physical metrics "
                         "(inter-person and ground penetration, floating, skating, residual force, tracking error)")
-    p.add_argument("--max-clips", type=positive_int, default=None, help="evaluate only the first N clips")
+    p.add_argument("--max-clips", type=positive_int, default=None,
+                   help="evaluate N clips evenly spread over the split (it is sorted by name, so by family)")
     p.add_argument("--features", default=None,
                    help=f"feature extractor folder for FID/Div (default {_MODELS / 'features-synth'})")
     p.add_argument("--no-features", action="store_true", help="skip FID, Diversity and Multimodality")
@@ -78,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     from remos_sim.eval.table import text_table
     from remos_sim.fileio import check_output, write_text_atomic
     from remos_sim.motion.clip import load_pair
-    from remos_sim.motion.dataset import list_split
+    from remos_sim.motion.dataset import list_split, spread
 
     if args.output is not None:
         check_output(args.output, overwrite=args.overwrite)
@@ -97,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     if args.pairs:
         by_name = {p.name: p for p in ref_files}
         pairs, refs = [], []
-        for f in _pair_files(args.pairs)[: cfg.max_clips]:
+        for f in spread(_pair_files(args.pairs), cfg.max_clips):
             pair = load_pair(f)
             if f.name in by_name:
                 ref = load_pair(by_name[f.name])
@@ -121,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
             from remos_sim.cli._common import contact_config
 
             cfg = dataclasses.replace(cfg, contact=contact_config(args, model.config.mask_threshold))
-        clips = [load_pair(p) for p in ref_files[: cfg.max_clips]]
+        clips = [load_pair(p) for p in spread(ref_files, cfg.max_clips)]
         place = None
         if cfg.baselines:  # the mirrored baseline's reactor place, from (a sample of) the training split
             from remos_sim.eval.baselines import mean_place

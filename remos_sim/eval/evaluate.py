@@ -27,6 +27,7 @@ from remos_sim.errors import InputError, SkeletonError
 from remos_sim.eval import baselines, metrics
 from remos_sim.eval.features import FeatureExtractor
 from remos_sim.motion.clip import PairClip
+from remos_sim.motion.dataset import spread
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -38,7 +39,7 @@ class EvalConfig:
         ``contact`` (feedback from MuJoCo, `contact`) or ``all`` (both); see guidance.guidance_terms.
       gamma: the spatial guidance scale.
       contact: a guidance.contact.ContactGuidanceConfig for ``contact``/``all`` (None: its defaults).
-      max_clips: evaluate only the first clips of the split (None: all).
+      max_clips: evaluate only this many clips, evenly spread over the split (None: all).
       seed: clip i is sampled with seed + i.
       baselines: add the mean-pose and mirrored-actor rows.
       feature_window, feature_stride: windows [frames] the feature extractor embeds.
@@ -218,7 +219,7 @@ def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtr
     ``"<name> (<guidance> guidance)"`` where there are several; the same seeds for each.
     `physics`: per-sample physical metrics for every row (see :func:`physics_row`).
     """
-    clips = list(clips)[: cfg.max_clips]
+    clips = spread(clips, cfg.max_clips)
     _check_clips(clips)
     guidances = list(guidances or [cfg.guidance])
     rows = {"GT": ground_truth_row(clips, extractor, cfg, physics=physics)}

@@ -11,11 +11,27 @@ import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
 from remos_sim.errors import InputError
 from remos_sim.motion.clip import PairClip, load_pair
+
+T = TypeVar("T")
+
+
+def spread(items: Sequence[T], n: int | None) -> list[T]:
+    """`n` of `items` evenly spaced over the sequence, in order (all where `n` is None or >= len).
+
+    A split sorted by name groups clips by family; its first n would all be one family, n spread over
+    it sample every part.
+    """
+    items = list(items)
+    if n is None or n >= len(items):
+        return items
+    idx = np.unique(np.round(np.linspace(0, len(items) - 1, max(1, n))).astype(np.int64))
+    return [items[i] for i in idx]
 
 
 def list_split(data_dir: str | os.PathLike, split: str) -> list[Path]:
