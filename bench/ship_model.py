@@ -31,6 +31,8 @@ def main() -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--no-guidance-row", action="store_true",
                    help="also evaluate the same checkpoint without spatial guidance (the sampling-time ablation)")
+    p.add_argument("--notes", default=None, metavar="NOTES.md",
+                   help="a Markdown section appended to the model card (limitations, how the run was made)")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
 
@@ -145,6 +147,8 @@ def main() -> int:
         summary["config"].get("command") or "(command not recorded)",
         "python " + " ".join(sys.argv), "```", "",
     ])
+    if a.notes:
+        card += "\n" + Path(a.notes).read_text().strip() + "\n"
     (out / "MODEL_CARD.md").write_text(card)
     print(card)
     return 0

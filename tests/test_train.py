@@ -231,3 +231,15 @@ def test_init_from_copies_a_checkpoint_and_rejects_another_network(data_dir, tmp
     other = build_model(TrainConfig(**{**TINY, "d_model": 8}, max_steps=1).model_config(a.skeleton))
     with pytest.raises(InputError, match="differs"):
         _init_from(other, str(src.checkpoint))
+
+
+def test_a_run_written_before_new_options_resumes(data_dir, tmp_path):
+    """A run folder whose stored configuration lacks options added later (at their defaults) resumes."""
+    run = tmp_path / "old"
+    train(TrainConfig(**TINY, max_steps=1), data_dir, run)
+    doc = json.loads((run / "train_config.json").read_text())
+    for key in ("zero_snr", "init_from"):
+        doc["train"].pop(key)
+    doc["model"].pop("zero_snr")
+    (run / "train_config.json").write_text(json.dumps(doc))
+    assert train(TrainConfig(**TINY, max_steps=2), data_dir, run).step == 2

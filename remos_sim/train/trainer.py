@@ -325,6 +325,7 @@ def train(
     """
     from remos_sim.diffusion.schedule import NoiseSchedule
     from remos_sim.nn.cascade import build_model
+    from remos_sim.nn.config import ModelConfig
 
     t_start = time.monotonic()
     run = Path(run_dir)
@@ -373,7 +374,9 @@ def train(
     if ck is not None:
         old = json.loads(cfg_path.read_text()) if cfg_path.is_file() else {}
         old_train = TrainConfig.from_dict(old["train"]).identity() if "train" in old else None
-        if old_train != config.identity() or old.get("model") != mcfg.to_dict():
+        # compared through the dataclasses, so a run written before a new option (at its default) resumes
+        old_model = ModelConfig.from_dict(old["model"]).to_dict() if "model" in old else None
+        if old_train != config.identity() or old_model != mcfg.to_dict():
             raise InputError(f"{run} holds a run with another configuration; resume it with the same options "
                              f"or choose another -o folder")
         step = load_state(ck, model=model, optimizer=opt, scheduler=sched)  # every rank reads the same files
