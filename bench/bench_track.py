@@ -122,8 +122,7 @@ def main() -> None:
               f"2 processes {two:.2f} s (worker CPU {cpu_two:.2f} s), speed-up {one / two:.2f}; "
               f"the same 2 processes on pure CPU work: {ceilings[-1]:.2f}")
     print(f"batch speed-up, median of {args.repeats}: {float(np.median(ratios)):.2f}; the machine's ceiling "
-          f"(pure CPU work, 2 processes vs 1): {float(np.median(ceilings)):.2f}; tracking reaches "
-          f"{float(np.median(ratios)) / float(np.median(ceilings)):.0%} of it "
+          f"(pure CPU work, 2 processes vs 1, a short and noisy reference): {float(np.median(ceilings)):.2f} "
           f"(load average after: {os.getloadavg()[0]:.2f})")
 
 
