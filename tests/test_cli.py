@@ -25,3 +25,11 @@ def test_python_api_exports_every_lazy_name():
 
     for name in remos_sim._LAZY:
         assert callable(getattr(remos_sim, name)) or isinstance(getattr(remos_sim, name), type), name
+
+
+def test_the_command_lines_guidance_choices_are_the_librarys():
+    """cli._common keeps its own copy (so that parsing imports no torch); it must not drift."""
+    from remos_sim.cli._common import GUIDANCE_CHOICES as cli_choices
+    from remos_sim.guidance import GUIDANCE_CHOICES
+
+    assert cli_choices == GUIDANCE_CHOICES

@@ -60,8 +60,10 @@ class EvalConfig:
     def __post_init__(self) -> None:
         if self.samples < 1:
             raise InputError(f"samples must be >= 1, got {self.samples}")
-        if self.guidance not in ("none", "spatial", "contact", "all"):
-            raise InputError(f"guidance must be none, spatial, contact or all, got {self.guidance!r}")
+        from remos_sim.guidance import GUIDANCE_CHOICES
+
+        if self.guidance not in GUIDANCE_CHOICES:
+            raise InputError(f"guidance must be one of {', '.join(GUIDANCE_CHOICES)}, got {self.guidance!r}")
         if self.max_clips is not None and self.max_clips < 1:
             raise InputError(f"max_clips must be >= 1, got {self.max_clips}")
 
