@@ -94,21 +94,15 @@ def bench_kernels(args) -> None:
 
 
 def _terms(mode: str, model, args):
-    from remos_sim.guidance import SpatialGuidance
-    from remos_sim.guidance.contact import contact_terms
+    from remos_sim.guidance import guidance_terms
 
-    out = []
-    if mode in ("spatial", "all"):
-        out.append(SpatialGuidance(gamma=args.gamma, threshold=model.config.mask_threshold))
-    if mode in ("contact", "all"):
-        weights = {}
-        for item in (args.contact_weights or "").split(","):
-            if item:
-                k, v = item.split("=")
-                weights[k.strip()] = float(v)
-        out += contact_terms(ContactGuidanceConfig.from_weights(weights, start_t=args.start_t,
-                                                                sim_at=tuple(args.sim_at)))
-    return out
+    weights = {}
+    for item in (args.contact_weights or "").split(","):
+        if item:
+            k, v = item.split("=")
+            weights[k.strip()] = float(v)
+    contact = ContactGuidanceConfig.from_weights(weights, start_t=args.start_t, sim_at=tuple(args.sim_at))
+    return guidance_terms(mode, mask_threshold=model.config.mask_threshold, gamma=args.gamma, contact=contact)
 
 
 def _metrics(actor, reactor, ref, skeleton, fps, soles_from=None) -> dict:

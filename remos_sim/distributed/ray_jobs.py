@@ -270,12 +270,11 @@ def evaluate_files(items: Sequence, *, metric_fn: Callable[[Any], dict] = clip_m
 
 
 def _sample_task(args: tuple) -> np.ndarray:
-    import dataclasses as dc
-
     from remos_sim.eval.evaluate import model_samples
 
     model, clip, cfg, i = args
-    (samples,), _ = model_samples(model, [clip], dc.replace(cfg, seed=cfg.seed + i))  # clip i's seed, as serially
+    # clip i's seed, as serially
+    (samples,), _ = model_samples(model, [clip], dataclasses.replace(cfg, seed=cfg.seed + i))
     return samples
 
 

@@ -340,33 +340,21 @@ def ground_terms(
 def foot_skating(e0, e1, radius, feet, contact_height: float = 0.02, power: float = 1.0) -> torch.Tensor:
     """(..., N-1) horizontal speed of the feet in ground contact; see capsule_terms.foot_skating."""
     pts = torch.cat([e0[..., feet, :], e1[..., feet, :]], dim=-2)  # (..., N, P, 3)
-    r = torch.cat([radius[feet], radius[feet]])
-    lead, N, P = pts.shape[:-3], pts.shape[-3], pts.shape[-2]
-    B = math.prod(lead)
-    device = _device(e0)
-    if N < 2:
-        return pts.new_zeros((*lead, 0), dtype=torch.float64) + 0.0 * pts.sum()
-
-    def launch(w):
-        w_pts, w_r = w
-        out = wp.zeros((B, N - 1), dtype=wp.float64, device=device, requires_grad=True)
-        wp.launch(_skating_kernel, dim=(B, N - 1, P),
-                  inputs=[w_pts, w_r, wp.float64(contact_height), wp.float64(power)],
-                  outputs=[out], device=device)
-        return [out]
-
-    (out,) = _apply(launch, (True, False), pts.reshape(B, N, P, 3), r)
-    return out.reshape(*lead, N - 1)
+    return _skating(pts, torch.cat([radius[feet], radius[feet]]), contact_height, power)
 
 
 def point_skating(pts, contact_height: float = 0.01, power: float = 1.0) -> torch.Tensor:
     """(..., N-1) horizontal displacement of points in ground contact; see capsule_terms.point_skating."""
+    return _skating(pts, torch.zeros(pts.shape[-2], dtype=torch.float64, device=pts.device), contact_height, power)
+
+
+def _skating(pts, r, contact_height: float, power: float) -> torch.Tensor:
+    """The skating kernel over (..., N, P, 3) points of radii (P,): (..., N-1)."""
     lead, N, P = pts.shape[:-3], pts.shape[-3], pts.shape[-2]
     B = math.prod(lead)
     device = _device(pts)
     if N < 2:
         return pts.new_zeros((*lead, 0), dtype=torch.float64) + 0.0 * pts.sum()
-    r = torch.zeros(P, dtype=torch.float64, device=pts.device)
 
     def launch(w):
         w_pts, w_r = w

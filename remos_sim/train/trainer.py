@@ -408,6 +408,15 @@ def train(
     stopped_by = "max_steps"
     last: dict[str, Any] = {}
     ckpt = ck
+
+    def checkpoint(at: int) -> Path:
+        """Rank 0 writes the step-`at` checkpoint; every rank returns its path (after a barrier under DDP)."""
+        path = save_state(run, step=at, model=model, optimizer=opt, scheduler=sched, meta=meta,
+                          keep=config.keep) if main else run / "checkpoints" / f"step_{at:06d}"
+        if distributed:
+            ddp.barrier()
+        return path
+
     t_loop = time.monotonic()
     log_cm = (run / "log.jsonl").open("a") if main else contextlib.nullcontext()
     with log_cm as log:
@@ -436,28 +445,16 @@ def train(
             last = {"step": step, "lr": opt.param_groups[0]["lr"], "time": round(time.monotonic() - t_loop, 3),
                     **{k: round(float(v.detach()), 7) for k, v in out.items()}}
             if step % config.checkpoint_every == 0 or step >= max_steps:
-                if main:
-                    if val_b is not None:
-                        last["val_loss"] = round(validation_loss(stepper, val_b, config.seed), 7)
-                    ckpt = save_state(run, step=step, model=model, optimizer=opt, scheduler=sched, meta=meta,
-                                      keep=config.keep)
-                else:
-                    ckpt = run / "checkpoints" / f"step_{step:06d}"
-                if distributed:
-                    ddp.barrier()
+                if main and val_b is not None:
+                    last["val_loss"] = round(validation_loss(stepper, val_b, config.seed), 7)
+                ckpt = checkpoint(step)
             if main:  # under data parallelism, rank 0's losses (its rows of the batch)
                 log.write(json.dumps(last) + "\n")
                 log.flush()
             if on_step is not None:
                 on_step(step, last)
     if ckpt is None or not str(ckpt).endswith(f"step_{step:06d}"):
-        if main:
-            ckpt = save_state(run, step=step, model=model, optimizer=opt, scheduler=sched, meta=meta,
-                              keep=config.keep)
-        else:
-            ckpt = run / "checkpoints" / f"step_{step:06d}"
-        if distributed:
-            ddp.barrier()
+        ckpt = checkpoint(step)
     return TrainResult(run_dir=run, start_step=start_step, step=step, seconds=time.monotonic() - t_start,
                        stopped_by=stopped_by, checkpoint=ckpt, last=last)
 
