@@ -20,6 +20,20 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 
 
+
+def _normalization(mc: dict) -> str:
+    """The model card's sentence on the normalized frame of a checkpoint's config."""
+    if mc.get("window_frame"):
+        text = ("one rigid frame per window, not in the paper: translated by the actor's root at the window's "
+                "first frame (on the floor), so both persons keep their trajectories (the paper, Sec. 5.1, "
+                "translates every frame by the actor's root); fingers relative to their wrist")
+    else:
+        text = "Sec. 5.1 (actor root at the origin at every frame, fingers relative to their wrist)"
+    if mc.get("face_actor"):
+        return text + ("; each window turned about Z so that the actor faces +X (`face_actor`, not in the paper: "
+                       "the synthetic pairs stand at any heading).")
+    return text + "; no rotation (the paper's)."
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--run", default=str(REPO / "runs" / "remos-synth"))
@@ -122,9 +136,7 @@ def main() -> int:
         f"ff x{tc['ff_mult']}, {tc['encoder_layers']} actor-encoder layer(s); window {mc['window']} frames "
         f"(1 s at 20 fps); {model.num_parameters():,} parameters; {size_mb:.1f} MB.",
         f"- Diffusion: T = {mc['T']}, linear betas {mc['beta_start']} to {mc['beta_end']}; x0 prediction.",
-        "- Normalization: Sec. 5.1 (actor root at the origin at every frame, fingers relative to their wrist)"
-        + (", after turning each window about Z so that the actor faces +X (`face_actor`, not in the paper: "
-           "the synthetic pairs stand at any heading)." if mc.get("face_actor") else "; no rotation (the paper's)."),
+        "- Normalization: " + _normalization(mc),
         f"- Loss (Eq. 8-10): lambda_c = lambda_r = lambda_v = 10, lambda_a = lambda_k = lambda_b = 1, lambda_f = 20 "
         f"from epoch {tc['foot_after_epoch']}; Adam lr {tc['lr']}, batch {tc['batch_size']}, StepLR x{tc['lr_gamma']} "
         f"every {tc['lr_step_epochs']} epochs; grad clip {tc['grad_clip']} per stage; seed {tc['seed']}.", "",

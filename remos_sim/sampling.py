@@ -1,11 +1,12 @@
 """Synthesis: an actor clip and a ReMoS model to S sampled reactions in world coordinates.
 
-The clip is normalized once (Sec. 5.1; the translation is per frame, and checkpoints with
-``face_actor`` turn the whole clip once by the actor's facing, so windows need no re-normalization),
-standardized with the model's statistics, and synthesized window by window:
-each window of W frames starts `overlap` frames before the end of the last one (the final window
-sits flush with the clip's end) and its frames already synthesized are known keyframes (the
-in-betweening of Eq. D.2), so every window continues the last with no seam. The body stage runs over
+The clip is synthesized window by window, each window in its own normalized frame as in training
+(Sec. 5.1's translation; with the checkpoint's ``face_actor`` turned to the actor's facing over the
+window; with ``window_frame`` translated by the actor's root at the window's first frame), standardized
+with the model's statistics. Each window of W frames starts `overlap` frames before the end of the last
+one (the final window sits flush with the clip's end); the reactor synthesized so far is kept in the
+world frame, and its frames inside the new window, carried into that window's frame, are known
+keyframes (the in-betweening of Eq. D.2), so every window continues the last with no seam. The body stage runs over
 all windows first; the hand stage follows with masks (Eq. 4) from the generated body. Body-only clips
 or checkpoints skip the hand stage: the fingers are then the model's mean finger pose.
 """
@@ -228,26 +229,25 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
     N, J, _ = actor_w.shape
     W, S = model.window, config.samples
     device = model.mean.device
+    mcfg = model.config
     if generator is None:
         generator = torch.Generator(device=device)
         generator.manual_seed(0 if seed is None else int(seed))
-    schedule = NoiseSchedule.from_config(model.config)
+    schedule = NoiseSchedule.from_config(mcfg)
     sconf = config.sampler_config()
-    n_steps = len(timesteps(schedule, sconf)) if model.config.diffusion else 1
-    # the clip is turned once, by the actor's facing over the whole clip (training turns each window by
-    # its own; the synthetic actors turn by less than 15 degrees in 4 s)
-    norm = normalize(actor_w, None, sk, face=model.config.face_actor)
-    actor_n = torch.as_tensor(norm.actor, device=device)  # (N, J, 3) [m]
-    root_w = torch.as_tensor(norm.root_w, device=device)  # (N, 3) world, or facing frame with yaw
-    yaw = None if norm.yaw is None else torch.as_tensor(norm.yaw, dtype=torch.float32, device=device)
-    za = model.standardize(actor_n)  # (N, J, 3)
-    known_z = known_m = None
+    n_steps = len(timesteps(schedule, sconf)) if mcfg.diffusion else 1
+    # Each window in its own normalized frame, as in training; the state between windows is the reactor
+    # in the world frame, carried into the next window's frame as known keyframes.
+    actor_t = torch.as_tensor(actor_w, device=device)
+    frames = [normalize(actor_t[s : s + W], None, sk, face=mcfg.face_actor, window_frame=mcfg.window_frame)
+              for s in starts]
+    reactor_w = torch.zeros(S, N, J, 3, device=device)  # world [m], filled window by window
+    edit_w = edit_m = None
     if edit is not None:
-        rn = to_normalized(edit.reactor_w, norm, sk)
-        known_z = model.standardize(torch.as_tensor(rn, device=device))
-        known_m = torch.as_tensor(edit.mask, device=device)[..., None]  # (N, J, 1)
+        edit_w = torch.as_tensor(edit.reactor_w, device=device)
+        edit_m = torch.as_tensor(edit.mask, device=device)[..., None]  # (N, J, 1)
 
-    do_hands = model.has_hands and model.config.cascade and not body_only
+    do_hands = model.has_hands and mcfg.cascade and not body_only
     stages = 2 if do_hands else 1
     total = stages * len(starts) * n_steps
     done = [0]
@@ -257,70 +257,86 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
         if callback is not None:
             callback(done[0], total)
 
-    def run_stage(part, num_j: int, make_denoiser, terms, make_hook=None) -> Tensor:
-        out = torch.zeros(S, N, num_j, 3, device=device)
+    def in_frame(k: int) -> Tensor:
+        """(S, W, J, 3) the reactor so far in window k's normalized frame [m]."""
+        s = starts[k]
+        return to_normalized(reactor_w[:, s : s + W], frames[k], sk)
+
+    def write(k: int, part, x_part: Tensor) -> None:
+        """Window k's (S, W, J_part, 3) normalized joints of `part` into the world-frame reactor."""
+        s, f = starts[k], frames[k]
+        x = in_frame(k)
+        x[..., part, :] = x_part
+        reactor_w[:, s : s + W] = denormalize(x, f.root_w[None].expand(S, W, 3), sk, f.yaw)
+
+    def run_stage(part, stage: str, make_denoiser, terms, make_hook=None) -> None:
+        num_j = J if stage == "all" else len(part)
         filled = torch.zeros(N, dtype=torch.bool, device=device)
-        for s in starts:
+        for k, s in enumerate(starts):
             sl = slice(s, s + W)
-            denoiser = make_denoiser(sl)
-            mask = filled[sl].clone()[None, :, None, None].expand(S, W, num_j, 1)
-            known = Known(out[:, sl].clone(), mask) if bool(filled[sl].any()) else None
-            if known_z is not None:
-                km = known_m[sl][:, part].expand(W, num_j, 1)[None].expand(S, W, num_j, 1)
+            denoiser = make_denoiser(k)
+            known = None
+            if bool(filled[sl].any()):
+                mask = filled[sl].clone()[None, :, None, None].expand(S, W, num_j, 1)
+                known = Known(model.standardize(in_frame(k)[..., part, :], stage), mask)
+            if edit_w is not None:
+                km = edit_m[sl][:, part].expand(W, num_j, 1)[None].expand(S, W, num_j, 1)
                 if bool(km.any()):
-                    known = combine(known, Known(known_z[sl][:, part][None].expand(S, W, num_j, 3), km))
+                    kz = model.standardize(to_normalized(edit_w[sl], frames[k], sk)[:, part], stage)
+                    known = combine(known, Known(kz[None].expand(S, W, num_j, 3), km))
             hooks = ()
             if terms:
-                ctx = GuidanceContext(actor=actor_n[sl][None].expand(S, W, J, 3),
-                                      root_w=root_w[sl][None].expand(S, W, 3), skeleton=sk, start=s, fps=fps)
-                hooks = (_guidance_hook(model, part, terms, ctx) if make_hook is None else make_hook(ctx, sl),)
+                f = frames[k]
+                ctx = GuidanceContext(actor=f.actor[None].expand(S, W, J, 3), root_w=f.root_w[None].expand(S, W, 3),
+                                      skeleton=sk, start=s, fps=fps)
+                hooks = (_guidance_hook(model, part, terms, ctx) if make_hook is None else make_hook(ctx, k),)
             shape = (S, W, num_j, 3)
-            if model.config.diffusion:
+            if mcfg.diffusion:
                 z0 = sample(denoiser, shape, schedule, sconf, generator=generator, hooks=hooks, known=known,
                             device=device, callback=step_cb)
             else:
                 z0 = regress(denoiser, shape, hooks=hooks, known=known, device=device)
                 step_cb(1, 1)
-            out[:, sl] = z0
+            write(k, part, model.destandardize(z0, stage))
             filled[sl] = True
-        return out
 
-    z = torch.zeros(S, N, J, 3, device=device)  # standardized; hands stay 0 (the mean pose) if skipped
+    def actor_z(k: int, part) -> Tensor:
+        return model.standardize(frames[k].actor)[:, part][None].expand(S, W, -1, 3)
+
     with torch.no_grad():
-        if model.config.cascade:
+        if mcfg.cascade:
             bidx, hidx = model.body_idx, model.hand_idx
 
-            def body_den(sl):
-                mem = model.encode_actor("body", za[sl][:, bidx][None].expand(S, W, -1, 3))
+            def body_den(k):
+                mem = model.encode_actor("body", actor_z(k, bidx))
                 return lambda zt, t: model.denoise_body(zt, t, None, memory=mem)
 
-            zb = run_stage(bidx, len(bidx), body_den, guidance)
-            z[:, :, bidx] = zb
+            run_stage(bidx, "body", body_den, guidance)
             if do_hands:
-                xb_full = model.destandardize(z)  # (S, N, J, 3); only body joints are read for masks
-                mask_a, mask_r = model.masks(actor_n[None].expand(S, N, J, 3), xb_full)  # (S, N, J_H)
-
-                def hand_den(sl):
-                    mem = model.encode_actor("hands", za[sl][:, hidx][None].expand(S, W, -1, 3))
-                    cond, ma, mr = zb[:, sl], mask_a[:, sl], mask_r[:, sl]
-                    return lambda zt, t: model.denoise_hands(zt, t, None, cond, ma, mr, memory=mem)
-
                 hand_terms = [g for g in guidance if callable(getattr(g, "hand_objective", None))]
-                body_n = model.destandardize(zb, "body")  # (S, N, J_B, 3) normalized [m], fixed
 
-                def hand_hook(ctx, sl):
-                    return _hand_guidance_hook(model, hand_terms, ctx, body_n[:, sl])
+                def hand_den(k):
+                    mem = model.encode_actor("hands", actor_z(k, hidx))
+                    body_n = in_frame(k)[..., bidx, :]  # (S, W, J_B, 3): the generated body, fixed
+                    mask_a, mask_r = model.masks(frames[k].actor[None].expand(S, W, J, 3), body_n)
+                    cond = model.standardize(body_n, "body")
+                    return lambda zt, t: model.denoise_hands(zt, t, None, cond, mask_a, mask_r, memory=mem)
 
-                z[:, :, hidx] = run_stage(hidx, len(hidx), hand_den, hand_terms, hand_hook)
+                def hand_hook(ctx, k):
+                    return _hand_guidance_hook(model, hand_terms, ctx, in_frame(k)[..., bidx, :])
+
+                run_stage(hidx, "hands", hand_den, hand_terms, hand_hook)
+            elif model.has_hands:  # body only: the model's mean finger pose at each wrist
+                for k in range(len(starts)):
+                    write(k, hidx, model.mean[hidx].expand(S, W, len(hidx), 3))
         else:
 
-            def joint_den(sl):
-                mem = model.encode_actor("joint", za[sl][None].expand(S, W, J, 3))
+            def joint_den(k):
+                mem = model.encode_actor("joint", actor_z(k, slice(None)))
                 return lambda zt, t: model.denoise_joint(zt, t, None, memory=mem)
 
-            z = run_stage(slice(None), J, joint_den, guidance)
-        x = model.destandardize(z)
-        out_w = denormalize(x, root_w[None].expand(S, N, 3), sk, yaw).cpu().numpy().astype(np.float32)
+            run_stage(slice(None), "all", joint_den, guidance)
+        out_w = reactor_w.cpu().numpy().astype(np.float32)
     if edit is not None:  # known values come back exactly (not up to float rounding of the transforms)
         out_w = np.where(edit.mask[None, :, :, None], edit.reactor_w[None], out_w)
     return out_w

@@ -41,6 +41,26 @@ def test_facing_normalization_inverts_to_1e6_and_ignores_the_world_heading(skele
         assert np.isclose(np.angle(np.exp(1j * (t.yaw - n.yaw - turn))), 0.0, atol=1e-9)
 
 
+@pytest.mark.parametrize("backend", [np.asarray, torch.as_tensor])
+def test_window_frame_keeps_the_actors_trajectory_and_inverts_to_1e6(backend):
+    a, r = _pair()
+    a[:, :, 0] += np.linspace(0.0, 0.7, len(a))[:, None]  # the actor walks 0.7 m along X
+    n = normalize(backend(a), backend(r), SMPLH52, face=True, window_frame=True)
+    root = np.asarray(n.root_w)
+    np.testing.assert_allclose(root, np.broadcast_to(root[:1], root.shape), atol=0)  # one origin per window
+    assert root[0, 2] == 0.0  # on the floor: heights are kept
+    actor_root = np.asarray(n.actor)[:, 0]
+    np.testing.assert_allclose(actor_root[0, :2], 0.0, atol=1e-12)  # the actor starts at the origin...
+    np.testing.assert_allclose(actor_root[:, 2], a[:, 0, 2], atol=1e-12)  # ...at its own height
+    step = np.linalg.norm(np.diff(actor_root[:, :2], axis=0), axis=-1)  # ...and moves as it did
+    np.testing.assert_allclose(step, np.linalg.norm(np.diff(a[:, 0, :2], axis=0), axis=-1), atol=1e-9)
+    for x, ref in ((n.actor, a), (n.reactor, r)):
+        np.testing.assert_allclose(np.asarray(denormalize(x, n.root_w, SMPLH52, n.yaw)), ref, atol=1e-6)
+    a2, r2 = (rotate_z(x, np.float64(1.1)) + [3.0, -1.0, 0.0] for x in (a, r))  # any heading and place
+    t = normalize(a2, r2, SMPLH52, face=True, window_frame=True)
+    np.testing.assert_allclose(t.reactor, np.asarray(n.reactor), atol=1e-9)
+
+
 def test_facing_yaw_reads_the_hip_line():
     a = np.zeros((3, SMPLH22.num_joints, 3))
     a[:, SMPLH22.index("left_hip")] = [0.0, 0.1, 0.9]  # left hip at +Y: the person faces +X

@@ -205,10 +205,12 @@ def test_cli_sample_bad_input(cli, tmp_path, pair_file, ckpt):
     assert code == 2 and "already exists" in err and out.read_bytes() == b"x"
 
 
-def test_each_window_continues_the_last_through_known_overlap_frames(model, monkeypatch):
-    """Windows after the first get the frames already synthesized as known keyframes (Eq. D.2), and
-    return them unchanged: the clip has no seam."""
+@pytest.mark.parametrize("window_frame", [False, True])
+def test_each_window_continues_the_last_through_known_overlap_frames(window_frame, monkeypatch):
+    """Windows after the first get the frames already synthesized as known keyframes (Eq. D.2), carried
+    into their own normalized frame, and return them unchanged: the world-frame clip has no seam."""
     import remos_sim.sampling as sampling
+    from remos_sim.motion.normalize import denormalize
 
     calls = []
     real = sampling.sample
@@ -219,18 +221,31 @@ def test_each_window_continues_the_last_through_known_overlap_frames(model, monk
         return out
 
     monkeypatch.setattr(sampling, "sample", spy)
+    m = toy_model(window_frame=window_frame)
     N, overlap = 20, 3
+    actor = toy_clip(N).actor
+    actor[:, :, 0] += np.linspace(0.0, 0.6, N)[:, None]  # the actor walks, so window frames differ
     starts = window_plan(N, W, overlap)  # [0, 5, 10, 12]
-    synthesize(toy_clip(N).actor, model, SampleConfig(steps=3, overlap=overlap))
+    synthesize(actor, m, SampleConfig(steps=3, overlap=overlap))
     body_calls = calls[: len(starts)]
+    bidx = m.body_idx
+
+    def world_body(k, z):  # (S, W, J_B, 3) standardized body of window k -> world [m]
+        f = normalize(torch.as_tensor(actor[starts[k] : starts[k] + W]), None, SMPLH52, face=True,
+                      window_frame=window_frame)
+        x = torch.zeros(z.shape[0], W, SMPLH52.num_joints, 3)
+        x[:, :, bidx] = m.destandardize(z, "body")
+        return denormalize(x, f.root_w, SMPLH52, f.yaw)[:, :, bidx]
+
     assert body_calls[0][0] is None
     for k in range(1, len(starts)):
         known, out = body_calls[k]
         shared = starts[k - 1] + W - starts[k]  # frames shared with the previous window
         frames_known = known.mask[0, :, 0, 0]
         assert frames_known[:shared].all() and not frames_known[shared:].any()
-        prev_out = body_calls[k - 1][1]
-        assert torch.equal(out[:, :shared], prev_out[:, W - shared:])
+        assert torch.equal(out[:, :shared], known.values[:, :shared])  # the sampler returns them exactly
+        prev = world_body(k - 1, body_calls[k - 1][1])[:, W - shared:]
+        torch.testing.assert_close(world_body(k, out)[:, :shared], prev, atol=1e-5, rtol=0)  # float32 transforms
 
 
 def test_synthesize_restores_the_training_mode():

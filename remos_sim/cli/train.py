@@ -36,6 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="noise schedule rescaled to zero terminal SNR (Lin et al. 2024; not in the paper)")
     p.add_argument("--paper-normalization", action="store_true",
                    help="Sec. 5.1's translation only: do not turn each window to the actor's facing")
+    p.add_argument("--window-frame", action="store_true",
+                   help="translate each window by the actor's root at its first frame, not at every frame "
+                        "(the actor's trajectory stays visible; not in the paper)")
     p.add_argument("--init-from", metavar="CHECKPOINT", default=None,
                    help="start a new run from this checkpoint's weights (fine-tuning; same network sizes)")
     p.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda (default cpu)")
@@ -60,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed, bf16=args.bf16, max_steps=args.max_steps,
         time_limit=None if args.time_limit is None else parse_duration(args.time_limit),
         checkpoint_every=args.checkpoint_every, keep=args.keep, zero_snr=args.zero_snr,
-        face_actor=not args.paper_normalization,
+        face_actor=not args.paper_normalization, window_frame=args.window_frame and not args.paper_normalization,
         init_from=None if args.init_from is None else str(Path(args.init_from).resolve()),
     )
     bar = None

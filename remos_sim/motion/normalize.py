@@ -9,7 +9,14 @@ turned together about the world Z axis, once per window, so that the actor's mea
 over the window is +X. The paper's capture data all face one way; the synthetic generator and real
 data sets place pairs at any heading, and without the turn the model must also learn where "in front
 of the actor" is. The turn is rigid and the same for every frame of the window, so velocities,
-heights and contacts are unchanged. Works on numpy arrays and torch tensors alike (anything with
+heights and contacts are unchanged.
+
+With ``window_frame=True`` (also an addition) the translation is one for the whole window instead of
+one per frame: the actor's root at the window's first frame, on the floor (its height kept). The
+paper's per-frame translation pins the actor's root to the origin, so the actor's own trajectory is
+invisible and a reactor standing still moves backwards by the actor's velocity, which the model must
+guess from the pose (an approach, a walk side by side). In the window's frame both persons keep their
+trajectories and heights above the floor. Works on numpy arrays and torch tensors alike (anything with
 ``[..., idx, :]`` indexing), so samplers can map their estimates back to the world frame inside the
 graph.
 """
@@ -31,8 +38,9 @@ class Normalized:
     Attributes:
       actor, reactor: (..., N, J, 3) joints relative to the actor's root [m]; finger joints relative to
         their own wrist. `reactor` may be None for an actor-only clip.
-      root_w: (..., N, 3) the actor's root [m], to undo the translation: in the world frame, or with
-        `yaw` set, in the world frame turned by -yaw about Z (the facing frame: floor still at z = 0).
+      root_w: (..., N, 3) [m] the translation of each frame, to undo it: the actor's root (or, for a
+        window frame, its root at the first frame on the floor, the same for every frame); in the world
+        frame, or with `yaw` set, in the world frame turned by -yaw about Z (floor still at z = 0).
       yaw: (...,) [rad] the actor's mean facing direction about world Z (0 = facing +X), or None
         when the pair was not turned.
     """
@@ -97,15 +105,21 @@ def rotate_z(x: Any, yaw: Any) -> Any:
     return out
 
 
-def normalize(actor_w: Any, reactor_w: Any, skeleton: Skeleton, *, face: bool = False) -> Normalized:
+def normalize(actor_w: Any, reactor_w: Any, skeleton: Skeleton, *, face: bool = False,
+              window_frame: bool = False) -> Normalized:
     """Sec. 5.1: (..., N, J, 3) world joints of both persons to the normalized pair.
 
-    `reactor_w` may be None (actor only). `face` first turns the pair so the actor faces +X.
+    `reactor_w` may be None (actor only). `face` first turns the pair so the actor faces +X;
+    `window_frame` translates every frame by the actor's root at the first frame, on the floor.
     """
     yaw = facing_yaw(actor_w, skeleton) if face else None
     if face:
         actor_w = rotate_z(actor_w, -yaw)
     root_w = actor_w[..., 0, :]  # (..., N, 3): the root is joint 0
+    if window_frame:
+        origin = _clone(root_w[..., :1, :])  # (..., 1, 3)
+        origin[..., 2] = 0.0
+        root_w = 0.0 * root_w + origin  # (..., N, 3), every frame the same
     norm = Normalized(actor=fingers_to_wrist(actor_w - root_w[..., None, :], skeleton), reactor=None,
                       root_w=root_w, yaw=yaw)
     if reactor_w is None:

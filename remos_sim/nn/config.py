@@ -63,6 +63,8 @@ class ModelConfig:
       mask_threshold: [m] wrist-to-other-body distance below which a hand interacts (Eq. 4 masks).
       face_actor: normalize with the pair turned so the actor faces +X (motion.normalize; not in the
         paper, whose normalization is the translation alone: False).
+      window_frame: translate each window by the actor's root at its first frame instead of at every
+        frame (motion.normalize; not in the paper: False).
       T, beta_start, beta_end: the linear beta schedule (Sec. 5.1; see diffusion.schedule).
       zero_snr: rescale it to zero terminal SNR (diffusion.schedule; not in the paper).
     """
@@ -77,6 +79,7 @@ class ModelConfig:
     diffusion: bool = True
     mask_threshold: float = 0.25
     face_actor: bool = True
+    window_frame: bool = False
     T: int = 500
     beta_start: float = 1e-4
     beta_end: float = 0.02

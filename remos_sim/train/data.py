@@ -30,7 +30,7 @@ class Batch:
 
     Attributes:
       actor_n, reactor_n: (B, N, J, 3) [m], actor root at the origin, fingers relative to the wrist.
-      root_w: (B, N, 3) the actor's root [m] in the world frame (the facing frame with ``face``).
+      root_w: (B, N, 3) [m] the translation of each frame (see motion.normalize.Normalized).
     """
 
     actor_n: torch.Tensor
@@ -46,7 +46,7 @@ class WindowData:
     """All windows of a split (world frame) and the batch for each training step."""
 
     def __init__(self, clips: Sequence[PairClip], *, window: int, stride: int, mirror: bool = True,
-                 swap: bool = True, face: bool = False) -> None:
+                 swap: bool = True, face: bool = False, window_frame: bool = False) -> None:
         if not clips:
             raise InputError("the training set is empty")
         self.skeleton: Skeleton = clips[0].skeleton
@@ -57,6 +57,7 @@ class WindowData:
         self.mirror = mirror
         self.swap = swap
         self.face = face
+        self.window_frame = window_frame
         self._mirror_idx = torch.as_tensor(self.skeleton.mirror, dtype=torch.long)
 
     def __len__(self) -> int:
@@ -88,12 +89,12 @@ class WindowData:
             m = u[1] < 0.5
             a[m] = mirror_joints(a[m], self.skeleton)
             r[m] = mirror_joints(r[m], self.skeleton)
-        n = normalize(a, r, self.skeleton, face=self.face)
+        n = normalize(a, r, self.skeleton, face=self.face, window_frame=self.window_frame)
         return Batch(actor_n=n.actor, reactor_n=n.reactor, root_w=n.root_w)
 
     def all_normalized(self) -> Batch:
         """Every window, not augmented (for standardization statistics and validation)."""
-        n = normalize(self.actor_w, self.reactor_w, self.skeleton, face=self.face)
+        n = normalize(self.actor_w, self.reactor_w, self.skeleton, face=self.face, window_frame=self.window_frame)
         return Batch(actor_n=n.actor, reactor_n=n.reactor, root_w=n.root_w)
 
 
@@ -113,7 +114,8 @@ def standardization(data: WindowData, *, chunk: int = 2048) -> tuple[torch.Tenso
             if data.mirror:  # in the world frame, as in training (a mirrored pair faces its own way)
                 pairs += [(mirror_joints(p, sk), mirror_joints(q, sk)) for p, q in list(pairs)]
             for p, q in pairs:
-                yield normalize(p, q, sk, face=data.face).reactor.double().reshape(-1, sk.num_joints, 3)
+                n = normalize(p, q, sk, face=data.face, window_frame=data.window_frame)
+                yield n.reactor.double().reshape(-1, sk.num_joints, 3)
 
     n, total = 0, torch.zeros(sk.num_joints, 3, dtype=torch.float64)
     for x in variants():

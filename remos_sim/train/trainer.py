@@ -50,6 +50,8 @@ class TrainConfig:
       init_from: a checkpoint (same architecture) whose weights start a new run (fine-tuning); None: random.
       face_actor: turn each window so the actor faces +X before the translation of Sec. 5.1 (see
         motion.normalize; False: the paper's normalization).
+      window_frame: translate each window by the actor's root at its first frame, not at every frame
+        (motion.normalize; False: the paper's per-frame translation).
       ablation: None or one of ABLATIONS (flags of the same model and loss, never a copy).
       batch_size, lr: Adam's batch and base learning rate (the paper: 64 and 1e-5 over 64K iterations; 1e-3
         suits the few thousand steps a CPU affords).
@@ -77,6 +79,7 @@ class TrainConfig:
     encoder_layers: int = 1
     mask_threshold: float = 0.25
     face_actor: bool = True
+    window_frame: bool = False
     zero_snr: bool = False
     init_from: str | None = None
     ablation: str | None = None
@@ -126,6 +129,7 @@ class TrainConfig:
         d["weights"] = LossWeights(**d.get("weights", {}))
         d.setdefault("face_actor", False)  # runs started before the options
         d.setdefault("zero_snr", False)
+        d.setdefault("window_frame", False)
         d.setdefault("init_from", None)
         return cls(**d)
 
@@ -139,7 +143,8 @@ class TrainConfig:
         return ModelConfig.for_skeleton(
             skeleton, window=self.window, body=body, hands=DenoiserConfig(**stage),
             cascade=self.ablation != "no-cascade", diffusion=self.ablation != "no-diffusion",
-            mask_threshold=self.mask_threshold, face_actor=self.face_actor, zero_snr=self.zero_snr,
+            mask_threshold=self.mask_threshold, face_actor=self.face_actor, window_frame=self.window_frame,
+            zero_snr=self.zero_snr,
         )
 
     @property
@@ -336,9 +341,9 @@ def train(
     except InputError:
         val_clips = []
     data = WindowData(train_clips, window=config.window, stride=config.stride, mirror=config.mirror,
-                      swap=config.swap, face=config.face_actor)
+                      swap=config.swap, face=config.face_actor, window_frame=config.window_frame)
     val = WindowData(val_clips, window=config.window, stride=config.window, mirror=False, swap=False,
-                     face=config.face_actor) \
+                     face=config.face_actor, window_frame=config.window_frame) \
         if val_clips else None
     train_hands = skel.has_hands and not all(c.body_only for c in train_clips)
 
