@@ -11,6 +11,7 @@ Re-running resumes the trainings (same run folders) and re-evaluates. Writes OUT
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import sys
@@ -39,11 +40,13 @@ def main() -> int:
     p.add_argument("--out", default=str(REPO / "bench" / "results_ablations_short"))
     p.add_argument("--variants", nargs="+", default=list(VARIANTS))
     p.add_argument("--full-run", default=None, metavar="RUN_DIR",
-                   help="take the full model from this run's checkpoint at --steps instead of training it (the same "
-                        "configuration and seed: training is deterministic in (seed, step), so it is the same model)")
+                   help="take the full model from this run's checkpoint at --steps instead of training it, and "
+                        "train every ablation with this run's configuration (training is deterministic in "
+                        "(seed, step)); --batch-size and --lr are then the run's")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
 
+    from remos_sim.eval.baselines import mean_place
     from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint
     from remos_sim.eval.features import default_extractor_dir, load_extractor
     from remos_sim.eval.table import markdown_table
@@ -51,6 +54,13 @@ def main() -> int:
     from remos_sim.nn import load_model
     from remos_sim.train.trainer import TrainConfig, train
 
+    if a.full_run is not None:  # every variant is the full run's configuration with one flag changed
+        saved = json.loads((Path(a.full_run) / "train_config.json").read_text())
+        if Path(saved["data"]).resolve() != Path(a.data).resolve():
+            raise SystemExit(f"{a.full_run} was trained on {saved['data']}, not on --data {a.data}")
+        base = TrainConfig.from_dict(saved["train"])
+    else:
+        base = TrainConfig(batch_size=a.batch_size, lr=a.lr, foot_after_epoch=1.0)
     costs = {}
     for v in a.variants:
         if v == "full" and a.full_run is not None:
@@ -59,8 +69,8 @@ def main() -> int:
                 raise SystemExit(f"{ck}: no checkpoint at step {a.steps} in {a.full_run}")
             costs[v] = {"steps": a.steps, "checkpoint": str(ck), "from_run": str(a.full_run)}
             continue
-        cfg = TrainConfig(ablation=None if v == "full" else v, max_steps=a.steps, batch_size=a.batch_size, lr=a.lr,
-                          checkpoint_every=50, foot_after_epoch=1.0)
+        cfg = dataclasses.replace(base, ablation=None if v == "full" else v, max_steps=a.steps, time_limit=None,
+                                  checkpoint_every=50)
         t0 = time.time()
         res = train(cfg, a.data, Path(a.runs) / v)
         costs[v] = {"steps": res.step, "seconds_this_call": round(time.time() - t0, 1),
@@ -68,6 +78,7 @@ def main() -> int:
         print(v, costs[v], flush=True)
 
     clips = load_split(a.data, "test")
+    place = mean_place(load_split(a.data, "train")[::10])  # the mirrored baseline's place, as in ship_model
     ex = load_extractor(default_extractor_dir())
     rows: dict = {}
     gt = None
@@ -77,7 +88,7 @@ def main() -> int:
         for label, guidance in names:
             ecfg = EvalConfig(samples=a.samples, steps=a.ddim_steps, guidance=guidance, max_clips=a.max_clips,
                               baselines=label == "full")
-            r = evaluate_checkpoint(model, clips, ex, ecfg, name=LABELS[label])
+            r = evaluate_checkpoint(model, clips, ex, ecfg, name=LABELS[label], place=place)
             gt = r["rows"].pop("GT")
             rows.update(r["rows"])
             print(label, json.dumps(r["rows"][LABELS[label]]), flush=True)
@@ -86,10 +97,11 @@ def main() -> int:
     out = Path(a.out)
     out.with_suffix(".json").write_text(json.dumps(results, indent=2) + "\n")
     md = [
-        f"# Ablations, equal short budget ({a.steps} steps of batch {a.batch_size} each)", "",
+        f"# Ablations, equal short budget ({a.steps} steps of batch {base.batch_size} each)", "",
         f"Data `{a.data}`; test split, first {a.max_clips} clips; DDIM {a.ddim_steps} steps, {a.samples} samples per "
-        "actor; each variant trained with the same configuration (d_model 64, 2 layers, 4 heads, window 20), "
-        f"seed 0, lr {a.lr}. Machine: {results['machine']}. Command:", "",
+        f"actor; each variant trained with the same configuration (d_model {base.d_model}, {base.layers} layers, "
+        f"{base.heads} heads, window {base.window}, face_actor {base.face_actor}, window_frame {base.window_frame}), "
+        f"seed {base.seed}, lr {base.lr}, batch {base.batch_size}. Machine: {results['machine']}. Command:", "",
         "```", "python " + " ".join(sys.argv), "```", "",
         markdown_table(results), "",
     ]

@@ -20,7 +20,6 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 
 
-
 def _normalization(mc: dict) -> str:
     """The model card's sentence on the normalized frame of a checkpoint's config."""
     if mc.get("window_frame"):
@@ -33,6 +32,7 @@ def _normalization(mc: dict) -> str:
         return text + ("; each window turned about Z so that the actor faces +X (`face_actor`, not in the paper: "
                        "the synthetic pairs stand at any heading).")
     return text + "; no rotation (the paper's)."
+
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
