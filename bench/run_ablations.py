@@ -46,7 +46,7 @@ def main() -> int:
     a = p.parse_args()
     torch.set_num_threads(a.threads)
 
-    from remos_sim.eval.baselines import mean_place
+    from remos_sim.eval.baselines import training_means
     from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint
     from remos_sim.eval.features import default_extractor_dir, load_extractor
     from remos_sim.eval.table import markdown_table
@@ -78,7 +78,7 @@ def main() -> int:
         print(v, costs[v], flush=True)
 
     clips = load_split(a.data, "test")
-    place = mean_place(load_split(a.data, "train")[::10])  # the mirrored baseline's place, as in ship_model
+    means = training_means(load_split(a.data, "train")[::10])  # the fair baselines' statistics, as in ship_model
     ex = load_extractor(default_extractor_dir())
     rows: dict = {}
     gt = None
@@ -88,7 +88,7 @@ def main() -> int:
         for label, guidance in names:
             ecfg = EvalConfig(samples=a.samples, steps=a.ddim_steps, guidance=guidance, max_clips=a.max_clips,
                               baselines=label == "full")
-            r = evaluate_checkpoint(model, clips, ex, ecfg, name=LABELS[label], place=place)
+            r = evaluate_checkpoint(model, clips, ex, ecfg, name=LABELS[label], means=means)
             gt = r["rows"].pop("GT")
             rows.update(r["rows"])
             print(label, json.dumps(r["rows"][LABELS[label]]), flush=True)

@@ -64,11 +64,11 @@ def main() -> int:
     ex = load_extractor(default_extractor_dir())
     t0 = time.time()
     cfg = EvalConfig(samples=a.samples, steps=a.steps, max_clips=a.max_clips)
-    from remos_sim.eval.baselines import mean_place
+    from remos_sim.eval.baselines import training_means
 
-    place = mean_place(load_split(a.data, "train")[::10])
-    res = evaluate_checkpoint(model, clips, ex, cfg, name="ReMoS (shipped)", place=place)
-    res["mean_place_forward_side_m"] = place.tolist()
+    means = training_means(load_split(a.data, "train")[::10])
+    res = evaluate_checkpoint(model, clips, ex, cfg, name="ReMoS (shipped)", means=means)
+    res["mean_place_forward_side_m"] = means.place.tolist()
     if a.no_guidance_row:
         ng = evaluate_checkpoint(model, clips, ex, dataclasses.replace(cfg, guidance="none", baselines=False),
                                  name="w/o spatial guidance")
@@ -98,8 +98,8 @@ def main() -> int:
                     for k, v in res["rows"].items() if "mpjpe_body" in v) + ".", "",
         "MPJPE/MPJVE [mm] over all 52 joints (fingers as absolute positions), every sample against the ground "
         "truth, averaged. FID/Div/MModality on the embeddings of `models/features-synth`. Mean pose: the "
-        "training set's mean normalized reactor pose on the actor's root (turned with the actor's facing, as the model "
-        "sees it). Mirrored actor: the actor reflected "
+        "training split's mean reactor pose relative to the actor's root in the actor's facing frame, carried along "
+        "with the actor. Mirrored actor: the actor reflected "
         "onto a reactor root: (mean place) the training set's mean reactor offset in the actor's heading frame, "
         "which uses nothing of the test reactor; (oracle place) the ground-truth reactor root trajectory, an "
         "advantage the model does not have.", "",

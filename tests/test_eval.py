@@ -11,7 +11,7 @@ import torch
 from test_train_helpers import make_clip, make_dataset
 
 from remos_sim.eval import baselines, metrics
-from remos_sim.eval.evaluate import EvalConfig, score
+from remos_sim.eval.evaluate import EvalConfig, baseline_samples, score
 from remos_sim.eval.features import load_extractor, save_extractor, train_extractor
 from remos_sim.eval.table import markdown_table, text_table
 from remos_sim.skeleton import SMPLH52
@@ -93,6 +93,30 @@ def test_mean_pose_baseline_follows_the_actor_root():
     mean_n[:, 1] = 1.0
     out = baselines.mean_pose(clip.actor, mean_n, SMPLH52)
     np.testing.assert_allclose(out[:, 0], clip.actor[:, 0] + [0, 1.0, 0], atol=1e-6)
+
+
+def test_mean_pose_baseline_puts_back_a_reactor_held_in_the_actors_frame():
+    # training pairs: one reactor pose at one place in front of the actor, the pair at three headings;
+    # the baseline rebuilds that reactor for a test actor at a fourth heading, from training_means alone
+    c = make_clip(3, frames=8)
+    actor0 = c.actor.astype(np.float64)
+    pose = actor0[0] - actor0[0, 0] + [0.9, -0.2, 0.0]  # (J, 3) relative to the actor's root
+    reactor0 = actor0[:, :1] + pose
+
+    def turned(yaw):
+        rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
+        return [((x - actor0[:1, :1]) @ rot.T + actor0[:1, :1] + [0.3, -0.5, 0]).astype(np.float32)
+                for x in (actor0, reactor0)]
+
+    train = [c.replace(actor=a, reactor=r) for a, r in map(turned, (0.0, 1.3, -2.0))]
+    means = baselines.training_means(train)
+    actor, reactor = turned(2.6)
+    test = c.replace(actor=actor, reactor=reactor)
+    (rebuilt,) = baseline_samples([test], means)["Mean pose"]
+    np.testing.assert_allclose(rebuilt[0], reactor, atol=1e-5)
+    assert set(baseline_samples([test], means)) == {"Mean pose", "Mirrored actor (mean place)",
+                                                    "Mirrored actor (oracle place)"}
+    assert set(baseline_samples([test])) == {"Mirrored actor (oracle place)"}
 
 
 def test_score_is_zero_for_the_ground_truth_and_grows_with_error(tmp_path):

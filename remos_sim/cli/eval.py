@@ -123,14 +123,14 @@ def run(args: argparse.Namespace) -> int:
 
             cfg = dataclasses.replace(cfg, contact=contact_config(args, model.config.mask_threshold))
         clips = [load_pair(p) for p in spread(ref_files, cfg.max_clips)]
-        place = None
-        if cfg.baselines:  # the mirrored baseline's reactor place, from (a sample of) the training split
-            from remos_sim.eval.baselines import mean_place
+        means = None
+        if cfg.baselines:  # the fair baselines' statistics, from (a sample of) the training split
+            from remos_sim.eval.baselines import training_means
 
             try:
-                place = mean_place([load_pair(p) for p in list_split(args.data, "train")[::10]])
+                means = training_means([load_pair(p) for p in list_split(args.data, "train")[::10]])
             except InputError:
-                place = None
+                means = None
         kw = {}
         if args.ray:
             from functools import partial
@@ -141,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         bar = iter(progress(range(len(clips) * len(args.guidance)), quiet=args.quiet,
                             total=len(clips) * len(args.guidance), desc="eval"))
         results = evaluate_checkpoint(model, clips, extractor, cfg, name=args.name or "ReMoS",
-                                      callback=lambda i, n: next(bar, None), place=place, guidances=args.guidance,
+                                      callback=lambda i, n: next(bar, None), means=means, guidances=args.guidance,
                                       physics=physics, **kw)
     results["checkpoint"] = None if checkpoint is None else str(checkpoint)
     results["data"] = str(args.data)

@@ -1,22 +1,49 @@
 """Two trivial reactors to compare the model with (the "must beat" rows of the results table).
 
-- ``mean_pose``: the reactor holds the training set's mean pose in the model's normalized frame
-  (Sec. 5.1: relative to the actor's root, fingers relative to the wrist; turned with the actor's
-  facing for checkpoints that turn it), carried along with the actor's root. It uses nothing of the
-  test reactor.
+- ``mean_pose``: the reactor holds the training set's mean pose relative to the actor (Sec. 5.1's
+  per-frame translation, fingers relative to the wrist, the pair turned so that the actor faces +X),
+  carried along with the actor's root and facing. It uses nothing of the test reactor, and nothing of
+  the model (whose normalized frame may differ).
 - ``mirrored_actor``: the actor's motion reflected, at each frame, in the vertical plane half-way
   between the actor's root and a reactor root, with left and right joints exchanged (a mirror
   image facing the actor). Two variants of the reactor root: the ground-truth trajectory ("oracle
   place", an advantage the model does not have), or the training set's mean reactor place in the
   actor's heading frame (``mean_place``, which uses nothing of the test reactor).
+
+Both fair baselines take their statistics from the training split: :func:`training_means`.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from remos_sim.motion.normalize import denormalize, facing_yaw, hip_joints, rotate_z
+from remos_sim.motion.normalize import denormalize, facing_yaw, hip_joints, normalize, rotate_z
 from remos_sim.skeleton import Skeleton
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainingMeans:
+    """What the fair baselines take from the training set.
+
+    Attributes:
+      pose_n: (J, 3) [m] the mean reactor pose relative to the actor's root, in the actor's facing frame
+        (``normalize(..., face=True)``: fingers relative to their wrist).
+      place: (2,) [m] the mean reactor root offset in the actor's (forward, side) frame (:func:`mean_place`).
+    """
+
+    pose_n: np.ndarray
+    place: np.ndarray
+
+
+def training_means(clips) -> TrainingMeans:
+    """The baselines' statistics of (training) pair clips, every frame weighing the same."""
+    total, frames = 0.0, 0
+    for c in clips:
+        r = normalize(c.actor.astype(np.float64), c.reactor.astype(np.float64), c.skeleton, face=True).reactor
+        total, frames = total + r.sum(0), frames + len(r)
+    return TrainingMeans(pose_n=total / frames, place=mean_place(clips))
 
 
 def mean_pose(actor_w: np.ndarray, mean_n: np.ndarray, skeleton: Skeleton, *, face: bool = False) -> np.ndarray:

@@ -158,19 +158,21 @@ def ground_truth_row(clips: Sequence[PairClip], extractor: FeatureExtractor | No
     return {**out, "diversity": metrics.diversity(real, seed=cfg.seed)}
 
 
-def baseline_samples(clips: Sequence[PairClip], mean_n: np.ndarray,
-                     place: np.ndarray | None = None, *, face: bool = False) -> dict[str, list[np.ndarray]]:
+def baseline_samples(clips: Sequence[PairClip], means: baselines.TrainingMeans | None = None
+                     ) -> dict[str, list[np.ndarray]]:
     """(1, N, J, 3) reactors of the trivial baselines for each clip.
 
-    `place` is the (forward, side) mean reactor offset of the training set (see baselines.mean_place);
-    with it, a mirrored actor that uses nothing of the test reactor is added. `face`: `mean_n` is in the
-    actor's facing frame (the model's ``face_actor``).
+    `means`: the training set's statistics (baselines.training_means); with them, the mean pose and the
+    mirrored actor at the mean place (which use nothing of the test reactor) are added to the mirrored
+    actor at the ground-truth place.
     """
     sk = clips[0].skeleton
-    out = {"Mean pose": [baselines.mean_pose(c.actor, mean_n, sk, face=face)[None] for c in clips]}
-    if place is not None:
+    out = {}
+    if means is not None:
+        out["Mean pose"] = [baselines.mean_pose(c.actor, means.pose_n, sk, face=True)[None] for c in clips]
         out["Mirrored actor (mean place)"] = [
-            baselines.mirrored_actor(c.actor, baselines.place_root(c.actor, place, sk), sk)[None] for c in clips
+            baselines.mirrored_actor(c.actor, baselines.place_root(c.actor, means.place, sk), sk)[None]
+            for c in clips
         ]
     out["Mirrored actor (oracle place)"] = [
         baselines.mirrored_actor(c.actor, c.reactor[:, 0, :], sk)[None] for c in clips
@@ -210,11 +212,11 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
 
 def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtractor | None, cfg: EvalConfig, *,
                         name: str = "ReMoS", callback: Callable[[int, int], None] | None = None,
-                        place: np.ndarray | None = None, sampler: Callable = model_samples,
+                        means: baselines.TrainingMeans | None = None, sampler: Callable = model_samples,
                         guidances: Sequence[str] | None = None, physics: PhysicsFn | None = None) -> dict:
     """Table 2 rows (GT, the model, and the baselines) for `model` on the ground-truth `clips`.
 
-    `place`: the training set's mean reactor place (baselines.mean_place) for the fair mirrored baseline.
+    `means`: the training set's statistics (baselines.training_means) for the fair baselines.
     `sampler`: :func:`model_samples` or a function with its signature that fans the clips out (e.g.
     ``distributed.ray_jobs.model_samples_ray``); it must return the same samples.
     `guidances`: one model row per guidance choice (default: ``cfg.guidance``), labelled
@@ -232,8 +234,7 @@ def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtr
         rows[label] = {**score(clips, samples, extractor, c, physics=physics), "guidance": g,
                        "seconds_per_clip": sec}
     if cfg.baselines:
-        mean_n = model.mean.detach().cpu().numpy()
-        for bname, bs in baseline_samples(clips, mean_n, place, face=model.config.face_actor).items():
+        for bname, bs in baseline_samples(clips, means).items():
             rows[bname] = score(clips, bs, extractor, cfg, physics=physics)
     return {"rows": rows, "clips": len(clips), "frames": int(sum(c.num_frames for c in clips)),
             "config": dataclasses.asdict(cfg)}

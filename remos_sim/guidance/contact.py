@@ -474,6 +474,7 @@ class ContactGuidance:
         actor_w = fingers_from_wrist(ctx.actor.to(reactor_hands.dtype), sk) + root
         return self.energy(reactor_w, actor_w, sk, None).to(reactor_hands.dtype) + zero
 
+
 def _rigid_height(x: Tensor) -> Tensor:
     """x (..., W, J, 3) [m] with the same values, but the gradient of each joint's height replaced by the
     sum over its frame: an Eq. 11 step then moves every frame up or down as a whole (a rigid vertical
