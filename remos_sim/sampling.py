@@ -26,6 +26,7 @@ from remos_sim.diffusion import (
     Known,
     NoiseSchedule,
     SamplerConfig,
+    apply_hooks,
     combine,
     regress,
     sample,
@@ -42,6 +43,9 @@ __all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan
            "fit_to_model"]
 
 
+WINDOW_MODES = ("chain", "fuse")
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class SampleConfig:
     """Attributes:
@@ -49,7 +53,11 @@ class SampleConfig:
       steps: DDIM steps (10-50).
       eta: DDIM noise (0: deterministic given the start noise).
       samples: S reactions per actor, drawn as one batch.
-      overlap: frames each window shares with the one before (known keyframes for it).
+      overlap: frames each window shares with the one before.
+      windows: how windows longer clips are joined. ``chain``: one after the other, the shared frames
+        of the last window known keyframes of the next (Eq. D.2); ``fuse``: all windows denoised
+        together, their X^(0) estimates averaged in the world frame at every step with weights that
+        fade over the shared frames (MultiDiffusion, Bar-Tal et al. 2023; not in the paper).
     """
 
     sampler: str = "ddim"
@@ -57,6 +65,7 @@ class SampleConfig:
     eta: float = 0.0
     samples: int = 1
     overlap: int = 5
+    windows: str = "chain"
 
     def __post_init__(self) -> None:
         try:
@@ -67,6 +76,8 @@ class SampleConfig:
             raise InputError(f"samples must be >= 1, got {self.samples}")
         if self.overlap < 1:
             raise InputError(f"overlap must be >= 1 frame, got {self.overlap}")
+        if self.windows not in WINDOW_MODES:
+            raise InputError(f"windows must be one of {', '.join(WINDOW_MODES)}, got {self.windows!r}")
 
     def sampler_config(self) -> SamplerConfig:
         return SamplerConfig(kind=self.sampler, steps=self.steps, eta=self.eta)  # type: ignore[arg-type]
@@ -143,6 +154,14 @@ def check_actor(actor_w: np.ndarray, model: ReMoS) -> np.ndarray:
     if a.shape[0] < model.window:
         raise InputError(f"the clip has {a.shape[0]} frames, shorter than the model's window of {model.window}")
     return a.astype(np.float32)
+
+
+def fade_weights(window: int, overlap: int, *, device=None) -> Tensor:
+    """(W,) the weight of each frame of a window in fused synthesis: 1 inside, fading linearly over the
+    `overlap` frames at each end (so shared frames cross-fade from one window to the next)."""
+    f = torch.arange(window, dtype=torch.float32, device=device)
+    ramp = torch.minimum(f + 1.0, window - f) / (overlap + 1.0)
+    return ramp.clamp(max=1.0)
 
 
 def _guidance_hook(model: ReMoS, part: Tensor | slice, terms: Sequence[GuidanceTerm], ctx: GuidanceContext):
@@ -269,36 +288,90 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
         x[..., part, :] = x_part
         reactor_w[:, s : s + W] = denormalize(x, f.root_w[None].expand(S, W, 3), sk, f.yaw)
 
-    def run_stage(part, stage: str, make_denoiser, terms, make_hook=None) -> None:
+    def edit_known(k: int, part, stage: str, num_j: int) -> Known | None:
+        """The user's known values (App. D.4) inside window k, standardized in its frame."""
+        if edit_w is None:
+            return None
+        sl = slice(starts[k], starts[k] + W)
+        km = edit_m[sl][:, part].expand(W, num_j, 1)[None].expand(S, W, num_j, 1)
+        if not bool(km.any()):
+            return None
+        kz = model.standardize(to_normalized(edit_w[sl], frames[k], sk)[:, part], stage)
+        return Known(kz[None].expand(S, W, num_j, 3), km)
+
+    def window_hooks(k: int, part, terms, make_hook) -> tuple:
+        if not terms:
+            return ()
+        f = frames[k]
+        ctx = GuidanceContext(actor=f.actor[None].expand(S, W, J, 3), root_w=f.root_w[None].expand(S, W, 3),
+                              skeleton=sk, start=starts[k], fps=fps)
+        return (_guidance_hook(model, part, terms, ctx) if make_hook is None else make_hook(ctx, k),)
+
+    def denoise(denoiser, shape, hooks, known, cb) -> Tensor:
+        if mcfg.diffusion:
+            return sample(denoiser, shape, schedule, sconf, generator=generator, hooks=hooks, known=known,
+                          device=device, callback=cb)
+        z0 = regress(denoiser, shape, hooks=hooks, known=known, device=device)
+        cb(1, 1)
+        return z0
+
+    def run_chained(part, stage: str, make_denoiser, terms, make_hook=None) -> None:
         num_j = J if stage == "all" else len(part)
         filled = torch.zeros(N, dtype=torch.bool, device=device)
         for k, s in enumerate(starts):
             sl = slice(s, s + W)
-            denoiser = make_denoiser(k)
             known = None
             if bool(filled[sl].any()):
                 mask = filled[sl].clone()[None, :, None, None].expand(S, W, num_j, 1)
                 known = Known(model.standardize(in_frame(k)[..., part, :], stage), mask)
-            if edit_w is not None:
-                km = edit_m[sl][:, part].expand(W, num_j, 1)[None].expand(S, W, num_j, 1)
-                if bool(km.any()):
-                    kz = model.standardize(to_normalized(edit_w[sl], frames[k], sk)[:, part], stage)
-                    known = combine(known, Known(kz[None].expand(S, W, num_j, 3), km))
-            hooks = ()
-            if terms:
-                f = frames[k]
-                ctx = GuidanceContext(actor=f.actor[None].expand(S, W, J, 3), root_w=f.root_w[None].expand(S, W, 3),
-                                      skeleton=sk, start=s, fps=fps)
-                hooks = (_guidance_hook(model, part, terms, ctx) if make_hook is None else make_hook(ctx, k),)
-            shape = (S, W, num_j, 3)
-            if mcfg.diffusion:
-                z0 = sample(denoiser, shape, schedule, sconf, generator=generator, hooks=hooks, known=known,
-                            device=device, callback=step_cb)
-            else:
-                z0 = regress(denoiser, shape, hooks=hooks, known=known, device=device)
-                step_cb(1, 1)
+            known = combine(known, edit_known(k, part, stage, num_j))
+            hooks = window_hooks(k, part, terms, make_hook)
+            z0 = denoise(make_denoiser(k), (S, W, num_j, 3), hooks, known, step_cb)
             write(k, part, model.destandardize(z0, stage))
             filled[sl] = True
+
+    def run_fused(part, stage: str, make_denoiser, terms, make_hook=None) -> None:
+        """All K windows as one batch (K*S, W, ...), window-major; each X^(0) estimate is guided per
+        window, then replaced by the weighted world-frame average of the windows covering each frame."""
+        K, num_j = len(starts), (J if stage == "all" else len(part))
+        dens = [make_denoiser(k) for k in range(K)]
+        hooks = [window_hooks(k, part, terms, make_hook) for k in range(K)]
+        edits = [edit_known(k, part, stage, num_j) for k in range(K)]
+        known = None
+        if any(e is not None for e in edits):
+            vals = torch.zeros(K, S, W, num_j, 3, device=device)
+            mask = torch.zeros(K, S, W, num_j, 1, dtype=torch.bool, device=device)
+            for k, e in enumerate(edits):
+                if e is not None:
+                    vals[k], mask[k] = e.values, e.mask
+            known = Known(vals.flatten(0, 1), mask.flatten(0, 1))
+        weight = fade_weights(W, config.overlap, device=device)  # (W,)
+
+        def denoiser(zt: Tensor, t: Tensor) -> Tensor:
+            return torch.cat([dens[k](zt[k * S : (k + 1) * S], t[k * S : (k + 1) * S]) for k in range(K)])
+
+        def fuse(z0: Tensor, t: Tensor) -> Tensor:
+            parts = list(z0.split(S))
+            for k in range(K):
+                parts[k] = apply_hooks(parts[k], t[k * S : (k + 1) * S], hooks[k])
+            total = torch.zeros_like(reactor_w)
+            wsum = torch.zeros(N, device=device)
+            for k, s in enumerate(starts):
+                write(k, part, model.destandardize(parts[k], stage))
+                total[:, s : s + W] += weight[:, None, None] * reactor_w[:, s : s + W]
+                wsum[s : s + W] += weight
+            reactor_w.copy_(total / wsum[:, None, None])  # the windows cover every frame
+            return torch.cat([model.standardize(in_frame(k)[..., part, :], stage) for k in range(K)])
+
+        def fused_cb(i: int, n: int) -> None:
+            for _ in range(K):
+                step_cb(i, n)
+
+        z0 = denoise(denoiser, (K * S, W, num_j, 3), (fuse,), known, fused_cb)
+        for k, z in enumerate(z0.split(S)):  # the fused estimate (edits exact), window by window
+            write(k, part, model.destandardize(z, stage))
+
+    run_stage = run_fused if config.windows == "fuse" else run_chained
 
     def actor_z(k: int, part) -> Tensor:
         return model.standardize(frames[k].actor)[:, part][None].expand(S, W, -1, 3)

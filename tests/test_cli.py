@@ -33,3 +33,11 @@ def test_the_command_lines_guidance_choices_are_the_librarys():
     from remos_sim.guidance import GUIDANCE_CHOICES
 
     assert cli_choices == GUIDANCE_CHOICES
+
+
+def test_the_command_lines_window_modes_are_the_librarys():
+    from remos_sim.cli._common import WINDOW_MODES as cli_modes
+    from remos_sim.eval.evaluate import EvalConfig
+    from remos_sim.sampling import WINDOW_MODES, SampleConfig
+
+    assert cli_modes == WINDOW_MODES and SampleConfig().windows == EvalConfig().windows == WINDOW_MODES[0]

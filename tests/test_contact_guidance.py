@@ -112,6 +112,29 @@ def test_simulated_statistics_name_the_overlapping_pairs():
     eb = caps.endpoints(fb.reactor_sim_w)
     sd = ct.pair_signed_distance(*caps.endpoints(aw), caps.radius, *eb, caps.radius)
     assert float(sd[fb.pair_weight > 0].median()) < 0.05
+    # The standing reactor's soles carry it (pushed by the actor, it steps): each foot is reported on
+    # the floor, at most frames (measured: 9 of 12).
+    assert fb.foot_contact.shape == (1, 6, 2) and bool(fb.foot_contact.any(dim=1).all())
+    assert float(fb.foot_contact.double().mean()) > 0.5
+
+
+def test_a_foot_the_simulation_plants_counts_for_skating():
+    # a walk lifted 5 cm: kinematically no foot is on the ground, so nothing skates; the statistics of a
+    # simulation that planted both feet make the sliding feet count
+    actor = _standing()
+    reactor = torch.as_tensor(actor + np.array([0.0, 1.0, 0.05], dtype=np.float32), dtype=torch.float64)[None]
+    aw = torch.as_tensor(actor, dtype=torch.float64)[None]
+    term = ContactGuidance(ContactGuidanceConfig(simulate=False))
+    assert float(term.terms(reactor, aw, SMPLH22)["skating"]) == 0.0
+    B, W = 1, actor.shape[0]
+    fb = ContactFeedback(pair_weight=torch.zeros(B, W, 23, 23, dtype=torch.float64),
+                         hand_contact=torch.zeros(B, W, 2, dtype=bool), residual=torch.zeros(B, W),
+                         reactor_sim_w=reactor, valid=torch.ones(B, W, dtype=bool), t=0, simulated=True,
+                         foot_contact=torch.ones(B, W, 2, dtype=bool))
+    feet = reactor[0][:, [7, 8, 10, 11], :2]  # ankles and feet
+    step = 0.5 * (feet[1:, :2] + feet[1:, 2:]) - 0.5 * (feet[:-1, :2] + feet[:-1, 2:])  # (W-1, 2, 2)
+    expect = 0.5 * float((step**2).sum()) + 0.5 * 2 * (W - 1) * ct.EPS_DIST2
+    assert float(term.terms(reactor, aw, SMPLH22, fb)["skating"]) == pytest.approx(expect, rel=1e-9)
 
 
 def test_zero_weights_sample_exactly_as_unguided():

@@ -74,15 +74,16 @@ def test_saved_and_reloaded_checkpoint_samples_bit_identically(model, ckpt):
     assert np.array_equal(synthesize(actor, model, cfg, seed=5), synthesize(actor, loaded, cfg, seed=5))
 
 
-@pytest.mark.parametrize("sampler", ["ddim", "ddpm"])
-def test_editing_returns_controlled_joints_and_keyframes_exactly(model, sampler):
+@pytest.mark.parametrize("sampler, windows", [("ddim", "chain"), ("ddpm", "chain"), ("ddim", "fuse")])
+def test_editing_returns_controlled_joints_and_keyframes_exactly(model, sampler, windows):
     if sampler == "ddpm":  # all T steps: a shorter schedule keeps the test fast
         model = toy_model(T=50)
     clip = toy_clip(20)
     edit = Edit.controlled_joints(clip.reactor, SMPLH52, ["right_wrist", "left_index2"]) | Edit.keyframes(
         clip.reactor, [0, 13, 19]
     )
-    out = synthesize(clip.actor, model, SampleConfig(sampler=sampler, steps=5, samples=2), edit=edit)
+    cfg = SampleConfig(sampler=sampler, steps=5, samples=2, windows=windows)
+    out = synthesize(clip.actor, model, cfg, edit=edit)
     for s in range(2):
         assert np.array_equal(out[s][edit.mask], clip.reactor[edit.mask])
         assert not np.allclose(out[s][~edit.mask], clip.reactor[~edit.mask])
@@ -96,10 +97,11 @@ def test_body_only_skips_the_hand_stage(model):
     np.testing.assert_allclose(offsets, rotate_z(mean, facing_yaw(clip.actor, SMPLH52)), atol=1e-5)
 
 
+@pytest.mark.parametrize("windows", ["chain", "fuse"])
 @pytest.mark.parametrize("kw", [{"cascade": False}, {"diffusion": False}])
-def test_ablation_variants_sample(kw):
+def test_ablation_variants_sample(kw, windows):
     m = toy_model(**kw)
-    out = synthesize(toy_clip(10).actor, m, SampleConfig(steps=3, samples=2))
+    out = synthesize(toy_clip(10).actor, m, SampleConfig(steps=3, samples=2, windows=windows))
     assert out.shape == (2, 10, 52, 3) and np.isfinite(out).all()
 
 
@@ -264,3 +266,40 @@ def test_body_only_actor_is_lifted_onto_a_hand_checkpoint(cli, tmp_path, ckpt):
     res = load_pair(out)
     assert res.skeleton.name == "smplh52" and res.body_only
     np.testing.assert_allclose(res.actor[:, :22], load_pair(body).actor, atol=1e-6)
+
+
+def test_fused_windows_of_one_window_sample_as_chained(model):
+    actor = toy_clip(W).actor
+    chained = synthesize(actor, model, SampleConfig(steps=4, samples=2), seed=3)
+    fused = synthesize(actor, model, SampleConfig(steps=4, samples=2, windows="fuse"), seed=3)
+    np.testing.assert_allclose(fused, chained, atol=1e-5)  # the same draws; float32 frame round trips
+
+
+@pytest.mark.parametrize("window_frame", [False, True])
+def test_fused_windows_return_a_reactor_every_window_agrees_on(window_frame, monkeypatch):
+    """An oracle denoiser predicts the true reactor in each window's own frame: fusing the windows
+    (to the world frame, averaged, back) must return it, across windows whose frames differ."""
+    m = toy_model(SMPLH22, window_frame=window_frame)
+    N = 20
+    clip = toy_clip(N, SMPLH22)
+    actor = clip.actor.copy()
+    actor[:, :, 0] += np.linspace(0.0, 0.6, N)[:, None]  # the actor walks, so window frames differ
+    actor = rotate_z(actor, 0.2)
+    truth = clip.reactor
+    starts = window_plan(N, W, 3)
+    windows = {}
+    for s in starts:
+        f = normalize(actor[s : s + W], truth[s : s + W], SMPLH22, face=True, window_frame=window_frame)
+        windows[s] = (m.standardize(torch.as_tensor(f.actor)), m.standardize(torch.as_tensor(f.reactor), "body"))
+
+    def encode(stage, actor_z):
+        return actor_z
+
+    def oracle(zt, t, cond, memory=None):
+        (z,) = [r for a, r in windows.values() if torch.allclose(a, memory[0], atol=1e-6)]
+        return z[None].expand_as(zt).clone()
+
+    monkeypatch.setattr(m, "encode_actor", encode)
+    monkeypatch.setattr(m, "denoise_body", oracle)
+    out = synthesize(actor, m, SampleConfig(steps=3, samples=2, overlap=3, windows="fuse"))
+    np.testing.assert_allclose(out, np.broadcast_to(truth, out.shape), atol=1e-5)

@@ -6,7 +6,14 @@ import argparse
 import json
 from pathlib import Path
 
-from remos_sim.cli._common import add_guidance_arguments, add_overwrite, add_quiet, add_seed, positive_int
+from remos_sim.cli._common import (
+    WINDOW_MODES,
+    add_guidance_arguments,
+    add_overwrite,
+    add_quiet,
+    add_seed,
+    positive_int,
+)
 
 HELP = "metrics (MPJPE, MPJVE, FID body/hands, Diversity, Multimodality) of a checkpoint or of pair files"
 
@@ -26,6 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=positive_int, default=5, help="reactors per actor (default 5)")
     p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim")
     p.add_argument("--steps", type=positive_int, default=25, help="DDIM steps (default 25)")
+    p.add_argument("--windows", choices=WINDOW_MODES, default=WINDOW_MODES[0],
+                   help=f"how the windows of a clip are joined (see remos-sim sample; default {WINDOW_MODES[0]})")
     add_guidance_arguments(p, several=True)
     p.add_argument("--physics", action="store_true",
                    help="also track every reaction with its actor in MuJoCo and report the physical metrics "
@@ -83,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.output is not None:
         check_output(args.output, overwrite=args.overwrite)
-    cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, guidance=args.guidance[0],
+    cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, windows=args.windows,
+                     guidance=args.guidance[0],
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
     physics = _reaction_physics if args.physics else None
     if args.data is None and not args.pairs:

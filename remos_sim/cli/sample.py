@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from remos_sim.cli._common import (
+    WINDOW_MODES,
     add_guidance_arguments,
     add_overwrite,
     add_quiet,
@@ -51,7 +52,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=positive_int, default=1, help="reactions per actor S (default 1)")
     add_guidance_arguments(p)
     p.add_argument("--overlap", type=positive_int, default=5,
-                   help="frames each window continues from the last, for clips longer than the window (default 5)")
+                   help="frames each window shares with the last, for clips longer than the window (default 5)")
+    p.add_argument("--windows", choices=WINDOW_MODES, default=WINDOW_MODES[0],
+                   help="join the windows of a longer clip: chain (each continues the last through its shared "
+                        "frames as keyframes, Eq. D.2) or fuse (denoised together, averaged over the shared "
+                        f"frames at every step; not in the paper) (default {WINDOW_MODES[0]})")
     p.add_argument("--control-joints", type=_names, default=None, metavar="NAMES",
                    help="pose completion (Eq. D.1): keep these joints of the input's reactor on every frame")
     p.add_argument("--keyframes", type=_frames, default=None, metavar="FRAMES",
@@ -87,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     model, meta = load_model(ckpt, device=args.device)
     clip = fit_to_model(clip, model)
     config = SampleConfig(sampler=args.sampler, steps=args.steps, eta=args.eta, samples=args.samples,
-                          overlap=args.overlap)
+                          overlap=args.overlap, windows=args.windows)
     edit = None
     if args.control_joints or args.keyframes:
         if clip.reactor is None:
@@ -139,6 +144,7 @@ def run(args: argparse.Namespace) -> int:
         gamma=args.gamma,
         contact_guidance=contact,
         overlap=args.overlap,
+        windows=args.windows,
         swap=args.swap,
         control_joints=args.control_joints,
         keyframes=args.keyframes,

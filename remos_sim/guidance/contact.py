@@ -14,8 +14,9 @@ simulation's contact statistics shape a differentiable objective G of X_B^(0):
     over the geometry MuJoCo collides with the floor (the 8 corners of each box sole, posed from the
     ankle and toe with the actor's sole model held fixed, and the ground-colliding capsules; not the
     foot and shin capsules, see :mod:`remos_sim.physics.ground`), and foot skating
-    ``1/2 |dx_foot|^2`` of each foot (mean of ankle and toe) while its sole is below 1 cm at both frames
-    (the plausibility metrics' definitions);
+    ``1/2 |dx_foot|^2`` of each foot (mean of ankle and toe) while it is on the ground at both frames:
+    its sole below 1 cm (the plausibility metrics' definitions) or, after a simulation, standing on
+    the floor there (the foot the humanoid plants, which the ground terms will bring down);
   - projection (PhysDiff-style): where tracking needed a residual root force above
     `residual_threshold`, ``1/2 c_n |X_n - X_sim,n|^2`` pulls the estimate toward the simulated pose;
   - bones: ``1/2 sum (|bone_n| - mean_n |bone_n|)^2`` (the mean held fixed) keeps the joints the
@@ -168,6 +169,8 @@ class ContactFeedback:
       valid: (B, W) bool, frames where the simulation is stable and tracked (no fall).
       t: the denoising step the statistics were made at.
       simulated: whether they come from MuJoCo.
+      foot_contact: (B, W, 2) bool, the reactor's (left, right) sole stands on the floor in the
+        simulation; None: no simulation.
     """
 
     pair_weight: Tensor
@@ -177,6 +180,7 @@ class ContactFeedback:
     valid: Tensor
     t: int
     simulated: bool
+    foot_contact: Tensor | None = None
 
 
 def body_skeleton(skeleton: Skeleton) -> Skeleton:
@@ -313,6 +317,9 @@ class ContactGuidance:
         out["ground"] = 0.5 * g_pen.sum()
         out["floating"] = 0.5 * g_float.sum()
         feet = capsule_terms.foot_points(reactor_w, soles)  # (B, W, 2, 3)
+        if feedback is not None and feedback.foot_contact is not None:  # a foot the simulation plants is down
+            down = feedback.foot_contact.to(feet.device)[..., None] & (torch.arange(3, device=feet.device) == 2)
+            feet = torch.where(down, feet.new_full((), -1.0), feet)
         skate = mod.point_skating(feet, contact_height=cfg.foot_contact_height, power=2.0)
         out["skating"] = 0.5 * skate.sum()
         # Projection toward the simulated pose where tracking needed a large residual force.
@@ -366,6 +373,8 @@ class ContactGuidance:
         self.sim_seconds += time.perf_counter() - t0
         pair_w = np.zeros((B, W, C, C))
         hand = np.zeros((B, W, 2), dtype=bool)
+        foot = np.zeros((B, W, 2), dtype=bool)
+        feet = {index[f"{side}_foot"]: k for k, side in enumerate(("left", "right"))}
         residual = np.zeros((B, W))
         sim = np.zeros((B, W, skeleton.num_joints, 3))
         valid = np.ones((B, W), dtype=bool)
@@ -379,6 +388,11 @@ class ContactGuidance:
             rec = res.contacts
             for n, p1, p2, depth, force in zip(rec.frame, rec.part1, rec.part2, rec.depth, rec.force,
                                                strict=True):
+                if str(p2) == "ground":  # a sole on the floor counts as its foot capsule
+                    ib = _person_capsule(str(p1), "reactor", index)
+                    if ib in feet and valid[b, n]:
+                        foot[b, n, feet[ib]] = True
+                    continue
                 ia = _person_capsule(str(p1), "actor", index)
                 ib = _person_capsule(str(p2), "reactor", index)
                 if ia is None or ib is None or not valid[b, n]:
@@ -393,6 +407,7 @@ class ContactGuidance:
             pair_weight=torch.as_tensor(pair_w, device=dev), hand_contact=torch.as_tensor(hand, device=dev),
             residual=torch.as_tensor(residual, device=dev), reactor_sim_w=torch.as_tensor(sim, device=dev),
             valid=torch.as_tensor(valid, device=dev), t=t, simulated=True,
+            foot_contact=torch.as_tensor(foot, device=dev),
         )
 
     # The GuidanceTerm protocol ---------------------------------------------------------------------
