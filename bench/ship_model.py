@@ -43,6 +43,10 @@ def main() -> int:
     p.add_argument("--samples", type=int, default=5)
     p.add_argument("--steps", type=int, default=25)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--average", type=int, default=1, metavar="K",
+                   help="ship the average of the weights of the run's last K checkpoints (default 1: the last)")
+    p.add_argument("--windows", choices=("chain", "fuse"), default="chain",
+                   help="how the evaluation joins the windows of a clip")
     p.add_argument("--no-guidance-row", action="store_true",
                    help="also evaluate the same checkpoint without spatial guidance (the sampling-time ablation)")
     p.add_argument("--notes", default=None, metavar="NOTES.md",
@@ -57,13 +61,13 @@ def main() -> int:
     from remos_sim.nn import load_model
     from remos_sim.train.export import export_model, run_summary
 
-    out = export_model(a.run, a.out, overwrite=True)
+    out = export_model(a.run, a.out, average=a.average, overwrite=True)
     model, meta = load_model(out)
     summary = run_summary(a.run, upto_step=int(meta["step"]))
     clips = load_split(a.data, "test")
     ex = load_extractor(default_extractor_dir())
     t0 = time.time()
-    cfg = EvalConfig(samples=a.samples, steps=a.steps, max_clips=a.max_clips)
+    cfg = EvalConfig(samples=a.samples, steps=a.steps, max_clips=a.max_clips, windows=a.windows)
     from remos_sim.eval.baselines import training_means
 
     means = training_means(load_split(a.data, "train")[::10])
@@ -85,11 +89,12 @@ def main() -> int:
     size_mb = (out / "model.safetensors").stat().st_size / 1e6
     shown = out.resolve().relative_to(REPO) if out.resolve().is_relative_to(REPO) else out
     eval_cmd = (f"remos-sim eval --checkpoint {shown} --data {a.data} --max-clips {a.max_clips} "
-                f"--samples {a.samples} --steps {a.steps} -o results.json")
+                f"--samples {a.samples} --steps {a.steps} --windows {a.windows} -o results.json")
     results_md = "\n".join([
         "# ReMoS (shipped checkpoint) on the held-out synthetic test split", "",
         f"Test split of `{a.data}`, first {res['clips']} clips ({res['frames']} frames), "
-        f"{a.samples} samples per actor, DDIM {a.steps} steps, spatial guidance (gamma 1e-3). "
+        f"{a.samples} samples per actor, DDIM {a.steps} steps, windows joined by `{a.windows}`, spatial guidance "
+        "(gamma 1e-3). "
         f"Evaluation took {res['eval_seconds']:.0f} s on "
         f"{machine}.", "",
         table, "",
@@ -136,6 +141,9 @@ def main() -> int:
         f"ff x{tc['ff_mult']}, {tc['encoder_layers']} actor-encoder layer(s); window {mc['window']} frames "
         f"(1 s at 20 fps); {model.num_parameters():,} parameters; {size_mb:.1f} MB.",
         f"- Diffusion: T = {mc['T']}, linear betas {mc['beta_start']} to {mc['beta_end']}; x0 prediction.",
+        "- Weights: " + (f"the uniform average of the last {a.average} checkpoints ("
+                         f"{', '.join(meta.get('averaged_checkpoints', []))}; stochastic weight averaging, a "
+                         "stand-in for a weight EMA)." if a.average > 1 else "the last checkpoint's."),
         "- Normalization: " + _normalization(mc),
         f"- Loss (Eq. 8-10): lambda_c = lambda_r = lambda_v = 10, lambda_a = lambda_k = lambda_b = 1, lambda_f = 20 "
         f"from epoch {tc['foot_after_epoch']}; Adam lr {tc['lr']}, batch {tc['batch_size']}, StepLR x{tc['lr_gamma']} "

@@ -167,6 +167,24 @@ def test_exported_model_samples_bit_identically_to_the_run_checkpoint(data_dir, 
     assert not (synthesize(actor, b, cfg, seed=6) == xb).all()
 
 
+def test_export_averages_the_weights_of_the_last_checkpoints(data_dir, tmp_path):
+    from remos_sim.errors import CheckpointError
+    from remos_sim.train.export import export_model
+
+    train(TrainConfig(**TINY, max_steps=3, checkpoint_every=1, keep=5), data_dir, tmp_path / "run")
+    out = export_model(tmp_path / "run", tmp_path / "ship", average=2)
+    b, meta = load_model(out)
+    assert meta["averaged_checkpoints"] == ["step_000002", "step_000003"]
+    m2, m3 = (load_model(tmp_path / "run" / "checkpoints" / f"step_00000{k}")[0].state_dict() for k in (2, 3))
+    for k, v in b.state_dict().items():
+        if v.is_floating_point():
+            torch.testing.assert_close(v, (0.5 * (m2[k].double() + m3[k].double())).float(), atol=1e-7, rtol=0)
+    name = next(k for k, v in m3.items() if v.is_floating_point() and not torch.equal(m2[k], v))
+    assert not torch.equal(b.state_dict()[name], m3[name])  # not simply the last checkpoint
+    with pytest.raises(CheckpointError, match="fewer than"):
+        export_model(tmp_path / "run", tmp_path / "ship4", average=4)
+
+
 def test_a_run_killed_before_its_first_checkpoint_starts_again(data_dir, tmp_path):
     def crash(step, rec):
         raise _Crash

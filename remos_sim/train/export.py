@@ -34,15 +34,35 @@ def run_summary(run_dir: str | os.PathLike, upto_step: int | None = None) -> dic
             "val_losses": [(r["step"], r["val_loss"]) for r in vals], "config": cfg}
 
 
-def export_model(run_dir: str | os.PathLike, out_dir: str | os.PathLike, *, overwrite: bool = False) -> Path:
-    """Writes the run's last checkpoint to `out_dir` as ``model.safetensors`` + ``config.json`` (no training state)."""
+def export_model(run_dir: str | os.PathLike, out_dir: str | os.PathLike, *, average: int = 1,
+                 overwrite: bool = False) -> Path:
+    """Writes the run's last checkpoint to `out_dir` as ``model.safetensors`` + ``config.json`` (no training
+    state); with ``average = K > 1``, the uniform average of the weights of its last K checkpoints.
+
+    Averaging the iterates of a run (stochastic weight averaging, Izmailov et al. 2018; a stand-in for the
+    weight EMA diffusion models are usually sampled with) smooths out the noise of the last steps of a short,
+    high-learning-rate training. The normalization statistics and integer buffers are the last checkpoint's.
+    """
     from remos_sim.nn import load_model, save_model
 
     ck = last_checkpoint(run_dir)
     if ck is None:
         raise CheckpointError(f"{run_dir}: no checkpoint to export")
+    if average < 1:
+        raise CheckpointError(f"average must be >= 1 checkpoint, got {average}")
     model, meta = load_model(ck)
     summary = run_summary(run_dir, upto_step=int(meta["step"]))
     meta = {**meta, "exported_from": str(ck), "steps": summary["steps"],
             "train_seconds": round(summary["train_seconds"], 1)}
+    if average > 1:
+        cks = sorted(p for p in ck.parent.iterdir() if p.is_dir() and p.name.startswith("step_") and p <= ck)
+        if len(cks) < average:
+            raise CheckpointError(f"{run_dir}: {len(cks)} checkpoint(s) kept, fewer than the {average} to average")
+        cks = cks[-average:]
+        states = [load_model(c)[0].state_dict() for c in cks]
+        last = model.state_dict()
+        avg = {k: (sum(sd[k].double() for sd in states) / len(states)).to(v.dtype)
+               if v.is_floating_point() and k not in ("mean", "std") else v for k, v in last.items()}
+        model.load_state_dict(avg)
+        meta["averaged_checkpoints"] = [c.name for c in cks]
     return save_model(out_dir, model, meta=meta, overwrite=overwrite)
