@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from safetensors.torch import load_file
 from test_train_helpers import make_dataset
 
 from remos_sim.motion.dataset import load_split
@@ -60,6 +61,8 @@ def test_resume_after_a_crash_matches_an_uninterrupted_run(data_dir, tmp_path):
     assert sa.keys() == sb.keys()
     for k in sa:
         assert torch.equal(sa[k], sb[k]), k  # bit-identical
+    ea, eb = (load_file(str(r.checkpoint / "ema.safetensors")) for r in (straight, resumed))
+    assert ea.keys() == eb.keys() and all(torch.equal(ea[k], eb[k]) for k in ea)  # the weight EMA too
     # the log holds each step once, with the same losses
     la, lb = _log(tmp_path / "a"), _log(tmp_path / "b")
     assert [r["step"] for r in lb] == [1, 2, 3, 4, 5, 6]
@@ -156,8 +159,9 @@ def test_exported_model_samples_bit_identically_to_the_run_checkpoint(data_dir, 
     summary = run_summary(tmp_path / "run")
     assert summary["steps"] == 2 and summary["train_seconds"] > 0
     a, _ = load_model(res.checkpoint)
+    a.load_state_dict({**a.state_dict(), **load_file(str(res.checkpoint / "ema.safetensors"))})
     b, meta = load_model(out)
-    assert meta["steps"] == 2
+    assert meta["steps"] == 2 and meta["weights"] == "ema"  # the run's weight EMA ships
     actor = load_pair(sorted((data_dir / "test").glob("*.npz"))[0]).actor
     cfg = SampleConfig(steps=3, samples=2)
     xa = synthesize(actor, a, cfg, seed=5)
@@ -183,6 +187,25 @@ def test_export_averages_the_weights_of_the_last_checkpoints(data_dir, tmp_path)
     assert not torch.equal(b.state_dict()[name], m3[name])  # not simply the last checkpoint
     with pytest.raises(CheckpointError, match="fewer than"):
         export_model(tmp_path / "run", tmp_path / "ship4", average=4)
+
+
+def test_weight_ema_follows_its_formula():
+    from remos_sim.train.ema import WeightEMA
+
+    net = torch.nn.Linear(3, 2).double()
+    w0 = net.weight.detach().clone()
+    ema = WeightEMA(net, decay=0.9)
+    expect = w0.clone()
+    for n in (1, 2, 3):
+        with torch.no_grad():
+            net.weight.add_(float(n))
+        ema.update(net)
+        d = min(0.9, (1 + n) / (10 + n))
+        expect = d * expect + (1 - d) * net.weight.detach()
+    torch.testing.assert_close(ema.shadow["weight"], expect, atol=1e-12, rtol=0)
+    other = torch.nn.Linear(3, 2).double()
+    ema.copy_to(other)
+    assert torch.equal(other.weight, ema.shadow["weight"]) and torch.equal(other.bias, ema.shadow["bias"])
 
 
 def test_a_run_killed_before_its_first_checkpoint_starts_again(data_dir, tmp_path):
@@ -256,7 +279,7 @@ def test_a_run_written_before_new_options_resumes(data_dir, tmp_path):
     run = tmp_path / "old"
     train(TrainConfig(**TINY, max_steps=1), data_dir, run)
     doc = json.loads((run / "train_config.json").read_text())
-    for key in ("zero_snr", "init_from"):
+    for key in ("zero_snr", "init_from", "window_frame", "ema_decay"):
         doc["train"].pop(key)
     doc["model"].pop("zero_snr")
     (run / "train_config.json").write_text(json.dumps(doc))

@@ -32,6 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--foot-after-epoch", type=float, default=1.0, help="epoch from which L_foot counts (default 1)")
     p.add_argument("--no-augment", action="store_true", help="no mirror / swap augmentation")
     p.add_argument("--bf16", action="store_true", help="bfloat16 autocast of the forward passes")
+    p.add_argument("--ema-decay", type=float, default=0.999, metavar="D",
+                   help="decay of the weight EMA the exported model ships (0: none; default 0.999)")
     p.add_argument("--zero-snr", action="store_true",
                    help="noise schedule rescaled to zero terminal SNR (Lin et al. 2024; not in the paper)")
     p.add_argument("--paper-normalization", action="store_true",
@@ -62,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         foot_after_epoch=args.foot_after_epoch, mirror=not args.no_augment, swap=not args.no_augment,
         seed=args.seed, bf16=args.bf16, max_steps=args.max_steps,
         time_limit=None if args.time_limit is None else parse_duration(args.time_limit),
-        checkpoint_every=args.checkpoint_every, keep=args.keep, zero_snr=args.zero_snr,
+        checkpoint_every=args.checkpoint_every, keep=args.keep, zero_snr=args.zero_snr, ema_decay=args.ema_decay,
         face_actor=not args.paper_normalization, window_frame=args.window_frame and not args.paper_normalization,
         init_from=None if args.init_from is None else str(Path(args.init_from).resolve()),
     )

@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 
 from remos_sim.errors import CheckpointError
-from remos_sim.train.state import last_checkpoint
+from remos_sim.train.state import EMA_WEIGHTS, last_checkpoint
 
 
 def run_summary(run_dir: str | os.PathLike, upto_step: int | None = None) -> dict:
@@ -37,12 +37,15 @@ def run_summary(run_dir: str | os.PathLike, upto_step: int | None = None) -> dic
 def export_model(run_dir: str | os.PathLike, out_dir: str | os.PathLike, *, average: int = 1,
                  overwrite: bool = False) -> Path:
     """Writes the run's last checkpoint to `out_dir` as ``model.safetensors`` + ``config.json`` (no training
-    state); with ``average = K > 1``, the uniform average of the weights of its last K checkpoints.
+    state): its weight EMA where it holds one (train.ema), else its weights; with ``average = K > 1``, the
+    uniform average of the weights of its last K checkpoints instead.
 
-    Averaging the iterates of a run (stochastic weight averaging, Izmailov et al. 2018; a stand-in for the
-    weight EMA diffusion models are usually sampled with) smooths out the noise of the last steps of a short,
-    high-learning-rate training. The normalization statistics and integer buffers are the last checkpoint's.
+    Averaging the iterates of a run (stochastic weight averaging, Izmailov et al. 2018) stands in for the
+    EMA in runs that kept none: both smooth out the noise of the last steps of a short, high-learning-rate
+    training. The normalization statistics and integer buffers are the last checkpoint's.
     """
+    from safetensors.torch import load_file
+
     from remos_sim.nn import load_model, save_model
 
     ck = last_checkpoint(run_dir)
@@ -53,8 +56,12 @@ def export_model(run_dir: str | os.PathLike, out_dir: str | os.PathLike, *, aver
     model, meta = load_model(ck)
     summary = run_summary(run_dir, upto_step=int(meta["step"]))
     meta = {**meta, "exported_from": str(ck), "steps": summary["steps"],
-            "train_seconds": round(summary["train_seconds"], 1)}
+            "train_seconds": round(summary["train_seconds"], 1), "weights": "last"}
+    if average == 1 and (ck / EMA_WEIGHTS).is_file():
+        model.load_state_dict({**model.state_dict(), **load_file(str(ck / EMA_WEIGHTS))})
+        meta["weights"] = "ema"
     if average > 1:
+        meta["weights"] = f"average of {average}"
         cks = sorted(p for p in ck.parent.iterdir() if p.is_dir() and p.name.startswith("step_") and p <= ck)
         if len(cks) < average:
             raise CheckpointError(f"{run_dir}: {len(cks)} checkpoint(s) kept, fewer than the {average} to average")

@@ -6,6 +6,7 @@ Layout of a run directory::
     RUN_DIR/log.jsonl                one JSON line per step: losses, learning rate, seconds
     RUN_DIR/checkpoints/step_000400/ model.safetensors + config.json (nn.checkpoint.save_model),
                                      optimizer.safetensors (the optimizer's tensors),
+                                     ema.safetensors (the weight EMA, where the run keeps one),
                                      state.json (step, epoch, scheduler, optimizer layout, RNG)
     RUN_DIR/last.json                {"step": 400, "dir": "checkpoints/step_000400"}
 
@@ -25,8 +26,10 @@ import torch
 
 from remos_sim.errors import CheckpointError
 from remos_sim.fileio import write_text_atomic
+from remos_sim.train.ema import WeightEMA
 
 LAST = "last.json"
+EMA_WEIGHTS = "ema.safetensors"
 
 
 def _flatten_optimizer(sd: dict) -> tuple[dict[str, torch.Tensor], dict]:
@@ -53,8 +56,11 @@ def _unflatten_optimizer(tensors: dict[str, torch.Tensor], rest: dict) -> dict:
 
 
 def save_state(run_dir: str | os.PathLike, *, step: int, model: torch.nn.Module, optimizer: torch.optim.Optimizer,
-               scheduler: Any, meta: dict, keep: int = 3) -> Path:
-    """Writes ``checkpoints/step_XXXXXX`` atomically, points ``last.json`` at it, keeps the newest `keep`."""
+               scheduler: Any, meta: dict, keep: int = 3, ema: WeightEMA | None = None) -> Path:
+    """Writes ``checkpoints/step_XXXXXX`` atomically, points ``last.json`` at it, keeps the newest `keep`.
+
+    With `ema`, its shadow weights go to ``ema.safetensors`` (the model's layout: ``load_model`` reads
+    them with ``weights="ema"``)."""
     from safetensors.torch import save_file
 
     from remos_sim.nn.checkpoint import save_model
@@ -71,8 +77,11 @@ def save_state(run_dir: str | os.PathLike, *, step: int, model: torch.nn.Module,
     save_model(tmp, model, meta={**meta, "step": step}, overwrite=True)
     tensors, rest = _flatten_optimizer(optimizer.state_dict())
     save_file(tensors, str(tmp / "optimizer.safetensors"))
+    if ema is not None:
+        save_file({k: v.detach().cpu().contiguous() for k, v in ema.shadow.items()}, str(tmp / EMA_WEIGHTS))
     state = {
         "step": step,
+        "ema_updates": None if ema is None else ema.updates,
         "optimizer": rest,
         "scheduler": scheduler.state_dict() if scheduler is not None else None,
         "torch_rng": torch.get_rng_state().tolist(),
@@ -102,8 +111,10 @@ def last_checkpoint(run_dir: str | os.PathLike) -> Path | None:
     return d
 
 
-def load_state(ck: Path, *, model: torch.nn.Module, optimizer: torch.optim.Optimizer, scheduler: Any) -> int:
-    """Restores model weights, optimizer, scheduler and RNG from a checkpoint folder; returns its step."""
+def load_state(ck: Path, *, model: torch.nn.Module, optimizer: torch.optim.Optimizer, scheduler: Any,
+               ema: WeightEMA | None = None) -> int:
+    """Restores model weights, optimizer, scheduler, RNG (and `ema`, where the checkpoint holds one; else it
+    starts from the restored weights) from a checkpoint folder; returns its step."""
     from safetensors import SafetensorError
     from safetensors.torch import load_file
 
@@ -120,6 +131,11 @@ def load_state(ck: Path, *, model: torch.nn.Module, optimizer: torch.optim.Optim
         optimizer.load_state_dict(_unflatten_optimizer(opt_t, state["optimizer"]))
         if scheduler is not None and state.get("scheduler") is not None:
             scheduler.load_state_dict(state["scheduler"])
+        if ema is not None:
+            if (ck / EMA_WEIGHTS).is_file():
+                ema.load(load_file(str(ck / EMA_WEIGHTS)), state.get("ema_updates") or 0)
+            else:  # a run started without an EMA: the average starts here
+                ema.shadow = {k: v.detach().clone() for k, v in model.state_dict().items() if k in ema.shadow}
     except (RuntimeError, KeyError, ValueError) as e:
         raise CheckpointError(f"{ck}: checkpoint does not fit this run's model ({e})") from None
     torch.set_rng_state(torch.tensor(state["torch_rng"], dtype=torch.uint8))

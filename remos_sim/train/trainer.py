@@ -32,6 +32,7 @@ from remos_sim.errors import InputError
 from remos_sim.fileio import write_text_atomic
 from remos_sim.motion.dataset import load_split
 from remos_sim.train.data import Batch, WindowData, _seed, standardization
+from remos_sim.train.ema import WeightEMA
 from remos_sim.train.losses import LossWeights, stage_losses
 from remos_sim.train.state import last_checkpoint, load_state, save_state
 
@@ -67,6 +68,8 @@ class TrainConfig:
       time_limit: [s] wall time of this invocation after which it checkpoints and stops (None: none).
       checkpoint_every: steps between checkpoints; keep: checkpoints kept.
       val_windows: validation windows evaluated at each checkpoint (0: none).
+      ema_decay: decay of the weight EMA kept beside the weights (train.ema; checkpoints hold it as
+        ``ema.safetensors``, exports ship it); 0: none. It leaves the training itself unchanged.
     """
 
     window: int = 20
@@ -99,6 +102,7 @@ class TrainConfig:
     checkpoint_every: int = 200
     keep: int = 3
     val_windows: int = 256
+    ema_decay: float = 0.999
 
     def __post_init__(self) -> None:
         if self.ablation is not None and self.ablation not in ABLATIONS:
@@ -112,11 +116,13 @@ class TrainConfig:
             raise InputError("give max_steps or time_limit (or both) so the run ends")
         if not self.lr > 0:
             raise InputError(f"lr must be positive, got {self.lr}")
+        if not 0.0 <= self.ema_decay < 1.0:
+            raise InputError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
 
     # What must not change when a run is resumed (the length limits may).
     def identity(self) -> dict:
         d = self.to_dict()
-        for k in ("max_steps", "time_limit", "checkpoint_every", "keep"):
+        for k in ("max_steps", "time_limit", "checkpoint_every", "keep", "ema_decay"):
             d.pop(k)
         return d
 
@@ -130,6 +136,7 @@ class TrainConfig:
         d.setdefault("face_actor", False)  # runs started before the options
         d.setdefault("zero_snr", False)
         d.setdefault("window_frame", False)
+        d.setdefault("ema_decay", 0.0)  # runs started before the weight EMA keep none
         d.setdefault("init_from", None)
         return cls(**d)
 
@@ -373,6 +380,7 @@ def train(
     run_cfg = {"train": config.to_dict(), "model": mcfg.to_dict(), "data": str(Path(data_dir).resolve()),
                "train_windows": len(data), "steps_per_epoch": spe, "train_hands": train_hands,
                "command": command}
+    ema = WeightEMA(model, config.ema_decay) if config.ema_decay > 0 else None
     cfg_path = run / "train_config.json"
     ck = last_checkpoint(run) if run.is_dir() else None
     step = 0
@@ -384,7 +392,7 @@ def train(
         if old_train != config.identity() or old_model != mcfg.to_dict():
             raise InputError(f"{run} holds a run with another configuration; resume it with the same options "
                              f"or choose another -o folder")
-        step = load_state(ck, model=model, optimizer=opt, scheduler=sched)  # every rank reads the same files
+        step = load_state(ck, model=model, optimizer=opt, scheduler=sched, ema=ema)  # every rank: the same files
         if main:
             _truncate_log(run / "log.jsonl", step)
     elif run.is_dir() and any(run.iterdir()) and main:
@@ -417,7 +425,7 @@ def train(
     def checkpoint(at: int) -> Path:
         """Rank 0 writes the step-`at` checkpoint; every rank returns its path (after a barrier under DDP)."""
         path = save_state(run, step=at, model=model, optimizer=opt, scheduler=sched, meta=meta,
-                          keep=config.keep) if main else run / "checkpoints" / f"step_{at:06d}"
+                          keep=config.keep, ema=ema) if main else run / "checkpoints" / f"step_{at:06d}"
         if distributed:
             ddp.barrier()
         return path
@@ -446,6 +454,8 @@ def train(
                     torch.nn.utils.clip_grad_norm_(g["params"], config.grad_clip)
             opt.step()
             sched.step()
+            if ema is not None:
+                ema.update(model)
             step += 1
             last = {"step": step, "lr": opt.param_groups[0]["lr"], "time": round(time.monotonic() - t_loop, 3),
                     **{k: round(float(v.detach()), 7) for k, v in out.items()}}
