@@ -45,7 +45,7 @@ def main() -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--average", type=int, default=1, metavar="K",
                    help="ship the average of the weights of the run's last K checkpoints (default 1: the last)")
-    p.add_argument("--windows", choices=("chain", "fuse"), default="chain",
+    p.add_argument("--windows", choices=("fuse", "chain"), default="fuse",
                    help="how the evaluation joins the windows of a clip")
     p.add_argument("--no-guidance-row", action="store_true",
                    help="also evaluate the same checkpoint without spatial guidance (the sampling-time ablation)")

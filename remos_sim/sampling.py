@@ -1,14 +1,22 @@
 """Synthesis: an actor clip and a ReMoS model to S sampled reactions in world coordinates.
 
-The clip is synthesized window by window, each window in its own normalized frame as in training
+The clip is covered by windows of the model's W frames, each in its own normalized frame as in training
 (Sec. 5.1's translation; with the checkpoint's ``face_actor`` turned to the actor's facing over the
 window; with ``window_frame`` translated by the actor's root at the window's first frame), standardized
-with the model's statistics. Each window of W frames starts `overlap` frames before the end of the last
-one (the final window sits flush with the clip's end); the reactor synthesized so far is kept in the
-world frame, and its frames inside the new window, carried into that window's frame, are known
-keyframes (the in-betweening of Eq. D.2), so every window continues the last with no seam. The body stage runs over
-all windows first; the hand stage follows with masks (Eq. 4) from the generated body. Body-only clips
-or checkpoints skip the hand stage: the fingers are then the model's mean finger pose.
+with the model's statistics. Each window starts `overlap` frames before the end of the last one (the
+final window sits flush with the clip's end); the reactor is kept in the world frame between windows.
+Two ways join them (``SampleConfig.windows``):
+
+- ``fuse`` (the default; MultiDiffusion, Bar-Tal et al. 2023, not in the paper): all windows are denoised
+  together as one batch; at every step each window's X^(0) estimate is carried to the world frame, the
+  windows covering a frame are averaged there with weights that fade over the shared frames, and each
+  window goes on from the average carried back into its frame. No window inherits another's errors.
+- ``chain`` (the paper's mechanism): one window after another; the frames of the reactor synthesized so
+  far that fall inside the new window, carried into its frame, are known keyframes (the in-betweening of
+  Eq. D.2), so each window continues the last exactly at the shared frames.
+
+The body stage runs over all windows first; the hand stage follows with masks (Eq. 4) from the generated
+body. Body-only clips or checkpoints skip the hand stage: the fingers are then the model's mean finger pose.
 """
 
 from __future__ import annotations
@@ -43,7 +51,7 @@ __all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan
            "fit_to_model"]
 
 
-WINDOW_MODES = ("chain", "fuse")
+WINDOW_MODES = ("fuse", "chain")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -65,7 +73,7 @@ class SampleConfig:
     eta: float = 0.0
     samples: int = 1
     overlap: int = 5
-    windows: str = "chain"
+    windows: str = "fuse"
 
     def __post_init__(self) -> None:
         try:

@@ -228,7 +228,7 @@ def test_each_window_continues_the_last_through_known_overlap_frames(window_fram
     actor = toy_clip(N).actor
     actor[:, :, 0] += np.linspace(0.0, 0.6, N)[:, None]  # the actor walks, so window frames differ
     starts = window_plan(N, W, overlap)  # [0, 5, 10, 12]
-    synthesize(actor, m, SampleConfig(steps=3, overlap=overlap))
+    synthesize(actor, m, SampleConfig(steps=3, overlap=overlap, windows="chain"))
     body_calls = calls[: len(starts)]
     bidx = m.body_idx
 
@@ -270,7 +270,7 @@ def test_body_only_actor_is_lifted_onto_a_hand_checkpoint(cli, tmp_path, ckpt):
 
 def test_fused_windows_of_one_window_sample_as_chained(model):
     actor = toy_clip(W).actor
-    chained = synthesize(actor, model, SampleConfig(steps=4, samples=2), seed=3)
+    chained = synthesize(actor, model, SampleConfig(steps=4, samples=2, windows="chain"), seed=3)
     fused = synthesize(actor, model, SampleConfig(steps=4, samples=2, windows="fuse"), seed=3)
     np.testing.assert_allclose(fused, chained, atol=1e-5)  # the same draws; float32 frame round trips
 

@@ -70,7 +70,7 @@ GUIDANCE_HELP = ("Eq. 11 guidance: the paper's spatial guidance at every step, c
 
 
 GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")  # remos_sim.guidance's (not imported here: no torch)
-WINDOW_MODES = ("chain", "fuse")  # remos_sim.sampling's, the first its default (not imported here: no torch)
+WINDOW_MODES = ("fuse", "chain")  # remos_sim.sampling's, the first its default (not imported here: no torch)
 
 
 def add_guidance_arguments(p: argparse.ArgumentParser, *, several: bool = False) -> None:

@@ -49,7 +49,7 @@ class EvalConfig:
     samples: int = 5
     sampler: str = "ddim"
     steps: int = 25
-    windows: str = "chain"  # sampling.SampleConfig's default (not imported here: no torch)
+    windows: str = "fuse"  # sampling.SampleConfig's default (not imported here: no torch)
     guidance: str = "spatial"
     gamma: float = 1e-3
     contact: Any = None
