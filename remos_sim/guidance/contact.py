@@ -87,7 +87,8 @@ class ContactGuidanceConfig:
         bones included, balance each other) and the Eq. 11 step lands on the result: the objective
         is then ``|X - X_K|^2 / (2 gamma)``. 1: one plain Eq. 11 step on G.
       backend: ``warp`` (the Warp kernels) or ``torch`` (the reference implementation).
-      threads: parallel simulations of the B samples.
+      threads: parallel simulations of the B samples (default 1: the tracker is mostly Python, so threads
+        contend for the GIL and with torch's threads; on 2 cores 2 threads made sampling 16 % slower).
     """
 
     gamma: float = 1.0
@@ -114,7 +115,7 @@ class ContactGuidanceConfig:
     ground_rigid: bool = True
     inner_steps: int = 1
     backend: Literal["warp", "torch"] = "warp"
-    threads: int = 2
+    threads: int = 1
 
     def __post_init__(self) -> None:
         for name in ("gamma", "w_penetration", "w_hand_pull", "w_hand_push", "w_ground", "w_floating",
