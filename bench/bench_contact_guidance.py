@@ -194,16 +194,11 @@ def bench_compare(args) -> None:
 
 
 def _checkpoint_label(path: str) -> dict:
-    """What checkpoint the results come from (its training step where the folder says)."""
-    out = {"path": str(path)}
-    for name in ("state.json", "last.json"):
-        f = Path(path) / name
-        if f.exists():
-            try:
-                out["step"] = json.loads(f.read_text()).get("step")
-            except (ValueError, AttributeError):
-                pass
-    return out
+    """What checkpoint the results come from: its training step and weights, from the model's metadata."""
+    from remos_sim.nn.checkpoint import read_config
+
+    _, meta = read_config(Path(path))
+    return {"path": str(path), "step": meta.get("step"), "weights": meta.get("weights", "last")}
 
 
 def _write(results: dict, args) -> None:
@@ -212,7 +207,7 @@ def _write(results: dict, args) -> None:
     ck = results.get("_checkpoint", {})
     lines = ["# Contact-feedback guidance: unguided vs spatial vs contact vs both", "",
              f"Command: `python bench/bench_contact_guidance.py compare {' '.join(sys.argv[2:])}`", "",
-             f"Checkpoint: `{ck.get('path')}` (training step {ck.get('step', '?')}).", "",
+             f"Checkpoint: `{ck.get('path')}` (training step {ck.get('step', '?')}, weights: {ck.get('weights')}).", "",
              f"Sampler: DDIM {args.steps} steps, {args.samples} sample(s) per clip (metrics averaged over "
              f"samples, then clips), seed {args.seed}; contact guidance start_t={args.start_t}, "
              f"sim_at={tuple(args.sim_at)}, weights {args.contact_weights or 'default'}; spatial "

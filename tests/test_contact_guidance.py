@@ -118,9 +118,9 @@ def test_simulated_statistics_name_the_overlapping_pairs():
     assert float(fb.foot_contact.double().mean()) > 0.5
 
 
-def test_a_foot_the_simulation_plants_counts_for_skating():
+def test_a_foot_the_simulation_plants_is_locked_in_place():
     # a walk lifted 5 cm: kinematically no foot is on the ground, so nothing skates; the statistics of a
-    # simulation that planted both feet make the sliding feet count
+    # simulation that planted both feet make the sliding feet count: each is pulled to its mean place
     actor = _standing()
     reactor = torch.as_tensor(actor + np.array([0.0, 1.0, 0.05], dtype=np.float32), dtype=torch.float64)[None]
     aw = torch.as_tensor(actor, dtype=torch.float64)[None]
@@ -132,8 +132,9 @@ def test_a_foot_the_simulation_plants_counts_for_skating():
                          reactor_sim_w=reactor, valid=torch.ones(B, W, dtype=bool), t=0, simulated=True,
                          foot_contact=torch.ones(B, W, 2, dtype=bool))
     feet = reactor[0][:, [7, 8, 10, 11], :2]  # ankles and feet
-    step = 0.5 * (feet[1:, :2] + feet[1:, 2:]) - 0.5 * (feet[:-1, :2] + feet[:-1, 2:])  # (W-1, 2, 2)
-    expect = 0.5 * float((step**2).sum()) + 0.5 * 2 * (W - 1) * ct.EPS_DIST2
+    foot = 0.5 * (feet[:, :2] + feet[:, 2:])  # (W, 2, 2): per foot, the mean of ankle and toe
+    expect = 0.5 * float(((foot - foot.mean(0)) ** 2).sum())  # one contact run per foot: the whole window
+    assert expect > 1e-3
     assert float(term.terms(reactor, aw, SMPLH22, fb)["skating"]) == pytest.approx(expect, rel=1e-9)
 
 

@@ -308,3 +308,21 @@ def test_sole_terms_warp_equals_torch_and_finite_differences():
                                       z.new_zeros(1)])
 
     assert torch.autograd.gradcheck(f, (y0,), eps=1e-6, atol=1e-6, rtol=1e-5)
+
+
+def test_run_means_average_each_run_of_contact_frames():
+    g = torch.Generator().manual_seed(0)
+    x = torch.randn(3, 9, 2, 2, generator=g, dtype=torch.float64)
+    down = torch.rand(3, 9, 2, generator=g) > 0.35
+    ref = x.clone()
+    for b in range(3):
+        for p in range(2):
+            n = 0
+            while n < 9:
+                e = n
+                while down[b, n, p] and e + 1 < 9 and down[b, e + 1, p]:
+                    e += 1
+                if down[b, n, p]:
+                    ref[b, n : e + 1, p] = x[b, n : e + 1, p].mean(0)
+                n = e + 1
+    torch.testing.assert_close(ct.run_means(x, down), ref, atol=1e-12, rtol=0)

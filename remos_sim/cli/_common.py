@@ -92,7 +92,7 @@ def add_guidance_arguments(p: argparse.ArgumentParser, *, several: bool = False)
                    help="contact guidance from the body capsules only, no simulation (cheaper)")
     p.add_argument("--contact-weights", type=_weights, default={}, metavar="NAME=W,...",
                    help="term weights: penetration, hand_pull, hand_push, ground, floating, skating, "
-                        "projection, bones (defaults 0.5, 0.05, 0.2, 0.5, 0.1, 0.2, 0.3, 0.3)")
+                        "projection, bones (defaults 0.5, 0.05, 0.2, 0.5, 0.1, 0.6, 0.3, 0.3)")
 
 
 def contact_config(args: argparse.Namespace, mask_threshold: float):

@@ -374,6 +374,31 @@ def foot_points(x: torch.Tensor, soles: TorchSoles) -> torch.Tensor:
     return torch.cat([xy, z[..., None]], dim=-1)
 
 
+def run_means(x: torch.Tensor, down: torch.Tensor) -> torch.Tensor:
+    """(..., N, P, D) for each point, the mean of `x` (..., N, P, D) over the run of consecutive frames
+    in which `down` (..., N, P) holds that contains frame n (`x` itself where it does not hold).
+
+    The target of foot locking: a foot on the ground should stay at one place for the whole contact.
+    """
+    N = x.shape[-3]
+    m = down.to(x.dtype)
+    idx = torch.arange(N, device=x.device).view(-1, 1).expand(down.shape)  # (..., N, P)
+    prev = torch.cat([torch.zeros_like(down[..., :1, :]), down[..., :-1, :]], dim=-2)
+    nxt = torch.cat([down[..., 1:, :], torch.zeros_like(down[..., :1, :])], dim=-2)
+    first = torch.where(down & ~prev, idx, torch.full_like(idx, -1)).cummax(dim=-2).values  # run start at or before n
+    last = torch.where(down & ~nxt, idx, torch.full_like(idx, N)).flip(-2).cummin(dim=-2).values.flip(-2)
+    cs = torch.cat([torch.zeros_like(x[..., :1, :, :]), (x * m[..., None]).cumsum(-3)], dim=-3)  # (..., N+1, P, D)
+    cn = torch.cat([torch.zeros_like(m[..., :1, :]), m.cumsum(-2)], dim=-2)  # (..., N+1, P)
+    hi, lo = (last.clamp(max=N - 1) + 1), first.clamp(min=0)
+
+    def sums(i):  # (..., N, P, D) and (..., N, P): the cumulative sums at frame i[..., n, p]
+        return torch.gather(cs, -3, i[..., None].expand(*i.shape, x.shape[-1])), torch.gather(cn, -2, i)
+
+    (s_hi, n_hi), (s_lo, n_lo) = sums(hi), sums(lo)
+    mean = (s_hi - s_lo) / (n_hi - n_lo).clamp(min=1.0)[..., None]
+    return torch.where(down[..., None], mean, x)
+
+
 def point_skating(pts: torch.Tensor, contact_height: float = 0.01, power: float = 1.0) -> torch.Tensor:
     """(..., N-1) summed horizontal displacement^power of points (..., N, P, 3) [m] that are below
     `contact_height` at both frames n and n+1 (the contact mask carries no gradient)."""

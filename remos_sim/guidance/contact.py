@@ -13,18 +13,19 @@ simulation's contact statistics shape a differentiable objective G of X_B^(0):
   - ground: ``1/2 sum_c max(0, -bottom_c)^2`` and floating ``1/2 max(0, lowest - 5 mm)^2`` per frame,
     over the geometry MuJoCo collides with the floor (the 8 corners of each box sole, posed from the
     ankle and toe with the actor's sole model held fixed, and the ground-colliding capsules; not the
-    foot and shin capsules, see :mod:`remos_sim.physics.ground`), and foot skating
-    ``1/2 |dx_foot|^2`` of each foot (mean of ankle and toe) while it is on the ground at both frames:
-    its sole below 1 cm (the plausibility metrics' definitions) or, after a simulation, standing on
-    the floor there (the foot the humanoid plants, which the ground terms will bring down);
+    foot and shin capsules, see :mod:`remos_sim.physics.ground`), and foot skating by foot locking
+    ``1/2 |x_foot - mean_run x_foot|^2`` of each foot (horizontal; mean of ankle and toe) while it is on
+    the ground, toward its mean place over that run of contact frames: on the ground is its sole below
+    1 cm (the plausibility metrics' definition) or, after a simulation, standing on the floor there
+    (the foot the humanoid plants, which the ground terms bring down);
   - projection (PhysDiff-style): where tracking needed a residual root force above
     `residual_threshold`, ``1/2 c_n |X_n - X_sim,n|^2`` pulls the estimate toward the simulated pose;
   - bones: ``1/2 sum (|bone_n| - mean_n |bone_n|)^2`` (the mean held fixed) keeps the joints the
     terms above move on one rigid skeleton across the window.
 
 Every term is a half squared violation in metres, so its gradient is the violation itself and an
-Eq. 11 step with ``gamma * weight = 0.3`` removes about 30 % of an isolated violation. Skating couples
-neighbouring frames (a discrete Laplacian over the foot path), so keep ``gamma * w_skating <= 0.3``.
+Eq. 11 step with ``gamma * weight = 0.3`` removes about 30 % of an isolated violation (of every slide
+of a contact run alike, for skating; keep each ``gamma * weight`` below 1).
 Between simulation steps the kinematic terms are evaluated every step with the last statistics.
 Without a simulation (``simulate=False``) the statistics come from the capsules themselves (no
 forces, no residual).
@@ -100,7 +101,7 @@ class ContactGuidanceConfig:
     w_hand_push: float = 0.2
     w_ground: float = 0.5
     w_floating: float = 0.1
-    w_skating: float = 0.2
+    w_skating: float = 0.6
     w_projection: float = 0.3
     w_bones: float = 0.3
     force_scale: float = 100.0
@@ -317,12 +318,17 @@ class ContactGuidance:
             g_pen = torch.relu(-lowest) ** 2
         out["ground"] = 0.5 * g_pen.sum()
         out["floating"] = 0.5 * g_float.sum()
+        # Skating: foot locking. Each foot on the ground (its sole below the contact height, or planted by
+        # the simulation) is pulled to its mean place over that run of contact frames, so one step shrinks
+        # every slide of the run alike (a penalty on the frame-to-frame slide itself would move only the
+        # run's ends: its gradient is the slide's second difference).
         feet = capsule_terms.foot_points(reactor_w, soles)  # (B, W, 2, 3)
-        if feedback is not None and feedback.foot_contact is not None:  # a foot the simulation plants is down
-            down = feedback.foot_contact.to(feet.device)[..., None] & (torch.arange(3, device=feet.device) == 2)
-            feet = torch.where(down, feet.new_full((), -1.0), feet)
-        skate = mod.point_skating(feet, contact_height=cfg.foot_contact_height, power=2.0)
-        out["skating"] = 0.5 * skate.sum()
+        down = feet[..., 2] < cfg.foot_contact_height  # (B, W, 2), no gradient
+        if feedback is not None and feedback.foot_contact is not None:
+            down = down | feedback.foot_contact.to(feet.device)
+        xy = feet[..., :2]
+        target = capsule_terms.run_means(xy.detach(), down)
+        out["skating"] = 0.5 * (down[..., None] * (xy - target) ** 2).sum()
         # Projection toward the simulated pose where tracking needed a large residual force.
         if feedback is not None and feedback.reactor_sim_w is not None:
             thr = cfg.residual_threshold
