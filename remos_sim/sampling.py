@@ -264,7 +264,8 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
     sconf = config.sampler_config()
     n_steps = len(timesteps(schedule, sconf)) if mcfg.diffusion else 1
     # Each window in its own normalized frame, as in training; the state between windows is the reactor
-    # in the world frame, carried into the next window's frame as known keyframes.
+    # in the world frame (chained: carried into the next window's frame as known keyframes; fused: the
+    # average the windows go on from at every step).
     actor_t = torch.as_tensor(actor_w, device=device)
     frames = [normalize(actor_t[s : s + W], None, sk, face=mcfg.face_actor, window_frame=mcfg.window_frame)
               for s in starts]
