@@ -20,6 +20,10 @@ class WeightEMA:
         if not 0.0 < decay < 1.0:
             raise ValueError(f"the EMA decay must be in (0, 1), got {decay}")
         self.decay = decay
+        self.reset(model)
+
+    def reset(self, model: torch.nn.Module) -> None:
+        """Starts the average afresh at the model's current weights."""
         self.updates = 0
         self.shadow: dict[str, Tensor] = {k: v.detach().clone() for k, v in model.state_dict().items()
                                           if v.is_floating_point()}

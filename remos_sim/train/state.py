@@ -59,8 +59,8 @@ def save_state(run_dir: str | os.PathLike, *, step: int, model: torch.nn.Module,
                scheduler: Any, meta: dict, keep: int = 3, ema: WeightEMA | None = None) -> Path:
     """Writes ``checkpoints/step_XXXXXX`` atomically, points ``last.json`` at it, keeps the newest `keep`.
 
-    With `ema`, its shadow weights go to ``ema.safetensors`` (the model's layout: ``load_model`` reads
-    them with ``weights="ema"``)."""
+    With `ema`, its shadow weights go to ``ema.safetensors`` (the model's state-dict keys; the export
+    ships them, train.export)."""
     from safetensors.torch import save_file
 
     from remos_sim.nn.checkpoint import save_model
@@ -135,7 +135,7 @@ def load_state(ck: Path, *, model: torch.nn.Module, optimizer: torch.optim.Optim
             if (ck / EMA_WEIGHTS).is_file():
                 ema.load(load_file(str(ck / EMA_WEIGHTS)), state.get("ema_updates") or 0)
             else:  # a run started without an EMA: the average starts here
-                ema.shadow = {k: v.detach().clone() for k, v in model.state_dict().items() if k in ema.shadow}
+                ema.reset(model)
     except (RuntimeError, KeyError, ValueError) as e:
         raise CheckpointError(f"{ck}: checkpoint does not fit this run's model ({e})") from None
     torch.set_rng_state(torch.tensor(state["torch_rng"], dtype=torch.uint8))
