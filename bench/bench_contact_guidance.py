@@ -101,7 +101,8 @@ def _terms(mode: str, model, args):
         if item:
             k, v = item.split("=")
             weights[k.strip()] = float(v)
-    contact = ContactGuidanceConfig.from_weights(weights, start_t=args.start_t, sim_at=tuple(args.sim_at))
+    contact = ContactGuidanceConfig.from_weights(weights, start_t=args.start_t, sim_at=tuple(args.sim_at),
+                                                 smooth=args.smooth)
     return guidance_terms(mode, mask_threshold=model.config.mask_threshold, gamma=args.gamma, contact=contact)
 
 
@@ -210,7 +211,9 @@ def _write(results: dict, args) -> None:
              f"Checkpoint: `{ck.get('path')}` (training step {ck.get('step', '?')}, weights: {ck.get('weights')}).", "",
              f"Sampler: DDIM {args.steps} steps, {args.samples} sample(s) per clip (metrics averaged over "
              f"samples, then clips), seed {args.seed}; contact guidance start_t={args.start_t}, "
-             f"sim_at={tuple(args.sim_at)}, weights {args.contact_weights or 'default'}; spatial "
+             f"sim_at={tuple(args.sim_at)}, smooth={args.smooth}, weights {args.contact_weights or 'default'} "
+             f"({', '.join(f'{k} {v}' for k, v in ContactGuidanceConfig().weights.items())}), fused windows "
+             "(one simulation of the whole clip per sample and simulation step); spatial "
              f"gamma={args.gamma}. Ratio = mode / none. Ground metrics on the soles of the reference "
              "person (synthetic: the clip's reference reactor; CMU: the actor 18_01, whose soles "
              "the guidance uses too); seconds = wall time of "
@@ -253,6 +256,7 @@ def main() -> None:
     c.add_argument("--gamma", type=float, default=1e-3, help="spatial guidance scale")
     c.add_argument("--start-t", type=int, default=ContactGuidanceConfig().start_t)
     c.add_argument("--sim-at", type=int, nargs="*", default=list(ContactGuidanceConfig().sim_at))
+    c.add_argument("--smooth", type=float, default=ContactGuidanceConfig().smooth)
     c.add_argument("--out", default=str(REPO / "bench" / "results"))
     c.add_argument("--families", default=None, help="comma list: the first test clip of each family")
     c.add_argument("--samples", type=int, default=1)

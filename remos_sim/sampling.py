@@ -41,7 +41,7 @@ from remos_sim.diffusion import (
     timesteps,
 )
 from remos_sim.errors import InputError, SkeletonError
-from remos_sim.guidance import GuidanceContext, GuidanceTerm
+from remos_sim.guidance import ClipEstimate, GuidanceContext, GuidanceTerm
 from remos_sim.motion.augment import swap_roles
 from remos_sim.motion.clip import PairClip
 from remos_sim.motion.normalize import denormalize, facing_yaw, normalize, rotate_z, to_normalized
@@ -242,6 +242,9 @@ def synthesize(
     if edit is not None and edit.reactor_w.shape != actor_w.shape:
         raise InputError(f"edit reactor must have the actor's shape {actor_w.shape}, got {edit.reactor_w.shape}")
     starts = window_plan(N, W, config.overlap)
+    for term in guidance:  # statistics of an earlier run do not carry over
+        if callable(getattr(term, "reset", None)):
+            term.reset()
     was_training = model.training
     model.eval()
     try:
@@ -313,7 +316,7 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
             return ()
         f = frames[k]
         ctx = GuidanceContext(actor=f.actor[None].expand(S, W, J, 3), root_w=f.root_w[None].expand(S, W, 3),
-                              skeleton=sk, start=starts[k], fps=fps)
+                              skeleton=sk, start=starts[k], fps=fps, yaw=f.yaw)
         return (_guidance_hook(model, part, terms, ctx) if make_hook is None else make_hook(ctx, k),)
 
     def denoise(denoiser, shape, hooks, known, cb) -> Tensor:
@@ -359,10 +362,10 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
         def denoiser(zt: Tensor, t: Tensor) -> Tensor:
             return torch.cat([dens[k](zt[k * S : (k + 1) * S], t[k * S : (k + 1) * S]) for k in range(K)])
 
-        def fuse(z0: Tensor, t: Tensor) -> Tensor:
-            parts = list(z0.split(S))
-            for k in range(K):
-                parts[k] = apply_hooks(parts[k], t[k * S : (k + 1) * S], hooks[k])
+        observers = [g for g in terms if callable(getattr(g, "observe", None))]
+
+        def average(parts: list[Tensor]) -> None:
+            """The windows' estimates into `reactor_w`, weighted and averaged in the world frame."""
             total = torch.zeros_like(reactor_w)
             wsum = torch.zeros(N, device=device)
             for k, s in enumerate(starts):
@@ -370,6 +373,18 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
                 total[:, s : s + W] += weight[:, None, None] * reactor_w[:, s : s + W]
                 wsum[s : s + W] += weight
             reactor_w.copy_(total / wsum[:, None, None])  # the windows cover every frame
+
+        def fuse(z0: Tensor, t: Tensor) -> Tensor:
+            parts = list(z0.split(S))
+            if observers:  # the whole clip's estimate before this step's guidance
+                average(parts)
+                clip = ClipEstimate(reactor_w=reactor_w.clone(), actor_w=actor_t, skeleton=sk, fps=fps,
+                                    t=int(t.max()), stage=stage)
+                for g in observers:
+                    g.observe(clip)
+            for k in range(K):
+                parts[k] = apply_hooks(parts[k], t[k * S : (k + 1) * S], hooks[k])
+            average(parts)
             return torch.cat([model.standardize(in_frame(k)[..., part, :], stage) for k in range(K)])
 
         def fused_cb(i: int, n: int) -> None:

@@ -309,11 +309,17 @@ SKELETONS: dict[str, Skeleton] = {s.name: s for s in (SMPLH52, CMU31)}
 
 
 def body_skeleton(skeleton: Skeleton, name: str | None = None) -> Skeleton:
-    """The skeleton restricted to its body joints (the first J_B joints must be the body)."""
+    """The skeleton restricted to its body joints (the first J_B joints must be the body): itself where
+    it has no fingers, SMPLH22 for smplh52's body."""
+    if not skeleton.has_hands:
+        return skeleton
     jb = len(skeleton.body_indices)
     if not np.array_equal(skeleton.body_indices, np.arange(jb)):
         raise SkeletonError(f"skeleton {skeleton.name!r}: body joints must come before finger joints")
-    return Skeleton.from_names(name or f"{skeleton.name}_body", skeleton.joint_names[:jb], skeleton.parents[:jb])
+    names = skeleton.joint_names[:jb]
+    if name is None and "smplh22" in SKELETONS and tuple(names) == SKELETONS["smplh22"].joint_names:
+        return SKELETONS["smplh22"]
+    return Skeleton.from_names(name or f"{skeleton.name}_body", names, skeleton.parents[:jb])
 
 
 SMPLH22 = body_skeleton(SMPLH52, "smplh22")

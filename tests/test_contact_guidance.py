@@ -17,11 +17,10 @@ from remos_sim.guidance.contact import (
     ContactFeedback,
     ContactGuidance,
     ContactGuidanceConfig,
-    body_skeleton,
     contact_terms,
 )
 from remos_sim.motion.normalize import normalize
-from remos_sim.skeleton import SMPLH22, SMPLH52
+from remos_sim.skeleton import SMPLH22, SMPLH52, body_skeleton
 
 ZERO = {f"w_{k}": 0.0 for k in ("penetration", "hand_pull", "hand_push", "ground", "floating", "skating",
                                 "projection", "bones")}
@@ -448,3 +447,111 @@ def test_inner_steps_land_on_the_descended_estimate():
     G = lambda z: float(term.energy(z.double() + root, ctx.actor + root, SMPLH22))  # noqa: E731
     one = _guide(ContactGuidance(ContactGuidanceConfig(simulate=False)), x, ctx, [0])
     assert G(out) < G(one) < G(x)
+
+
+def test_temporal_precondition_is_the_h1_solve():
+    """(I + lambda L)^-1 g along the frames (L: the path Laplacian, free ends), against a float64 solve;
+    a constant passes unchanged, the result is a descent direction, lambda = 0 is the plain gradient."""
+    from remos_sim.guidance.contact import temporal_precondition
+
+    rng = np.random.default_rng(0)
+    g = torch.as_tensor(rng.normal(size=(2, 9, 4, 3)))
+    lap = np.diag(np.r_[1.0, np.full(7, 2.0), 1.0]) - np.eye(9, k=1) - np.eye(9, k=-1)
+    ref = np.linalg.solve(np.eye(9) + 3.0 * lap, g.numpy().transpose(1, 0, 2, 3).reshape(9, -1))
+    ref = ref.reshape(9, 2, 4, 3).transpose(1, 0, 2, 3)
+    np.testing.assert_allclose(temporal_precondition(g, 3.0).numpy(), ref, atol=1e-12, rtol=0)
+    const = torch.ones(1, 9, 4, 3, dtype=torch.float64) * torch.tensor([1.0, -2.0, 0.5], dtype=torch.float64)
+    torch.testing.assert_close(temporal_precondition(const, 3.0), const, atol=1e-12, rtol=0)
+    assert float((g * temporal_precondition(g, 3.0)).sum()) > 0
+    assert temporal_precondition(g, 0.0) is g
+
+
+def test_smoothing_adds_no_frame_to_frame_jitter():
+    """The simulation's residual force changes from frame to frame (here: 1000 N at every other frame,
+    none between); the plain Eq. 11 step pulls those frames alone toward the simulated pose (5 cm
+    lower) and leaves a zigzag the tracker cannot follow; the smoothed step moves the frames together."""
+    actor = _standing(W=12)
+    ctx, x = _context(actor, actor + np.float32([0.0, 0.8, 0.0]))
+    root = ctx.root_w[..., None, :]
+    reactor_w = (x + root).double()
+    W = reactor_w.shape[1]
+    residual = torch.zeros(1, W, dtype=torch.float64)
+    residual[:, ::2] = 1000.0
+    fb = ContactFeedback(pair_weight=torch.zeros(1, W, 23, 23, dtype=torch.float64),
+                         hand_contact=torch.zeros(1, W, 2, dtype=bool), residual=residual,
+                         reactor_sim_w=reactor_w - torch.tensor([0.0, 0.0, 0.05], dtype=torch.float64),
+                         valid=torch.ones(1, W, dtype=bool), t=0, simulated=True)
+
+    step = {}
+    for smooth in (0.0, 4.0):
+        term = ContactGuidance(ContactGuidanceConfig(smooth=smooth, **dict(ZERO, w_projection=0.3)))
+        step[smooth] = (term.descend(reactor_w, ctx.actor + root, SMPLH22, fb, steps=1) - reactor_w)[0, :, 0, 2]
+
+    def zigzag(h):  # the mean second difference of the step's root height [m]
+        return float((h[2:] - 2 * h[1:-1] + h[:-2]).abs().mean())
+
+    assert zigzag(step[0.0]) == pytest.approx(2 * 0.3 * 0.05, rel=1e-6)  # 1.5 cm down at every other frame
+    assert zigzag(step[4.0]) < 0.1 * zigzag(step[0.0])
+    assert float(step[4.0].mean()) == pytest.approx(float(step[0.0].mean()), rel=0.05)  # the same pull on average
+
+
+def _echo_simulator(calls):
+    """A stand-in for MuJoCo: the humanoids follow their input exactly but needed 1000 N of residual
+    force (so the projection term pulls toward the simulated pose), no contacts."""
+    from remos_sim.physics.contacts import empty_record
+
+    class Result:
+        def __init__(self, a, r):
+            self.input_positions = self.sim_positions = np.stack([a, r])
+            self.residual_wrench = np.zeros((2, len(a), 6))
+            self.residual_wrench[..., 0] = 1000.0
+            self.contacts, self.unstable_frame = empty_record(), -1
+
+    def simulate(a, r, sk, fps):
+        calls.append(len(a))
+        return Result(a, r)
+
+    return simulate
+
+
+def _tiny_body_model(window: int, face_actor: bool):
+    from remos_sim.nn import DenoiserConfig, ModelConfig, build_model
+
+    tiny = DenoiserConfig(d_model=16, layers=1, heads=2, ff_mult=2)
+    torch.manual_seed(0)
+    cfg = ModelConfig.for_skeleton(SMPLH22, window=window, body=tiny, hands=tiny, face_actor=face_actor)
+    return build_model(cfg).eval()
+
+
+def test_fused_sampling_simulates_the_whole_clip_and_chained_each_window():
+    from remos_sim.sampling import SampleConfig, synthesize, window_plan
+
+    actor = _standing(W=14)
+    model = _tiny_body_model(window=6, face_actor=False)
+    cfg = ContactGuidanceConfig(start_t=499, sim_at=(300, 100))
+    for windows, expect in (("fuse", [14, 14] * 2), ("chain", [6, 6] * 2 * 3)):
+        calls: list[int] = []
+        term = ContactGuidance(cfg, simulator=_echo_simulator(calls))
+        synthesize(actor, model, SampleConfig(steps=5, samples=2, overlap=2, windows=windows), guidance=[term])
+        assert calls == expect, windows  # 2 samples x 2 steps: the whole clip / x 3 windows of 6 frames
+    assert len(window_plan(14, 6, 2)) == 3
+
+
+def test_clip_statistics_come_back_in_each_window_frame():
+    """Fused sampling, a model that turns each window to the actor's facing: a simulation that returns
+    the estimate it was given leaves nothing for the projection term to pull (the simulated pose is
+    turned into the window's frame; without the turn, it would pull the sample around by 60 degrees).
+    Simulated at the last step, so that the statistics are those of the estimate they act on."""
+    from remos_sim.motion.normalize import rotate_z
+    from remos_sim.sampling import SampleConfig, synthesize
+
+    actor = rotate_z(_standing(W=6), np.float32(np.pi / 3))
+    model = _tiny_body_model(window=6, face_actor=True)
+    scfg = SampleConfig(steps=5, samples=1, windows="fuse")
+    base = synthesize(actor, model, scfg, seed=3)
+    calls: list[int] = []
+    term = ContactGuidance(ContactGuidanceConfig(start_t=0, sim_at=(0,), **dict(ZERO, w_projection=0.3)),
+                           simulator=_echo_simulator(calls))
+    guided = synthesize(actor, model, scfg, seed=3, guidance=[term])
+    assert calls == [6]
+    assert np.abs(guided - base).max() < 1e-4

@@ -86,6 +86,43 @@ def test_retarget_recovers_a_reachable_motion():
     assert (res.qpos >= kin.lo - 1e-9).all() and (res.qpos <= kin.hi + 1e-9).all()
 
 
+def test_retarget_keeps_the_feet_of_a_pose_it_cannot_take():
+    """A standing pose whose legs are 6 cm longer than the humanoid's (bone lengths that vary, as a
+    sampled motion's do): straight legs cannot reach, so the fit lifts the feet off the floor, by less
+    the more they weigh (with pure translation: 6 cm x 18 / (18 + 4 w) for 18 other joints and 4 foot
+    joints of weight w; the ankles also pitch). The default w = 4 keeps them nearer the floor."""
+    from remos_sim.physics.retarget import RetargetConfig
+
+    kin = PersonKinematics(mjcf.person_geometry(SMPLH22))
+    x = _standing(SMPLH22, 3)
+    feet = list(SMPLH22.ankles + SMPLH22.toes)
+    x[:, [j for j in range(SMPLH22.num_joints) if j not in feet], 2] += 0.06
+
+    def foot_lift(cfg):
+        res = retarget(kin, x, config=cfg)
+        return float((res.positions[:, feet, 2] - x[:, feet, 2]).mean())
+
+    assert RetargetConfig().foot_weight == 4.0
+    equal, weighted = foot_lift(RetargetConfig(foot_weight=1.0)), foot_lift(RetargetConfig())
+    assert 0.02 < equal < 0.06  # equal weights: the feet stand 3 cm in the air
+    assert weighted < 0.75 * equal  # measured: 1.9 cm against 2.9 cm
+
+
+def test_retarget_does_not_restart_every_frame_of_a_pose_out_of_reach():
+    """The legs 6 cm too long at every frame: the first frame's restart ends 10+ mm off, and the later
+    frames, as far off, are not solved afresh again (each restart costs 48 Gauss-Newton steps)."""
+    kin = PersonKinematics(mjcf.person_geometry(SMPLH22))
+    x = _standing(SMPLH22, 12, wave=0.02)
+    feet = list(SMPLH22.ankles + SMPLH22.toes)
+    x[:, [j for j in range(SMPLH22.num_joints) if j not in feet], 2] += 0.06
+    calls = []
+    start = kin.initial_qpos
+    kin.initial_qpos = lambda target: calls.append(1) or start(target)
+    res = retarget(kin, x)
+    assert res.residual_mm.min() > 10.0  # out of reach at every frame ...
+    assert len(calls) <= 3  # ... tried afresh at the first frame (and its start), not at all 12
+
+
 def _touching_pair():
     """Actor and reactor facing each other with the right hands overlapping by about 1 cm."""
     x = _standing(SMPLH22, 1)[0]

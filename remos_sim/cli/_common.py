@@ -92,7 +92,10 @@ def add_guidance_arguments(p: argparse.ArgumentParser, *, several: bool = False)
                    help="contact guidance from the body capsules only, no simulation (cheaper)")
     p.add_argument("--contact-weights", type=_weights, default={}, metavar="NAME=W,...",
                    help="term weights: penetration, hand_pull, hand_push, ground, floating, skating, "
-                        "projection, bones (defaults 0.5, 0.05, 0.2, 0.5, 0.1, 0.6, 0.3, 0.3)")
+                        "projection, bones (defaults 0.5, 0.05, 0.2, 0.5, 0.1, 1.0, 0.3, 0.3)")
+    p.add_argument("--contact-smooth", type=nonneg_float, default=8.0, metavar="LAMBDA",
+                   help="temporal smoothing of each contact guidance step, lambda in frames^2 (the step spreads "
+                        "over about sqrt(lambda) frames; 0: the plain gradient; default 8)")
 
 
 def contact_config(args: argparse.Namespace, mask_threshold: float):
@@ -101,7 +104,7 @@ def contact_config(args: argparse.Namespace, mask_threshold: float):
 
     return ContactGuidanceConfig.from_weights(
         args.contact_weights, gamma=args.contact_gamma, start_t=args.contact_start, sim_at=args.contact_sim_at,
-        simulate=not args.contact_no_sim, mask_threshold=mask_threshold)
+        simulate=not args.contact_no_sim, smooth=args.contact_smooth, mask_threshold=mask_threshold)
 
 
 def progress(items: Iterable[T], *, quiet: bool = False, total: int | None = None, desc: str = "") -> Iterator[T]:

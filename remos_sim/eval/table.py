@@ -24,6 +24,7 @@ PHYSICS_COLUMNS = (
     ("foot_skating_mm", "Skating (mm) ↓"),
     ("residual_force_N", "Residual force (N) ↓"),
     ("tracking_error_mm", "Tracking error (mm) ↓"),
+    ("fell", "Falls (share) ↓"),
 )
 
 

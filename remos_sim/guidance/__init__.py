@@ -3,6 +3,8 @@
 A term has a ``name``, a scale ``gamma`` and ``objective(reactor_body, ctx, t) -> scalar``, where
 `reactor_body` is the (B, W, J_B, 3) X_B^(0) estimate of one window in normalized coordinates [m]
 (Sec. 5.1: the actor's root at the origin at every frame) and `ctx` the window's actor and frame.
+Optional: ``reset()``, called at the start of every sampling run, and ``observe(clip)`` with the whole
+clip's estimate (:class:`ClipEstimate`) before each fused step's window objectives.
 :func:`remos_sim.sampling.synthesize` turns terms into the sampler's hook, stepping in these
 coordinates as Eq. 11 does: X_B^(0) <- X_B^(0) - gamma * grad G. The paper's spatial guidance lives in
 ``spatial.py``; the contact-feedback guidance plugs in the same way (``contact.py``).
@@ -31,6 +33,8 @@ class GuidanceContext:
       skeleton: the skeleton of both persons.
       start: the window's first frame in the clip.
       fps: frames per second of the clip [1/s].
+      yaw: () the turn about Z of this window's frame [rad]: the term's "world" above is the real world
+        turned by ``-yaw`` (:func:`remos_sim.motion.normalize.rotate_z`); None: not turned.
     """
 
     actor: Tensor
@@ -38,6 +42,33 @@ class GuidanceContext:
     skeleton: Skeleton
     start: int
     fps: float
+    yaw: Tensor | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class ClipEstimate:
+    """The whole clip's current X^(0) estimate, for terms that look at more than one window.
+
+    In fused sampling (``SampleConfig.windows = "fuse"``) every window is denoised at once; before the
+    window objectives of a step, terms with ``observe(clip)`` see the windows' estimates averaged in
+    the world frame (before this step's guidance). Chained sampling has no whole-clip estimate and
+    calls no ``observe``.
+
+    Attributes:
+      reactor_w: (S, N, J, 3) the reactor samples' world joints [m] (all joints of the skeleton).
+      actor_w: (N, J, 3) the actor's world joints [m].
+      skeleton: the skeleton of both.
+      fps: frames per second [1/s].
+      t: the denoising step.
+      stage: the stage being denoised: ``body``, ``hands`` (the body is then fixed) or ``all``.
+    """
+
+    reactor_w: Tensor
+    actor_w: Tensor
+    skeleton: Skeleton
+    fps: float
+    t: int
+    stage: str
 
 
 @runtime_checkable
@@ -72,4 +103,4 @@ def guidance_terms(kind: str, *, mask_threshold: float, gamma: float = 1e-3, con
     return terms
 
 
-__all__ = ["GUIDANCE_CHOICES", "GuidanceContext", "GuidanceTerm", "SpatialGuidance", "guidance_terms"]
+__all__ = ["GUIDANCE_CHOICES", "ClipEstimate", "GuidanceContext", "GuidanceTerm", "SpatialGuidance", "guidance_terms"]

@@ -2,7 +2,9 @@
 
 At the denoising steps of a schedule, the current body estimate X_B^(0) of the reactor (with the
 actor) is tracked on the MuJoCo humanoids (:func:`remos_sim.physics.tracker.track_arrays`), and the
-simulation's contact statistics shape a differentiable objective G of X_B^(0):
+simulation's contact statistics shape a differentiable objective G of X_B^(0). Fused sampling tracks
+the whole clip at once (the windows' averaged estimate: the same run the physical metrics make of the
+result, with the state carried across windows); chained sampling tracks each window as it comes.
 
   - inter-person penetration: ``1/2 sum w_ij max(0, r_i + r_j - d_ij)^2`` over actor x reactor
     capsule pairs, ``w_ij = 1 + min(max_pair_boost, force_ij / force_scale + depth_ij / depth_scale)``
@@ -25,7 +27,9 @@ simulation's contact statistics shape a differentiable objective G of X_B^(0):
 
 Every term is a half squared violation in metres, so its gradient is the violation itself and an
 Eq. 11 step with ``gamma * weight = 0.3`` removes about 30 % of an isolated violation (of every slide
-of a contact run alike, for skating; keep each ``gamma * weight`` below 1).
+of a contact run alike, for skating; keep each ``gamma * weight`` at most 1). Each step is taken in
+a temporal metric (``smooth``): a violation that lasts over many frames is removed at that rate, one
+at a single frame is spread over its neighbours, so the step adds no frame-to-frame jitter.
 Between simulation steps the kinematic terms are evaluated every step with the last statistics.
 Without a simulation (``simulate=False``) the statistics come from the capsules themselves (no
 forces, no residual).
@@ -49,11 +53,11 @@ from torch import Tensor
 
 from remos_sim.capsules import body_capsules
 from remos_sim.errors import InputError
-from remos_sim.guidance import capsule_terms
+from remos_sim.guidance import ClipEstimate, capsule_terms
 from remos_sim.guidance.capsule_terms import TorchCapsules, TorchSoles
 from remos_sim.motion.masks import DEFAULT_THRESHOLD, hand_interaction
-from remos_sim.motion.normalize import fingers_from_wrist
-from remos_sim.skeleton import SMPLH22, Skeleton
+from remos_sim.motion.normalize import fingers_from_wrist, rotate_z
+from remos_sim.skeleton import Skeleton, body_skeleton
 
 WEIGHT_NAMES = ("penetration", "hand_pull", "hand_push", "ground", "floating", "skating", "projection",
                 "bones")
@@ -84,9 +88,15 @@ class ContactGuidanceConfig:
         floating, moves the frame's whole body up or down (a rigid vertical translation; a sample sunk
         as a whole is lifted without bending its legs); False: every sole corner and ground capsule
         below z = 0 is pushed up on its own (through the Warp kernel).
-      inner_steps: K > 1: each guided step descends G in K gradient steps of size gamma (the terms,
-        bones included, balance each other) and the Eq. 11 step lands on the result: the objective
-        is then ``|X - X_K|^2 / (2 gamma)``. 1: one plain Eq. 11 step on G.
+      smooth: lambda [frames^2] of the temporal (H1, Sobolev) metric of each guided step: the step is
+        ``-gamma (I + lambda L)^-1 grad G`` along the frames (L the second difference with free ends,
+        :func:`temporal_precondition`), still a descent direction of G; a correction at one frame
+        spreads over about sqrt(lambda) frames on either side. Every term is a sum of per-frame
+        violations, so the plain gradient moves frames one by one and adds frame-to-frame jitter
+        that the tracker cannot follow (a jittered sample falls). 0: the plain gradient (Eq. 11).
+      inner_steps: K > 1: each guided step descends G in K such steps of size gamma (the terms,
+        bones included, balance each other). With K > 1 or smoothing the Eq. 11 step lands on the
+        result: the objective is then ``|X - X_K|^2 / (2 gamma)``; with neither it is G itself.
       backend: ``warp`` (the Warp kernels) or ``torch`` (the reference implementation).
       threads: parallel simulations of the B samples (default 1: the tracker is mostly Python, so threads
         contend for the GIL and with torch's threads; on 2 cores 2 threads made sampling 16 % slower).
@@ -101,7 +111,7 @@ class ContactGuidanceConfig:
     w_hand_push: float = 0.2
     w_ground: float = 0.5
     w_floating: float = 0.1
-    w_skating: float = 0.6
+    w_skating: float = 1.0
     w_projection: float = 0.3
     w_bones: float = 0.3
     force_scale: float = 100.0
@@ -114,6 +124,7 @@ class ContactGuidanceConfig:
     float_tol: float = 0.005
     foot_contact_height: float = 0.01
     ground_rigid: bool = True
+    smooth: float = 8.0
     inner_steps: int = 1
     backend: Literal["warp", "torch"] = "warp"
     threads: int = 1
@@ -133,6 +144,8 @@ class ContactGuidanceConfig:
             raise InputError(f"contact guidance: start_t and sim_at must be steps >= 0, got {self.start_t}, "
                              f"{self.sim_at}")
         object.__setattr__(self, "sim_at", tuple(sorted({int(s) for s in self.sim_at}, reverse=True)))
+        if not (np.isfinite(self.smooth) and self.smooth >= 0):
+            raise InputError(f"contact guidance: smooth must be a finite number >= 0, got {self.smooth}")
         if self.threads < 1 or self.inner_steps < 1:
             raise InputError(f"contact guidance: threads and inner_steps must be >= 1, got {self.threads}, "
                              f"{self.inner_steps}")
@@ -185,19 +198,6 @@ class ContactFeedback:
     foot_contact: Tensor | None = None
 
 
-def body_skeleton(skeleton: Skeleton) -> Skeleton:
-    """The skeleton of the body joints alone (smplh52 -> smplh22); body joints must come first."""
-    if not skeleton.has_hands:
-        return skeleton
-    body = skeleton.body_indices
-    if not np.array_equal(body, np.arange(len(body))):
-        raise InputError(f"skeleton {skeleton.name!r}: the body joints must come before the finger joints")
-    names = tuple(skeleton.joint_names[j] for j in body)
-    if names == SMPLH22.joint_names:
-        return SMPLH22
-    return Skeleton.from_names(f"{skeleton.name}_body", names, [skeleton.parents[j] for j in body])
-
-
 Simulator = Callable[[np.ndarray, np.ndarray, Skeleton, float], object]
 
 
@@ -210,8 +210,9 @@ def _track(actor_w: np.ndarray, reactor_w: np.ndarray, skeleton: Skeleton, fps: 
 class ContactGuidance:
     """The contact-feedback guidance term (see the module doc); a :class:`~remos_sim.guidance.GuidanceTerm`.
 
-    Holds the statistics of the last simulation of each window between denoising steps; a new
-    sampling run (the step t rising again) starts afresh. `simulator` (tests, other engines)
+    Holds the statistics of the last simulation between denoising steps: of the whole clip in fused
+    sampling (:meth:`observe`), of each window in chained sampling; a new sampling run
+    (:meth:`reset`, or the step t rising again) starts afresh. `simulator` (tests, other engines)
     replaces MuJoCo tracking: ``simulator(actor_w (W, J_B, 3), reactor_w (W, J_B, 3), skeleton, fps)``
     returns an object with the fields of :class:`remos_sim.physics.tracker.TrackResult` that are read
     here (``sim_positions``, ``residual_wrench``, ``contacts``, ``unstable_frame``, ``input_positions``).
@@ -225,7 +226,8 @@ class ContactGuidance:
         self.config = config or ContactGuidanceConfig()
         self.gamma = self.config.gamma
         self._simulator = simulator or _track
-        self._state: dict[tuple[int, int], dict] = {}
+        self._state: dict[tuple[int, int], dict] = {}  # per window (chained sampling)
+        self._clip: dict | None = None  # of the whole clip (fused sampling, :meth:`observe`)
         self._soles: dict[tuple, TorchSoles] = {}
         self._lock = threading.Lock()
         self.sim_calls = 0  # simulations run (windows x samples), for reports
@@ -420,9 +422,48 @@ class ContactGuidance:
     # The GuidanceTerm protocol ---------------------------------------------------------------------
 
     def reset(self) -> None:
-        """Forget the statistics of every window (a new sampling run does this by itself)."""
+        """Forget the statistics of every window and of the clip (the sampler does this at the start of
+        every run; a run over a window also starts afresh where the step t rises again)."""
         with self._lock:
             self._state.clear()
+            self._clip = None
+
+    def observe(self, clip: ClipEstimate) -> None:
+        """Fused sampling: simulates the whole clip's body estimate at the steps of `sim_at` (one
+        simulation per sample over all N frames, the same run the physical metrics make of the result,
+        instead of one per window that starts from rest); the window objectives then read their frames
+        of it. The hand stage is not simulated (the humanoids track the body)."""
+        cfg = self.config
+        if clip.stage == "hands" or not cfg.simulate or not cfg.active or clip.t > cfg.start_t:
+            return
+        sk = body_skeleton(clip.skeleton)
+        J_B = sk.num_joints
+        with self._lock:
+            st = self._clip
+            if st is None or clip.t > st["last_t"]:
+                st = self._clip = {"last_t": clip.t, "done": set(), "feedback": None}
+            st["last_t"] = clip.t
+            due = [s for s in cfg.sim_at if clip.t <= s and s not in st["done"]]
+            st["done"].update(due)
+        if due:
+            st["feedback"] = self.simulate(clip.reactor_w[..., :J_B, :], clip.actor_w[None, :, :J_B, :], sk,
+                                           clip.fps, clip.t)
+
+    def _clip_window(self, ctx, step: int, W: int) -> ContactFeedback | None:
+        """Window `ctx`'s frames of the clip statistics observed at this step (None: none observed)."""
+        with self._lock:
+            st = self._clip
+        if st is None or st["last_t"] != step or st["feedback"] is None:
+            return None
+        fb: ContactFeedback = st["feedback"]
+        sl = slice(int(ctx.start), int(ctx.start) + W)
+        sim = fb.reactor_sim_w[:, sl]
+        if ctx.yaw is not None:  # into the term's world: the real one turned by -yaw
+            sim = rotate_z(sim, -ctx.yaw.to(sim))
+        return dataclasses.replace(
+            fb, pair_weight=fb.pair_weight[:, sl], hand_contact=fb.hand_contact[:, sl], residual=fb.residual[:, sl],
+            reactor_sim_w=sim, valid=fb.valid[:, sl],
+            foot_contact=None if fb.foot_contact is None else fb.foot_contact[:, sl])
 
     def feedback_for(self, key: tuple[int, int], reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
                      fps: float, t: int) -> ContactFeedback | None:
@@ -458,23 +499,35 @@ class ContactGuidance:
         root = ctx.root_w[..., None, :].to(reactor_body.dtype)
         reactor_w = reactor_body + root
         actor_w = ctx.actor[..., :J_B, :].to(reactor_body.dtype) + root
-        key = (int(ctx.start), int(reactor_body.shape[0]))
-        fb = self.feedback_for(key, reactor_w.detach(), actor_w.detach(), sk, float(ctx.fps), step)
-        if self.config.inner_steps == 1:
-            return self.energy(reactor_w, actor_w, sk, fb).to(reactor_body.dtype) + zero
-        target = self.descend(reactor_w.detach(), actor_w.detach(), sk, fb)
-        return ((reactor_w - target) ** 2).sum() / (2.0 * self.gamma) + zero
+        fb = self._clip_window(ctx, step, reactor_body.shape[-3]) if self.config.simulate else None
+        if fb is None:
+            key = (int(ctx.start), int(reactor_body.shape[0]))
+            fb = self.feedback_for(key, reactor_w.detach(), actor_w.detach(), sk, float(ctx.fps), step)
+        actor_w = actor_w.detach()
+        return self._objective(reactor_w, lambda z: self.energy(z, actor_w, sk, fb)).to(reactor_body.dtype) + zero
 
     def descend(self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
                 feedback: ContactFeedback | None = None, steps: int | None = None) -> Tensor:
-        """`steps` (default `inner_steps`) gradient steps of size gamma on G from `reactor_w` (no graph)."""
-        x = reactor_w.detach()
+        """`steps` (default `inner_steps`) guided steps of size gamma on G from the (B, W, J_B, 3) world
+        `reactor_w` [m], each in the temporal metric of `smooth` (no graph)."""
+        return self._descend(reactor_w, lambda z: self.energy(z, actor_w, skeleton, feedback), steps)
+
+    def _descend(self, x: Tensor, energy: Callable[[Tensor], Tensor], steps: int | None = None) -> Tensor:
+        x = x.detach()
         for _ in range(steps or self.config.inner_steps):
             with torch.enable_grad():
                 z = x.clone().requires_grad_(True)
-                (g,) = torch.autograd.grad(self.energy(z, actor_w, skeleton, feedback), z)
-            x = x - self.gamma * g.to(x.dtype)
+                (g,) = torch.autograd.grad(energy(z), z)
+            x = x - self.gamma * temporal_precondition(g.to(x.dtype), self.config.smooth)
         return x
+
+    def _objective(self, x: Tensor, energy: Callable[[Tensor], Tensor]) -> Tensor:
+        """What Eq. 11 differentiates: G itself (plain gradient, one step), or the squared distance to
+        the estimate the guided steps land on, so that the hook's step ends there."""
+        if self.config.smooth == 0 and self.config.inner_steps == 1:
+            return energy(x)
+        target = self._descend(x, energy)
+        return ((x - target) ** 2).sum() / (2.0 * self.gamma)
 
     def hand_objective(self, reactor_hands: Tensor, reactor_body: Tensor, ctx, t: Tensor) -> Tensor:
         """G for the hand stage: the (B, W, J_H, 3) finger estimate (relative to their wrists, Sec. 5.1)
@@ -490,11 +543,38 @@ class ContactGuidance:
         if not self.config.active or step > self.config.start_t or not sk.has_hands:
             return zero
         body_skeleton(sk)  # checks that the body joints come first
-        x = torch.cat([reactor_body.detach().to(reactor_hands.dtype), reactor_hands], dim=-2)
+        body = reactor_body.detach().to(reactor_hands.dtype)
         root = ctx.root_w[..., None, :].to(reactor_hands.dtype)
-        reactor_w = fingers_from_wrist(x, sk) + root
         actor_w = fingers_from_wrist(ctx.actor.to(reactor_hands.dtype), sk) + root
-        return self.energy(reactor_w, actor_w, sk, None).to(reactor_hands.dtype) + zero
+
+        def energy(hands: Tensor) -> Tensor:
+            reactor_w = fingers_from_wrist(torch.cat([body, hands], dim=-2), sk) + root
+            return self.energy(reactor_w, actor_w, sk, None)
+
+        return self._objective(reactor_hands, energy).to(reactor_hands.dtype) + zero
+
+
+_PRECONDITIONERS: dict[tuple, Tensor] = {}
+
+
+def temporal_precondition(g: Tensor, smooth: float) -> Tensor:
+    """(..., W, J, 3) per-frame gradients in the temporal H1 metric: ``(I + smooth L)^-1 g`` along the W
+    frames, L the path graph's Laplacian (the second difference, free ends: a constant passes
+    unchanged). ``I + smooth L`` is symmetric positive definite, so the result is a descent direction
+    wherever g is not zero; ``smooth`` = 0 returns g."""
+    if smooth == 0:
+        return g
+    W = g.shape[-3]
+    key = (W, float(smooth), g.dtype, str(g.device))
+    K = _PRECONDITIONERS.get(key)
+    if K is None:
+        lap = torch.zeros(W, W, dtype=torch.float64)
+        i = torch.arange(W - 1)
+        lap[i, i + 1] = lap[i + 1, i] = -1.0
+        lap -= torch.diag(lap.sum(1))
+        K = torch.linalg.inv(torch.eye(W, dtype=torch.float64) + smooth * lap).to(g.dtype).to(g.device)
+        _PRECONDITIONERS[key] = K
+    return torch.einsum("nm,...mjc->...njc", K, g)
 
 
 def _rigid_height(x: Tensor) -> Tensor:

@@ -150,7 +150,9 @@ def motion_report(persons: list[np.ndarray], skeleton: Skeleton, *, soles: Seque
 
 def reaction_report(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, fps: float, *,
                     soles_from: np.ndarray | None = None, config=None) -> dict[str, float]:
-    """The physical metrics of one reaction, kinematic and simulated (means over frames; SPEC names).
+    """The physical metrics of one reaction, kinematic and simulated (means over frames; SPEC names),
+    and whether the simulation went unstable or the reactor fell (1.0 or 0.0: a fall dominates the
+    mean tracking error, so read the two together).
 
     The pair's body joints (N, J, 3) [m] are tracked together in MuJoCo (:func:`track_arrays`, with
     `config`); the reactor's residual root force [N] and tracking error [mm] come from that run, its
@@ -164,7 +166,7 @@ def reaction_report(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, 
     from remos_sim.skeleton import body_skeleton
 
     body = skeleton.body_indices
-    sk = body_skeleton(skeleton) if skeleton.has_hands else skeleton
+    sk = body_skeleton(skeleton)
     a, r = (np.asarray(x, np.float64)[:, body] for x in (actor, reactor))
     soles = None if soles_from is None else sole_model(person_geometry(sk, np.asarray(soles_from, np.float64)[:, body]))
     h = _heights(r, sk, soles, None)
@@ -178,4 +180,5 @@ def reaction_report(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, 
         "residual_force_N": float(np.linalg.norm(res.residual_wrench[1, 1:, :3], axis=-1).mean()),
         "tracking_error_mm": float(res.tracking_error_mm[1].mean()),
         "unstable": float(res.unstable_frame >= 0),  # averaged over samples: the share of unstable runs
+        "fell": float(res.fall_frame[1] >= 0),  # ... and of runs where the reactor fell (TrackConfig.fall_distance)
     }

@@ -28,9 +28,16 @@ class RetargetConfig:
       max_iters: Gauss-Newton steps per frame (the first frame gets four times as many).
       tol: stop once the largest step is below this [rad or m].
       hand_weight: weight of finger joints relative to body joints.
+      foot_weight: weight of the ankles and toes relative to the other body joints. A pose the humanoid
+        cannot take exactly (bone lengths that vary, as in a sampled motion) is then fitted with the feet
+        where the input has them and the error moved to the upper body: feet fitted 8 cm too high leave
+        the tracked humanoid standing in the air.
       restart_mm: a frame whose warm-started solution stays further than this from its target (mean
         joint distance [mm]) is solved again from :meth:`PersonKinematics.initial_qpos`; the better
-        solution is kept if it is continuous with the previous frame (see `restart_max_jump`).
+        solution is kept if it is continuous with the previous frame (see `restart_max_jump`). Where a
+        restart ends above zero (a pose out of the humanoid's reach, as a sample's whose bone lengths
+        vary), the next restart waits until the error is `restart_mm` above that level (a restart
+        at every frame of such a clip costs time and finds nothing).
       restart_max_jump: the largest hinge change [rad] from the previous frame that a restarted solution
         may make (unlimited hinges, the root's, compared modulo 2 pi) unless the warm start is lost (more
         than ``LOST_FACTOR * restart_mm`` off): a restart that switches the limbs to another inverse
@@ -41,6 +48,7 @@ class RetargetConfig:
     max_iters: int = 12
     tol: float = 1e-5
     hand_weight: float = 1.0
+    foot_weight: float = 4.0
     restart_mm: float = 10.0
     restart_max_jump: float = 1.0
 
@@ -48,6 +56,9 @@ class RetargetConfig:
         if (self.damping <= 0 or self.max_iters < 1 or self.tol <= 0 or self.restart_mm <= 0
                 or self.restart_max_jump <= 0):
             raise InputError("damping, tol, restart_mm and restart_max_jump must be positive, max_iters at least 1")
+        if not (self.hand_weight > 0 and self.foot_weight > 0):
+            raise InputError(f"hand_weight and foot_weight must be positive, got {self.hand_weight}, "
+                             f"{self.foot_weight}")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -238,7 +249,9 @@ def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig
     if targets.ndim != 3 or targets.shape[1:] != (sk.num_joints, 3):
         raise InputError(f"targets must have shape (N, {sk.num_joints}, 3), got {targets.shape}")
     N, nv = targets.shape[0], kin.model.nv
-    w = np.where(np.asarray(sk.hand), config.hand_weight, 1.0)[:, None].repeat(3, 1).reshape(-1)
+    w = np.where(np.asarray(sk.hand), config.hand_weight, 1.0)
+    w[list(sk.ankles + sk.toes)] = config.foot_weight
+    w = w[:, None].repeat(3, 1).reshape(-1)
     lam2 = config.damping**2
     qpos = np.zeros((N, kin.model.nq))
     pos = np.zeros_like(targets)
@@ -260,17 +273,20 @@ def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig
         return q, x, float(np.linalg.norm(x - target, axis=-1).mean())
 
     hinge = ~kin.is_slide
+    floor = 0.0  # [m] the error a restart last ended at, lowered as the fit gets better
     for n in range(N):
         q_prev = q
         q, x, err = solve(q, targets[n], config.max_iters * (4 if n == 0 else 1))
-        if err * 1000.0 > config.restart_mm:  # the warm start ran into a wrong minimum: start afresh
+        if (err - floor) * 1000.0 > config.restart_mm:  # the warm start ran into a wrong minimum: start afresh
             q2, x2, err2 = solve(kin.initial_qpos(targets[n]), targets[n], config.max_iters * 4)
             if n > 0:  # the root's unlimited hinges: the same pose nearest the previous frame
                 q2 = _unwrap(q2, q_prev, kin.unlimited)
             jump = float(np.abs(q2 - q_prev)[hinge].max()) if n > 0 else 0.0
             lost = err * 1000.0 > LOST_FACTOR * config.restart_mm
             if err2 < err and (jump <= config.restart_max_jump or lost):
-                q, x = q2, x2
+                q, x, err = q2, x2, err2
+            floor = err
+        floor = min(floor, err)
         qpos[n] = q
         pos[n] = x
     res = np.linalg.norm(pos - targets, axis=-1).mean(axis=-1) * 1000.0

@@ -18,6 +18,7 @@ frames repeat the last stable state.
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
 from collections.abc import Sequence
 
@@ -285,6 +286,30 @@ def track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: Tr
         return _track_arrays(persons, skeleton, fps, config)
 
 
+_RETARGETED: dict[tuple, tuple] = {}
+_RETARGETED_LOCK = threading.Lock()
+
+
+def _retargeted(person: np.ndarray, skeleton, cfg: TrackConfig):
+    """(BodyGeometry, RetargetResult) of one person's (N, J, 3) float64 joints, kept for the last few
+    persons: a clip tracked again (the actor of every sample, in evaluation and in contact guidance)
+    is retargeted once. The cached arrays are read-only."""
+    key = (person.shape, hash(person.tobytes()), skeleton.name, skeleton.joint_names, cfg.humanoid, cfg.retarget)
+    with _RETARGETED_LOCK:
+        hit = _RETARGETED.get(key)
+    if hit is not None:
+        return hit
+    geom = person_geometry(skeleton, person, config=cfg.humanoid)
+    res = retarget(PersonKinematics(geom, cfg.humanoid), person, config=cfg.retarget)
+    for a in (geom.offsets, geom.ankle_height, res.qpos, res.positions, res.residual_mm):
+        a.flags.writeable = False
+    with _RETARGETED_LOCK:
+        if len(_RETARGETED) >= 8:
+            _RETARGETED.pop(next(iter(_RETARGETED)))  # the oldest
+        _RETARGETED[key] = (geom, res)
+    return geom, res
+
+
 def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: TrackConfig | None) -> TrackResult:
     import mujoco
 
@@ -295,9 +320,7 @@ def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: T
     N = persons[0].shape[0]
     if N < 2:
         raise InputError(f"a clip to track needs at least 2 frames, got {N}")
-    geoms = [person_geometry(skeleton, p, config=cfg.humanoid) for p in persons]
-    rets = [retarget(PersonKinematics(g, cfg.humanoid), p, config=cfg.retarget) for g, p in zip(geoms, persons,
-                                                                                               strict=True)]
+    geoms, rets = (list(v) for v in zip(*(_retargeted(p, skeleton, cfg) for p in persons), strict=True))
     # control and physics steps that fit whole into a frame
     k_ctrl = max(1, round(cfg.control_hz / fps))
     T = 1.0 / (fps * k_ctrl)
