@@ -103,9 +103,7 @@ def test_warp_equals_torch_values_and_gradients(skeleton):
         low = torch.tensor([0.0, 0.0, 0.75], dtype=torch.float64)  # lowered so some capsules touch z = 0
         gpen, flt = mod.ground_terms(eb0 - low, eb1 - low, r)
         gpen2, _ = mod.ground_terms(eb0 - low, eb1 - low, r, power=2.0)
-        skate = mod.foot_skating(eb0 - low, eb1 - low, r, caps.feet, contact_height=0.3)
-        skate2 = mod.foot_skating(eb0 - low, eb1 - low, r, caps.feet, contact_height=0.3, power=2.0)
-        outs = (sd, pen1, pen2, gpen, flt, skate, gpen2, skate2)
+        outs = (sd, pen1, pen2, gpen, flt, gpen2)
         # A scalar mixing every output with distinct weights, to compare gradients at once.
         mix = [torch.linspace(0.5, 1.5, o.numel(), dtype=o.dtype).reshape(o.shape) for o in outs]
         scalar = sum((k + 1.0) * (o * m).sum() for k, (o, m) in enumerate(zip(outs, mix, strict=True)))
@@ -113,7 +111,7 @@ def test_warp_equals_torch_values_and_gradients(skeleton):
         return [o.detach() for o in outs], grads
 
     (out_w, g_w), (out_t, g_t) = terms(wk), terms(ct)
-    names = ("sd", "pen1", "pen2", "ground", "floating", "skating", "ground2", "skating2")
+    names = ("sd", "pen1", "pen2", "ground", "floating", "ground2")
     for name, a, b in zip(names, out_w, out_t, strict=True):
         assert a.shape == b.shape, name
         assert a.dtype == torch.float64
@@ -164,20 +162,6 @@ def test_warp_gradients_match_finite_differences():
     # Central differences in float64, step 1e-6 m; torch's gradcheck compares the full Jacobian.
     for f in (f_sd, f_pen, f_ground):
         assert torch.autograd.gradcheck(f, inputs, eps=1e-6, atol=1e-6, rtol=1e-5)
-
-
-def test_skating_gradient_matches_finite_differences():
-    caps = ct.TorchCapsules.from_skeleton(SMPLH22)
-    x, _ = _rand_pair(4, SMPLH22, B=1, N=5)
-    x = x - torch.tensor([0.0, 0.0, 0.85])
-    x = x.requires_grad_(True)
-
-    def f(xx):
-        e0, e1 = caps.endpoints(xx)
-        return wk.foot_skating(e0, e1, caps.radius, caps.feet, contact_height=0.3)
-
-    assert f(x).sum() > 0
-    assert torch.autograd.gradcheck(f, (x,), eps=1e-6, atol=1e-6, rtol=1e-5)
 
 
 def test_gradients_finite_where_axes_cross_or_segments_are_points():
@@ -289,12 +273,11 @@ def test_sole_terms_warp_equals_torch_and_finite_differences():
         xt = torch.tensor(y, requires_grad=True)
         e0, e1 = caps.endpoints(xt)
         pen, flt = mod.ground_terms(*ct.ground_geometry(e0, e1, caps.radius, xt, ts), power=2.0)
-        sk = mod.point_skating(ct.foot_points(xt, ts), contact_height=0.03, power=2.0)
-        vals = (pen, flt, sk)
+        vals = (pen, flt)
         grads = [torch.autograd.grad(v.sum(), xt, retain_graph=True)[0] for v in vals]
         outs[name] = (vals, grads)
-    pen, flt, sk = outs["torch"][0]
-    assert float(pen.detach().sum()) > 0 and float(sk.detach().sum()) > 0  # both exercised
+    pen, flt = outs["torch"][0]
+    assert float(pen.detach().sum()) > 0  # some corners are below the floor
     for a, b in zip(outs["torch"][0] + tuple(outs["torch"][1]), outs["warp"][0] + tuple(outs["warp"][1]),
                     strict=True):
         assert float((a - b).detach().abs().max()) < TOL
@@ -304,8 +287,7 @@ def test_sole_terms_warp_equals_torch_and_finite_differences():
     def f(z):
         e0, e1 = caps.endpoints(z)
         pen, flt = wk.ground_terms(*ct.ground_geometry(e0, e1, caps.radius, z, ts), power=2.0)
-        return pen + flt + torch.cat([wk.point_skating(ct.foot_points(z, ts), contact_height=0.03),
-                                      z.new_zeros(1)])
+        return pen + flt
 
     assert torch.autograd.gradcheck(f, (y0,), eps=1e-6, atol=1e-6, rtol=1e-5)
 

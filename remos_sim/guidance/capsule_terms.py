@@ -228,35 +228,6 @@ def ground_terms(
     return (torch.relu(-bottom) ** power).sum(-1), torch.relu(bottom.amin(-1) - float_tol) ** power
 
 
-def foot_skating(
-    e0: torch.Tensor,
-    e1: torch.Tensor,
-    radius: torch.Tensor,
-    feet: torch.Tensor,
-    contact_height: float = 0.02,
-    power: float = 1.0,
-) -> torch.Tensor:
-    """(..., N-1) horizontal displacement^power of the foot capsule ends in ground contact, summed.
-
-    A foot capsule end point touches the ground at a frame when its sphere's bottom is below
-    `contact_height`; its horizontal displacement from frame n to n+1 counts where it touches at both.
-    The contact mask carries no gradient (which feet touch is a choice, not a smooth function).
-
-    Args:
-      e0, e1: (..., N, C, 3) capsule end points in the world frame [m].
-      radius: (C,) radii [m].
-      feet: (F,) foot capsule indices.
-      power: 1 (displacements [m per frame]) or 2 (their squares).
-    """
-    pts = torch.cat([e0[..., feet, :], e1[..., feet, :]], dim=-2)  # (..., N, 2F, 3)
-    r = torch.cat([radius[feet], radius[feet]])
-    with torch.no_grad():
-        touch = (pts[..., 2] - r) < contact_height  # (..., N, 2F)
-        both = touch[..., 1:, :] & touch[..., :-1, :]
-    dxy = pts[..., 1:, :, :2] - pts[..., :-1, :, :2]
-    speed = torch.sqrt((dxy * dxy).sum(-1) + EPS_DIST2)
-    return (speed**power * both).sum(-1)
-
 
 def hand_partner_distance(sd: torch.Tensor, hands: torch.Tensor, hands_first: bool = False) -> torch.Tensor:
     """(..., 2) surface distance [m] of each (left, right) hand to the nearest capsule of the partner.
@@ -397,14 +368,3 @@ def run_means(x: torch.Tensor, down: torch.Tensor) -> torch.Tensor:
     (s_hi, n_hi), (s_lo, n_lo) = sums(hi), sums(lo)
     mean = (s_hi - s_lo) / (n_hi - n_lo).clamp(min=1.0)[..., None]
     return torch.where(down[..., None], mean, x)
-
-
-def point_skating(pts: torch.Tensor, contact_height: float = 0.01, power: float = 1.0) -> torch.Tensor:
-    """(..., N-1) summed horizontal displacement^power of points (..., N, P, 3) [m] that are below
-    `contact_height` at both frames n and n+1 (the contact mask carries no gradient)."""
-    with torch.no_grad():
-        touch = pts[..., 2] < contact_height
-        both = touch[..., 1:, :] & touch[..., :-1, :]
-    dxy = pts[..., 1:, :, :2] - pts[..., :-1, :, :2]
-    speed = torch.sqrt((dxy * dxy).sum(-1) + EPS_DIST2)
-    return (speed**power * both).sum(-1)

@@ -9,8 +9,9 @@ reference at 1e-9 m and their gradients to finite differences). Each function la
   2. a differentiable kernel under a ``wp.Tape`` that is smooth given those choices; torch's
      backward replays the tape with the incoming gradient and hands the end-point gradients back.
 
-The sole geometry of the ground terms (:func:`capsule_terms.ground_geometry`, :func:`capsule_terms.foot_points`)
-is posed in torch and fed to these kernels as zero-radius capsules / points, so autograd chains through it.
+The sole geometry of the ground terms (:func:`capsule_terms.ground_geometry`) is posed in torch and fed
+to these kernels as zero-radius capsules, so autograd chains through it. Foot locking (the skating term,
+:func:`capsule_terms.run_means`) is a plain quadratic pull in torch and has no kernel.
 
 Kernels run on the device of the input tensors (``cpu`` or ``cuda:N``). Warp compiles the module
 once per machine and caches it (``~/.cache/warp``); the first call in a fresh cache takes seconds.
@@ -175,23 +176,6 @@ def _ground_kernel(
             wp.atomic_add(flt, f, wp.pow(above, power))
 
 
-@wp.kernel
-def _skating_kernel(
-    pts: wp.array3d(dtype=wp.vec3d),
-    radius: wp.array(dtype=wp.float64),
-    contact_height: wp.float64,
-    power: wp.float64,
-    out: wp.array2d(dtype=wp.float64),
-):
-    b, n, k = wp.tid()
-    pa = pts[b, n, k]
-    pb = pts[b, n + 1, k]
-    if pa[2] - radius[k] < contact_height and pb[2] - radius[k] < contact_height:
-        dx = pb[0] - pa[0]
-        dy = pb[1] - pa[1]
-        wp.atomic_add(out, b, n, wp.pow(wp.sqrt(dx * dx + dy * dy + _EPS_DIST2), power))
-
-
 # torch <-> warp -----------------------------------------------------------------------------------
 
 _Launch = Callable[[Sequence[wp.array]], Sequence[wp.array]]
@@ -335,34 +319,3 @@ def ground_terms(
 
     pen, flt = _apply(launch, (True, True, False), x0, x1, radius)
     return pen.reshape(lead), flt.reshape(lead)
-
-
-def foot_skating(e0, e1, radius, feet, contact_height: float = 0.02, power: float = 1.0) -> torch.Tensor:
-    """(..., N-1) horizontal speed of the feet in ground contact; see capsule_terms.foot_skating."""
-    pts = torch.cat([e0[..., feet, :], e1[..., feet, :]], dim=-2)  # (..., N, P, 3)
-    return _skating(pts, torch.cat([radius[feet], radius[feet]]), contact_height, power)
-
-
-def point_skating(pts, contact_height: float = 0.01, power: float = 1.0) -> torch.Tensor:
-    """(..., N-1) horizontal displacement of points in ground contact; see capsule_terms.point_skating."""
-    return _skating(pts, torch.zeros(pts.shape[-2], dtype=torch.float64, device=pts.device), contact_height, power)
-
-
-def _skating(pts, r, contact_height: float, power: float) -> torch.Tensor:
-    """The skating kernel over (..., N, P, 3) points of radii (P,): (..., N-1)."""
-    lead, N, P = pts.shape[:-3], pts.shape[-3], pts.shape[-2]
-    B = math.prod(lead)
-    device = _device(pts)
-    if N < 2:
-        return pts.new_zeros((*lead, 0), dtype=torch.float64) + 0.0 * pts.sum()
-
-    def launch(w):
-        w_pts, w_r = w
-        out = wp.zeros((B, N - 1), dtype=wp.float64, device=device, requires_grad=True)
-        wp.launch(_skating_kernel, dim=(B, N - 1, P),
-                  inputs=[w_pts, w_r, wp.float64(contact_height), wp.float64(power)],
-                  outputs=[out], device=device)
-        return [out]
-
-    (out,) = _apply(launch, (True, False), pts.reshape(B, N, P, 3), r)
-    return out.reshape(*lead, N - 1)
