@@ -39,6 +39,10 @@ def main() -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", default=str(REPO / "bench" / "results_ablations_short"))
     p.add_argument("--variants", nargs="+", default=list(VARIANTS))
+    p.add_argument("--average", type=int, default=1, metavar="K",
+                   help="score every variant with the uniform average of its checkpoints at the K steps --steps, "
+                        "--steps - E, ..., E = --average-every (the shipped model's recipe); 1: the weights at --steps")
+    p.add_argument("--average-every", type=int, default=200, metavar="E")
     p.add_argument("--full-run", default=None, metavar="RUN_DIR",
                    help="take the full model from this run's checkpoint at --steps instead of training it, and "
                         "train every ablation with this run's configuration (training is deterministic in "
@@ -52,6 +56,7 @@ def main() -> int:
     from remos_sim.eval.table import markdown_table
     from remos_sim.motion.dataset import load_split
     from remos_sim.nn import load_model
+    from remos_sim.train.export import average_weights
     from remos_sim.train.trainer import TrainConfig, train
 
     if a.full_run is not None:  # every variant is the full run's configuration with one flag changed
@@ -84,6 +89,14 @@ def main() -> int:
     gt = None
     for v in a.variants:
         model, _ = load_model(costs[v]["checkpoint"])
+        if a.average > 1:
+            ck = Path(costs[v]["checkpoint"])
+            cks = [ck.parent / f"step_{a.steps - i * a.average_every:06d}" for i in reversed(range(a.average))]
+            missing = [str(c) for c in cks if not c.is_dir()]
+            if missing:
+                raise SystemExit(f"{v}: no checkpoint(s) {', '.join(missing)} to average")
+            average_weights(model, cks)
+            costs[v]["averaged_checkpoints"] = [c.name for c in cks]
         names = [(v, "spatial")] + ([("no-guidance", "none")] if v == "full" else [])
         for label, guidance in names:
             ecfg = EvalConfig(samples=a.samples, steps=a.ddim_steps, guidance=guidance, max_clips=a.max_clips,
@@ -97,7 +110,10 @@ def main() -> int:
     out = Path(a.out)
     out.with_suffix(".json").write_text(json.dumps(results, indent=2) + "\n")
     md = [
-        f"# Ablations, equal short budget ({a.steps} steps of batch {base.batch_size} each)", "",
+        f"# Ablations, equal budget ({a.steps} steps of batch {base.batch_size} each)", "",
+        *([f"Weights: the uniform average of each variant's checkpoints at steps "
+           f"{a.steps - (a.average - 1) * a.average_every}, ..., {a.steps} (every {a.average_every}).", ""]
+          if a.average > 1 else []),
         f"Data `{a.data}`; test split, first {a.max_clips} clips; DDIM {a.ddim_steps} steps, {a.samples} samples per "
         f"actor; each variant trained with the same configuration (d_model {base.d_model}, {base.layers} layers, "
         f"{base.heads} heads, window {base.window}, face_actor {base.face_actor}, window_frame {base.window_frame}), "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 from remos_sim.errors import CheckpointError
@@ -66,10 +67,19 @@ def export_model(run_dir: str | os.PathLike, out_dir: str | os.PathLike, *, aver
         if len(cks) < average:
             raise CheckpointError(f"{run_dir}: {len(cks)} checkpoint(s) kept, fewer than the {average} to average")
         cks = cks[-average:]
-        states = [load_model(c)[0].state_dict() for c in cks]
-        last = model.state_dict()
-        avg = {k: (sum(sd[k].double() for sd in states) / len(states)).to(v.dtype)
-               if v.is_floating_point() and k not in ("mean", "std") else v for k, v in last.items()}
-        model.load_state_dict(avg)
+        average_weights(model, cks)
         meta["averaged_checkpoints"] = [c.name for c in cks]
     return save_model(out_dir, model, meta=meta, overwrite=overwrite)
+
+
+def average_weights(model, checkpoints: Sequence[str | os.PathLike]):
+    """`model` (in place, and returned) with the uniform average of the checkpoints' weights; the
+    normalization statistics and integer buffers stay the model's."""
+    from remos_sim.nn import load_model
+
+    states = [load_model(c)[0].state_dict() for c in checkpoints]
+    own = model.state_dict()
+    avg = {k: (sum(sd[k].double() for sd in states) / len(states)).to(v.dtype)
+           if v.is_floating_point() and k not in ("mean", "std") else v for k, v in own.items()}
+    model.load_state_dict(avg)
+    return model
