@@ -14,6 +14,7 @@ from remos_sim.errors import InputError
 from remos_sim.guidance import GuidanceContext
 from remos_sim.guidance import capsule_terms as ct
 from remos_sim.guidance.contact import (
+    WEIGHT_NAMES,
     ContactFeedback,
     ContactGuidance,
     ContactGuidanceConfig,
@@ -22,8 +23,7 @@ from remos_sim.guidance.contact import (
 from remos_sim.motion.normalize import normalize
 from remos_sim.skeleton import SMPLH22, SMPLH52, body_skeleton
 
-ZERO = {f"w_{k}": 0.0 for k in ("penetration", "hand_pull", "hand_push", "ground", "floating", "skating",
-                                "projection", "bones")}
+ZERO = {f"w_{k}": 0.0 for k in WEIGHT_NAMES}
 
 
 def _standing(W: int = 8, seed: int = 0) -> np.ndarray:

@@ -92,7 +92,8 @@ def add_guidance_arguments(p: argparse.ArgumentParser, *, several: bool = False)
                    help="contact guidance from the body capsules only, no simulation (cheaper)")
     p.add_argument("--contact-weights", type=_weights, default={}, metavar="NAME=W,...",
                    help="term weights: penetration, hand_pull, hand_push, ground, floating, skating, "
-                        "projection, bones (defaults 0.5, 0.05, 0.2, 0.5, 0.1, 1.0, 0.3, 0.3)")
+                        "projection, bones, finger_penetration (defaults 0.8, 0.05, 0.2, 0.5, 0.1, 1.0, 0.3, 0.3, "
+                        "0.5)")
     p.add_argument("--contact-smooth", type=nonneg_float, default=8.0, metavar="LAMBDA",
                    help="temporal smoothing of each contact guidance step, lambda in frames^2 (the step spreads "
                         "over about sqrt(lambda) frames; 0: the plain gradient; default 8)")

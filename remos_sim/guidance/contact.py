@@ -60,7 +60,7 @@ from remos_sim.motion.normalize import fingers_from_wrist, rotate_z
 from remos_sim.skeleton import Skeleton, body_skeleton
 
 WEIGHT_NAMES = ("penetration", "hand_pull", "hand_push", "ground", "floating", "skating", "projection",
-                "bones")
+                "bones", "finger_penetration")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -73,6 +73,9 @@ class ContactGuidanceConfig:
       simulate: False: contact statistics from the capsules, no MuJoCo (cheap; no forces, no residual).
       w_penetration, w_hand_pull, w_hand_push, w_ground, w_floating, w_skating, w_projection: term weights.
       w_bones: weight of the bone-length term, which keeps the guided joints on a rigid skeleton.
+      w_finger_penetration: the penetration weight of the hand stage (:meth:`hand_objective`): a finger
+        capsule inside several of the partner's capsules at once sums their pushes, and above 0.5 the
+        step overshoots (measured: finger penetration then grows instead of halving).
       force_scale: [N] contact force that doubles a simulated contact pair's penetration weight.
       depth_scale: [m] simulated penetration depth that doubles it.
       max_pair_boost: cap of that extra weight, so a pair weighs at most ``1 + max_pair_boost`` (keeps
@@ -106,7 +109,7 @@ class ContactGuidanceConfig:
     start_t: int = 150
     sim_at: tuple[int, ...] = (40, 5)
     simulate: bool = True
-    w_penetration: float = 0.5
+    w_penetration: float = 0.8
     w_hand_pull: float = 0.05
     w_hand_push: float = 0.2
     w_ground: float = 0.5
@@ -114,9 +117,10 @@ class ContactGuidanceConfig:
     w_skating: float = 1.0
     w_projection: float = 0.3
     w_bones: float = 0.3
+    w_finger_penetration: float = 0.5
     force_scale: float = 100.0
     depth_scale: float = 0.01
-    max_pair_boost: float = 1.0
+    max_pair_boost: float = 0.25
     residual_threshold: float = 100.0
     contact_tol: float = 0.01
     push_margin: float = 0.02
@@ -130,8 +134,7 @@ class ContactGuidanceConfig:
     threads: int = 1
 
     def __post_init__(self) -> None:
-        for name in ("gamma", "w_penetration", "w_hand_pull", "w_hand_push", "w_ground", "w_floating",
-                     "w_skating", "w_projection", "w_bones"):
+        for name in ("gamma", *(f"w_{k}" for k in WEIGHT_NAMES)):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise InputError(f"contact guidance: {name} must be a finite number >= 0, got {v}")
@@ -345,10 +348,11 @@ class ContactGuidance:
         return out
 
     def energy(self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
-               feedback: ContactFeedback | None = None, soles: TorchSoles | None = None) -> Tensor:
-        """G = sum of weighted terms, a scalar [m^2]; see :meth:`terms`."""
+               feedback: ContactFeedback | None = None, soles: TorchSoles | None = None,
+               weights: Mapping[str, float] | None = None) -> Tensor:
+        """G = sum of weighted terms, a scalar [m^2]; see :meth:`terms` (`weights`: the config's)."""
         terms = self.terms(reactor_w, actor_w, skeleton, feedback, soles)
-        weights = self.config.weights
+        weights = self.config.weights if weights is None else weights
         return sum(weights[k] * v for k, v in terms.items() if weights[k] > 0) + 0.0 * reactor_w.sum()
 
     # Statistics -----------------------------------------------------------------------------------
@@ -547,9 +551,11 @@ class ContactGuidance:
         root = ctx.root_w[..., None, :].to(reactor_hands.dtype)
         actor_w = fingers_from_wrist(ctx.actor.to(reactor_hands.dtype), sk) + root
 
+        weights = {**self.config.weights, "penetration": self.config.w_finger_penetration}
+
         def energy(hands: Tensor) -> Tensor:
             reactor_w = fingers_from_wrist(torch.cat([body, hands], dim=-2), sk) + root
-            return self.energy(reactor_w, actor_w, sk, None)
+            return self.energy(reactor_w, actor_w, sk, None, weights=weights)
 
         return self._objective(reactor_hands, energy).to(reactor_hands.dtype) + zero
 
