@@ -175,3 +175,24 @@ def test_bad_input_is_one_error_line(tmp_path, cli):
     assert code == 2 and "reactor_samples" in err and not (tmp_path / "s.npz").exists()
     code, _, err = cli("track", src, "-o", tmp_path / "s.npz", "--timestep", "-1")
     assert code == 2 and err.startswith("error:") and not (tmp_path / "s.npz").exists()
+
+
+def test_a_person_tracked_again_is_not_retargeted_again(tmp_path, monkeypatch):
+    """Contact guidance and evaluation track the same actor with every sample: its retargeting is kept
+    (the last few persons), and the result is the same as tracking afresh, bit for bit."""
+    import remos_sim.physics.tracker as tr
+
+    clip = load_pair(_standing_clip(tmp_path))
+    calls = []
+    real = tr.retarget
+    monkeypatch.setattr(tr, "retarget", lambda *a, **k: calls.append(1) or real(*a, **k))
+    tr._RETARGETED.clear()
+    first = tr.track_arrays([clip.actor, clip.reactor], clip.skeleton, clip.fps)
+    assert len(calls) == 2
+    moved = clip.reactor + np.float32([0.0, 0.01, 0.0])  # a new sample with the same actor
+    tr.track_arrays([clip.actor, moved], clip.skeleton, clip.fps)
+    assert len(calls) == 3  # the actor's retargeting was reused
+    again = tr.track_arrays([clip.actor, clip.reactor], clip.skeleton, clip.fps)
+    assert len(calls) == 3
+    np.testing.assert_array_equal(again.sim_positions, first.sim_positions)
+    np.testing.assert_array_equal(again.residual_wrench, first.residual_wrench)
