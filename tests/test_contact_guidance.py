@@ -428,7 +428,8 @@ def test_sample_verb_rejects_bad_contact_options(tmp_path, cli):
     ckpt, pair = _tiny_checkpoint_and_pair(tmp_path)
     out = tmp_path / "out.npz"
     for bad in (("--contact-weights", "bogus=1"), ("--contact-weights", "penetration"),
-                ("--contact-weights", "skating=-1"), ("--contact-sim-at", "a,b")):
+                ("--contact-weights", "skating=-1"), ("--contact-sim-at", "a,b"), ("--contact-smooth", "-1"),
+                ("--contact-smooth", "nan")):
         code, _, err = cli("sample", "--actor", pair, "-o", out, "--checkpoint", ckpt,
                            "--guidance", "contact", "--quiet", *bad)
         assert code == 2, (bad, err)
