@@ -15,7 +15,6 @@ import dataclasses
 import json
 import platform
 import sys
-import time
 from pathlib import Path
 
 import torch
@@ -24,6 +23,19 @@ REPO = Path(__file__).resolve().parents[1]
 VARIANTS = ("full", "no-costxa", "no-reaction-loss", "no-cascade", "no-diffusion")
 LABELS = {"full": "ReMoS (ours)", "no-costxa": "w/o CoST-XA", "no-reaction-loss": "w/o reaction loss",
           "no-cascade": "w/o cascading", "no-diffusion": "w/o diffusion", "no-guidance": "w/o spatial guidance"}
+
+
+def _train_seconds(run: Path, steps: int) -> float:
+    """Training wall time of `run` up to `steps`, summed over its calls (each call's log restarts its clock)."""
+    total, last = 0.0, 0.0
+    for line in (run / "log.jsonl").read_text().splitlines():
+        r = json.loads(line)
+        if r["step"] > steps:
+            break
+        if r["time"] < last:  # a resumed call
+            total += last
+        last = r["time"]
+    return round(total + last, 1)
 
 
 def main() -> int:
@@ -47,6 +59,10 @@ def main() -> int:
                    help="take the full model from this run's checkpoint at --steps instead of training it, and "
                         "train every ablation with this run's configuration (training is deterministic in "
                         "(seed, step)); --batch-size and --lr are then the run's")
+    p.add_argument("--like", default=None, metavar="MODEL_DIR",
+                   help="train every variant, the full model included, with the training configuration of this "
+                        "exported model (e.g. models/remos-synth); --batch-size and --lr are then its")
+    p.add_argument("--train-only", action="store_true", help="train (or resume) the variants, do not evaluate")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
 
@@ -59,11 +75,18 @@ def main() -> int:
     from remos_sim.train.export import average_weights
     from remos_sim.train.trainer import TrainConfig, train
 
-    if a.full_run is not None:  # every variant is the full run's configuration with one flag changed
-        saved = json.loads((Path(a.full_run) / "train_config.json").read_text())
-        if Path(saved["data"]).resolve() != Path(a.data).resolve():
-            raise SystemExit(f"{a.full_run} was trained on {saved['data']}, not on --data {a.data}")
-        base = TrainConfig.from_dict(saved["train"])
+    if a.full_run is not None and a.like is not None:
+        raise SystemExit("--full-run and --like both name the configuration: give one")
+    if a.full_run is not None or a.like is not None:  # every variant is that configuration with one flag changed
+        if a.full_run is not None:
+            saved = json.loads((Path(a.full_run) / "train_config.json").read_text())
+            data, train_dict = saved["data"], saved["train"]
+        else:
+            meta = json.loads((Path(a.like) / "config.json").read_text())["meta"]
+            data, train_dict = meta["data"], meta["train_config"]
+        if Path(data).resolve() != Path(a.data).resolve():
+            raise SystemExit(f"{a.full_run or a.like} was trained on {data}, not on --data {a.data}")
+        base = TrainConfig.from_dict(train_dict)
     else:
         base = TrainConfig(batch_size=a.batch_size, lr=a.lr, foot_after_epoch=1.0)
     costs = {}
@@ -74,13 +97,16 @@ def main() -> int:
                 raise SystemExit(f"{ck}: no checkpoint at step {a.steps} in {a.full_run}")
             costs[v] = {"steps": a.steps, "checkpoint": str(ck), "from_run": str(a.full_run)}
             continue
-        cfg = dataclasses.replace(base, ablation=None if v == "full" else v, max_steps=a.steps, time_limit=None,
-                                  checkpoint_every=50)
-        t0 = time.time()
-        res = train(cfg, a.data, Path(a.runs) / v)
-        costs[v] = {"steps": res.step, "seconds_this_call": round(time.time() - t0, 1),
-                    "checkpoint": str(res.checkpoint)}
+        run = Path(a.runs) / v
+        ck = run / "checkpoints" / f"step_{a.steps:06d}"
+        if not ck.is_dir():  # a run trained past --steps keeps its checkpoint at --steps (every 50 steps)
+            cfg = dataclasses.replace(base, ablation=None if v == "full" else v, max_steps=a.steps,
+                                      time_limit=None, checkpoint_every=50)
+            train(cfg, a.data, run)
+        costs[v] = {"steps": a.steps, "checkpoint": str(ck), "train_seconds": _train_seconds(run, a.steps)}
         print(v, costs[v], flush=True)
+    if a.train_only:
+        return 0
 
     clips = load_split(a.data, "test")
     means = training_means(load_split(a.data, "train")[::10])  # the fair baselines' statistics, as in ship_model
