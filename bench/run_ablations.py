@@ -135,16 +135,20 @@ def main() -> int:
                "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}"}
     out = Path(a.out)
     out.with_suffix(".json").write_text(json.dumps(results, indent=2) + "\n")
+    times = ", ".join(f"{LABELS[v]} {c['train_seconds'] / 60:.0f} min" for v, c in costs.items()
+                      if "train_seconds" in c) or "not recorded"
     md = [
         f"# Ablations, equal budget ({a.steps} steps of batch {base.batch_size} each)", "",
         *([f"Weights: the uniform average of each variant's checkpoints at steps "
            f"{a.steps - (a.average - 1) * a.average_every}, ..., {a.steps} (every {a.average_every}).", ""]
           if a.average > 1 else []),
-        f"Data `{a.data}`; test split, first {a.max_clips} clips; DDIM {a.ddim_steps} steps, {a.samples} samples per "
-        f"actor; each variant trained with the same configuration (d_model {base.d_model}, {base.layers} layers, "
-        f"{base.heads} heads, window {base.window}, face_actor {base.face_actor}, window_frame {base.window_frame}), "
+        f"Data `{a.data}`; test split, {a.max_clips} clips spread over it; DDIM {a.ddim_steps} steps, {a.samples} "
+        f"samples per actor; each variant trained with the same configuration (d_model {base.d_model}, "
+        f"{base.layers} layers, {base.heads} heads, window {base.window}, face_actor {base.face_actor}, "
+        f"window_frame {base.window_frame}), "
         f"seed {base.seed}, lr {base.lr}, batch {base.batch_size}. Machine: {results['machine']}. Command:", "",
         "```", "python " + " ".join(sys.argv), "```", "",
+        f"Training wall time to step {a.steps}: {times}.", "",
         markdown_table(results), "",
     ]
     out.with_suffix(".md").write_text("\n".join(md))
