@@ -5,7 +5,15 @@ with the same sampler, plus the two trivial baselines and the no-guidance ablati
     python bench/run_ablations.py --data /tmp/synth_v1 --steps 200 --batch-size 16 --max-clips 40 \
         --out bench/results_ablations_short
 
-Re-running resumes the trainings (same run folders) and re-evaluates. Writes OUT.md and OUT.json.
+Against the shipped model (the full row as shipped; every ablation trained with its recipe, one flag
+changed, to its step count, and scored with the average of the same checkpoints):
+
+    python bench/run_ablations.py --data /work/data/synth_v4 --full-model models/remos-synth --threads 2 \
+        --max-clips 28 --samples 2 --out bench/results_ablations_shipped
+
+Re-running resumes the trainings (same run folders) and re-evaluates; `--train-only` only trains, so that
+variants can train side by side in separate processes (`--variants V --threads 1` each). Writes OUT.md
+and OUT.json.
 """
 
 from __future__ import annotations
@@ -59,9 +67,11 @@ def main() -> int:
                    help="take the full model from this run's checkpoint at --steps instead of training it, and "
                         "train every ablation with this run's configuration (training is deterministic in "
                         "(seed, step)); --batch-size and --lr are then the run's")
-    p.add_argument("--like", default=None, metavar="MODEL_DIR",
-                   help="train every variant, the full model included, with the training configuration of this "
-                        "exported model (e.g. models/remos-synth); --batch-size and --lr are then its")
+    p.add_argument("--full-model", default=None, metavar="MODEL_DIR",
+                   help="the full row is this exported model as shipped (e.g. models/remos-synth); every ablation "
+                        "is trained with its training configuration (one flag changed) to its step count and "
+                        "scored with the average of the same checkpoints its weights average; replaces --steps, "
+                        "--average, --batch-size and --lr")
     p.add_argument("--train-only", action="store_true", help="train (or resume) the variants, do not evaluate")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
@@ -75,35 +85,43 @@ def main() -> int:
     from remos_sim.train.export import average_weights
     from remos_sim.train.trainer import TrainConfig, train
 
-    if a.full_run is not None and a.like is not None:
-        raise SystemExit("--full-run and --like both name the configuration: give one")
-    if a.full_run is not None or a.like is not None:  # every variant is that configuration with one flag changed
+    if a.full_run is not None and a.full_model is not None:
+        raise SystemExit("--full-run and --full-model both name the full model: give one")
+    averaged = [f"step_{a.steps - i * a.average_every:06d}" for i in reversed(range(a.average))]
+    if a.full_run is not None or a.full_model is not None:  # every ablation: that configuration, one flag changed
         if a.full_run is not None:
             saved = json.loads((Path(a.full_run) / "train_config.json").read_text())
             data, train_dict = saved["data"], saved["train"]
         else:
-            meta = json.loads((Path(a.like) / "config.json").read_text())["meta"]
+            meta = json.loads((Path(a.full_model) / "config.json").read_text())["meta"]
             data, train_dict = meta["data"], meta["train_config"]
+            a.steps, averaged = meta["steps"], meta.get("averaged_checkpoints") or [f"step_{meta['steps']:06d}"]
         if Path(data).resolve() != Path(a.data).resolve():
-            raise SystemExit(f"{a.full_run or a.like} was trained on {data}, not on --data {a.data}")
+            raise SystemExit(f"{a.full_run or a.full_model} was trained on {data}, not on --data {a.data}")
         base = TrainConfig.from_dict(train_dict)
     else:
         base = TrainConfig(batch_size=a.batch_size, lr=a.lr, foot_after_epoch=1.0)
     costs = {}
     for v in a.variants:
-        if v == "full" and a.full_run is not None:
-            ck = Path(a.full_run) / "checkpoints" / f"step_{a.steps:06d}"
-            if not ck.is_dir():
-                raise SystemExit(f"{ck}: no checkpoint at step {a.steps} in {a.full_run}")
-            costs[v] = {"steps": a.steps, "checkpoint": str(ck), "from_run": str(a.full_run)}
+        if v == "full" and a.full_model is not None:
+            costs[v] = {"steps": a.steps, "model": a.full_model, "averaged_checkpoints": averaged,
+                        "train_seconds": meta["train_seconds"]}
             continue
-        run = Path(a.runs) / v
-        ck = run / "checkpoints" / f"step_{a.steps:06d}"
-        if not ck.is_dir():  # a run trained past --steps keeps its checkpoint at --steps (every 50 steps)
-            cfg = dataclasses.replace(base, ablation=None if v == "full" else v, max_steps=a.steps,
-                                      time_limit=None, checkpoint_every=50)
-            train(cfg, a.data, run)
-        costs[v] = {"steps": a.steps, "checkpoint": str(ck), "train_seconds": _train_seconds(run, a.steps)}
+        if v == "full" and a.full_run is not None:
+            run = Path(a.full_run)
+        else:
+            run = Path(a.runs) / v
+            if not (run / "checkpoints" / f"step_{a.steps:06d}").is_dir():  # checkpoints every 50 steps
+                cfg = dataclasses.replace(base, ablation=None if v == "full" else v, max_steps=a.steps,
+                                          time_limit=None, checkpoint_every=50)
+                train(cfg, a.data, run)
+        cks = [run / "checkpoints" / name for name in averaged]
+        missing = [str(c) for c in cks if not c.is_dir()]
+        if missing:
+            raise SystemExit(f"{v}: no checkpoint(s) {', '.join(missing)} to average")
+        costs[v] = {"steps": a.steps, "checkpoints": [str(c) for c in cks], "averaged_checkpoints": averaged}
+        if (run / "log.jsonl").is_file():
+            costs[v]["train_seconds"] = _train_seconds(run, a.steps)
         print(v, costs[v], flush=True)
     if a.train_only:
         return 0
@@ -114,15 +132,11 @@ def main() -> int:
     rows: dict = {}
     gt = None
     for v in a.variants:
-        model, _ = load_model(costs[v]["checkpoint"])
-        if a.average > 1:
-            ck = Path(costs[v]["checkpoint"])
-            cks = [ck.parent / f"step_{a.steps - i * a.average_every:06d}" for i in reversed(range(a.average))]
-            missing = [str(c) for c in cks if not c.is_dir()]
-            if missing:
-                raise SystemExit(f"{v}: no checkpoint(s) {', '.join(missing)} to average")
-            average_weights(model, cks)
-            costs[v]["averaged_checkpoints"] = [c.name for c in cks]
+        if "model" in costs[v]:
+            model, _ = load_model(costs[v]["model"])
+        else:
+            model, _ = load_model(costs[v]["checkpoints"][-1])
+            average_weights(model, costs[v]["checkpoints"])
         names = [(v, "spatial")] + ([("no-guidance", "none")] if v == "full" else [])
         for label, guidance in names:
             ecfg = EvalConfig(samples=a.samples, steps=a.ddim_steps, guidance=guidance, max_clips=a.max_clips,
@@ -139,9 +153,9 @@ def main() -> int:
                       if "train_seconds" in c) or "not recorded"
     md = [
         f"# Ablations, equal budget ({a.steps} steps of batch {base.batch_size} each)", "",
-        *([f"Weights: the uniform average of each variant's checkpoints at steps "
-           f"{a.steps - (a.average - 1) * a.average_every}, ..., {a.steps} (every {a.average_every}).", ""]
-          if a.average > 1 else []),
+        *([f"Weights: the uniform average of each variant's checkpoints {', '.join(averaged)}"
+           + (f" (the full row: `{a.full_model}` as shipped, whose weights are that average of its run)."
+              if a.full_model else "."), ""] if len(averaged) > 1 else []),
         f"Data `{a.data}`; test split, {a.max_clips} clips spread over it; DDIM {a.ddim_steps} steps, {a.samples} "
         f"samples per actor; each variant trained with the same configuration (d_model {base.d_model}, "
         f"{base.layers} layers, {base.heads} heads, window {base.window}, face_actor {base.face_actor}, "
