@@ -33,19 +33,6 @@ LABELS = {"full": "ReMoS (ours)", "no-costxa": "w/o CoST-XA", "no-reaction-loss"
           "no-cascade": "w/o cascading", "no-diffusion": "w/o diffusion", "no-guidance": "w/o spatial guidance"}
 
 
-def _train_seconds(run: Path, steps: int) -> float:
-    """Training wall time of `run` up to `steps`, summed over its calls (each call's log restarts its clock)."""
-    total, last = 0.0, 0.0
-    for line in (run / "log.jsonl").read_text().splitlines():
-        r = json.loads(line)
-        if r["step"] > steps:
-            break
-        if r["time"] < last:  # a resumed call
-            total += last
-        last = r["time"]
-    return round(total + last, 1)
-
-
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--data", required=True)
@@ -82,7 +69,7 @@ def main() -> int:
     from remos_sim.eval.table import markdown_table
     from remos_sim.motion.dataset import load_split
     from remos_sim.nn import load_model
-    from remos_sim.train.export import average_weights
+    from remos_sim.train.export import average_weights, run_summary
     from remos_sim.train.trainer import TrainConfig, train
 
     if a.full_run is not None and a.full_model is not None:
@@ -121,7 +108,7 @@ def main() -> int:
             raise SystemExit(f"{v}: no checkpoint(s) {', '.join(missing)} to average")
         costs[v] = {"steps": a.steps, "checkpoints": [str(c) for c in cks], "averaged_checkpoints": averaged}
         if (run / "log.jsonl").is_file():
-            costs[v]["train_seconds"] = _train_seconds(run, a.steps)
+            costs[v]["train_seconds"] = round(run_summary(run, upto_step=a.steps)["train_seconds"], 1)
         print(v, costs[v], flush=True)
     if a.train_only:
         return 0
