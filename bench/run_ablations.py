@@ -87,7 +87,7 @@ def main() -> int:
             raise SystemExit(f"{a.full_run or a.full_model} was trained on {data}, not on --data {a.data}")
         base = TrainConfig.from_dict(train_dict)
     else:
-        base = TrainConfig(batch_size=a.batch_size, lr=a.lr, foot_after_epoch=1.0)
+        base = TrainConfig(batch_size=a.batch_size, lr=a.lr, foot_after_epoch=1.0, max_steps=a.steps)
     costs = {}
     for v in a.variants:
         if v == "full" and a.full_model is not None:
