@@ -13,7 +13,8 @@ changed, to its step count, and scored with the average of the same checkpoints)
 
 Re-running resumes the trainings (same run folders) and re-evaluates; `--train-only` only trains, so that
 variants can train side by side in separate processes (`--variants V --threads 1` each). Writes OUT.md
-and OUT.json.
+and OUT.json; an OUT.json made with the same data, budget and evaluation settings keeps the rows of the
+variants not named this time, so a variant can be scored as soon as its training ends.
 """
 
 from __future__ import annotations
@@ -117,6 +118,7 @@ def main() -> int:
     means = training_means(load_split(a.data, "train")[::10])  # the fair baselines' statistics, as in ship_model
     ex = load_extractor(default_extractor_dir())
     rows: dict = {}
+    labels: dict[str, list] = {}  # variant -> the rows its scoring made (the full model's: baselines too)
     gt = None
     for v in a.variants:
         if "model" in costs[v]:
@@ -131,12 +133,25 @@ def main() -> int:
             r = evaluate_checkpoint(model, clips, ex, ecfg, name=LABELS[label], means=means)
             gt = r["rows"].pop("GT")
             rows.update(r["rows"])
+            labels.setdefault(v, []).extend(r["rows"])
             print(label, json.dumps(r["rows"][LABELS[label]]), flush=True)
-    results = {"rows": {"GT": gt, **rows}, "train": costs, "args": vars(a),
-               "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}"}
     out = Path(a.out)
+    commands = {v: "python " + " ".join(sys.argv) for v in a.variants}
+    settings = ("data", "steps", "max_clips", "samples", "ddim_steps", "full_run", "full_model")
+    if out.with_suffix(".json").is_file():  # keep the variants scored before with the same settings
+        before = json.loads(out.with_suffix(".json").read_text())
+        if all(before["args"].get(k) == vars(a)[k] for k in settings):
+            for v in set(before.get("labels", {})) - set(labels):
+                labels[v], costs[v], commands[v] = before["labels"][v], before["train"][v], before["commands"][v]
+                rows.update({k: before["rows"][k] for k in labels[v]})
+    order = [v for v in VARIANTS if v in labels]
+    commands = {v: commands[v] for v in order}
+    results = {"rows": {"GT": gt, **{k: rows[k] for v in order for k in labels[v]}},
+               "train": {v: costs[v] for v in order}, "labels": {v: labels[v] for v in order},
+               "commands": commands, "args": vars(a),
+               "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}"}
     out.with_suffix(".json").write_text(json.dumps(results, indent=2) + "\n")
-    times = ", ".join(f"{LABELS[v]} {c['train_seconds'] / 60:.0f} min" for v, c in costs.items()
+    times = ", ".join(f"{LABELS[v]} {c['train_seconds'] / 60:.0f} min" for v, c in results["train"].items()
                       if "train_seconds" in c) or "not recorded"
     md = [
         f"# Ablations, equal budget ({a.steps} steps of batch {base.batch_size} each)", "",
@@ -147,9 +162,11 @@ def main() -> int:
         f"samples per actor; each variant trained with the same configuration (d_model {base.d_model}, "
         f"{base.layers} layers, {base.heads} heads, window {base.window}, face_actor {base.face_actor}, "
         f"window_frame {base.window_frame}), "
-        f"seed {base.seed}, lr {base.lr}, batch {base.batch_size}. Machine: {results['machine']}. Command:", "",
-        "```", "python " + " ".join(sys.argv), "```", "",
-        f"Training wall time to step {a.steps}: {times}.", "",
+        f"seed {base.seed}, lr {base.lr}, batch {base.batch_size}. Machine: {results['machine']}. "
+        + ("Command:" if len(set(commands.values())) == 1 else "Commands (rows scored as their trainings ended):"), "",
+        "```", *dict.fromkeys(commands.values()), "```", "",
+        f"Training wall time to step {a.steps}, as each run logged it (runs that trained side by side shared the "
+        f"cores, so this is no speed comparison): {times}.", "",
         markdown_table(results), "",
     ]
     out.with_suffix(".md").write_text("\n".join(md))
