@@ -67,7 +67,7 @@ def main() -> int:
     from remos_sim.eval.baselines import training_means
     from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint
     from remos_sim.eval.features import default_extractor_dir, load_extractor
-    from remos_sim.eval.table import markdown_table
+    from remos_sim.eval.table import family_table, markdown_table
     from remos_sim.motion.dataset import load_split
     from remos_sim.nn import load_model
     from remos_sim.train.export import average_weights, run_summary
@@ -168,6 +168,7 @@ def main() -> int:
         f"Training wall time to step {a.steps}, as each run logged it (runs that trained side by side shared the "
         f"cores, so this is no speed comparison): {times}.", "",
         markdown_table(results), "",
+        *([by_family, ""] if (by_family := family_table(results)) else []),
     ]
     out.with_suffix(".md").write_text("\n".join(md))
     print("\n".join(md))

@@ -13,7 +13,7 @@ from test_train_helpers import make_clip, make_dataset
 from remos_sim.eval import baselines, metrics
 from remos_sim.eval.evaluate import EvalConfig, baseline_samples, score
 from remos_sim.eval.features import load_extractor, save_extractor, train_extractor
-from remos_sim.eval.table import markdown_table, text_table
+from remos_sim.eval.table import family_table, markdown_table, text_table
 from remos_sim.skeleton import SMPLH52
 
 
@@ -134,6 +134,14 @@ def test_score_is_zero_for_the_ground_truth_and_grows_with_error(tmp_path):
     assert twice["multimodality"] == pytest.approx(0.0)
     noisy = score(clips, [np.stack([c.reactor + 0.05, c.reactor - 0.05]) for c in clips], ex, cfg)
     assert noisy["mpjpe"] == pytest.approx(50 * np.sqrt(3), rel=1e-4)
+    # by family: the "fast" clips get 2 cm more error than the "slow" ones (float32 clips: to 1e-3 mm)
+    shifted = score(clips, [c.reactor[None] + (0.02 if c.meta["family"] == "fast" else 0.0) for c in clips], ex, cfg)
+    assert shifted["mpjpe_by_family"] == pytest.approx({"fast": 20 * np.sqrt(3), "slow": 0.0}, abs=1e-3)
+    assert shifted["mpjpe"] == pytest.approx(10 * np.sqrt(3), abs=1e-3)
+    assert family_table({"rows": {"x": shifted, "y": {"mpjpe": 1.0}}}).splitlines()[2] == "| x | 34.6 | 0.0 |"
+    assert family_table({"rows": {"y": {"mpjpe": 1.0}}}) == ""
+    assert "by interaction family" in text_table({"rows": {"x": shifted}})
+    assert "by interaction family" not in text_table({"rows": {"y": {"mpjpe": 1.0}}})
     assert noisy["fid_body"] > exact["fid_body"] and noisy["fid_hands"] is not None
     assert noisy["multimodality"] > 0
     table = text_table({"rows": {"GT": {"diversity": 1.0}, "x": noisy}})

@@ -5,7 +5,9 @@ frame. Metrics of a row:
 
 - ``mpjpe``, ``mpjve`` [mm]: over all joints the model makes (body and fingers, fingers as absolute
   positions), every sample against the clip's ground-truth reactor, averaged over samples and clips;
-  ``mpjpe_body``/``mpjpe_hands`` split it; ``mpjpe_best`` takes the best of the S samples per clip.
+  ``mpjpe_body``/``mpjpe_hands`` split it; ``mpjpe_best`` takes the best of the S samples per clip;
+  ``mpjpe_by_family`` {family: mm} averages it over the clips of each interaction family (from each
+  clip's ``meta["family"]``; only where every clip names one).
 - ``fid_body``, ``fid_hands``: FID between the embeddings of the generated reactors' windows and those
   of the real test reactors (never real against real); hands only where the clips have fingers.
 - ``diversity``: the mean embedding distance of random pairs of generated windows (body features);
@@ -25,7 +27,7 @@ import numpy as np
 
 from remos_sim.errors import InputError, SkeletonError
 from remos_sim.eval import baselines, metrics
-from remos_sim.eval.features import FeatureExtractor
+from remos_sim.eval.features import FeatureExtractor, clip_family
 from remos_sim.motion.clip import PairClip
 from remos_sim.motion.dataset import spread
 
@@ -122,6 +124,10 @@ def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: F
     out["mpjpe_body"] = float(np.mean(pe_b) * 1000)
     out["mpjpe_hands"] = float(np.mean(pe_h) * 1000) if hands else None
     out["mpjpe_best"] = float(np.mean(best) * 1000)
+    families = [clip_family(c) for c in clips]
+    if None not in families:
+        out["mpjpe_by_family"] = {f: float(np.mean([e for e, g in zip(pe, families, strict=True) if g == f]) * 1000)
+                                  for f in sorted(set(families))}
     if physics is not None:
         out["physics"] = physics_row(clips, samples, physics)
     if extractor is None:

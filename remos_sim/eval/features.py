@@ -123,17 +123,21 @@ class FeatureExtractor:
             return self.nets[part](torch.from_numpy(np.ascontiguousarray(xs))).numpy().astype(np.float64)
 
 
+def clip_family(clip: PairClip) -> str | None:
+    """The interaction family a clip's ``meta`` names (its own ``family``, else the last stage record's), or None."""
+    f = clip.meta.get("family")
+    if f is None:
+        for rec in clip.meta.get("history", []):
+            f = rec.get("family", f)
+    return None if f is None else str(f)
+
+
 def family_labels(clips: Sequence[PairClip]) -> tuple[np.ndarray, tuple[str, ...]]:
-    """(C,) integer labels from each clip's ``meta["family"]`` and the sorted family names."""
-    fams = []
-    for i, c in enumerate(clips):
-        f = c.meta.get("family")
-        if f is None:
-            for rec in c.meta.get("history", []):
-                f = rec.get("family", f)
+    """(C,) integer labels from each clip's family (:func:`clip_family`) and the sorted family names."""
+    fams = [clip_family(c) for c in clips]
+    for i, f in enumerate(fams):
         if f is None:
             raise InputError(f"clip {i} has no 'family' in its meta_json; the feature extractor needs labels")
-        fams.append(str(f))
     classes = tuple(sorted(set(fams)))
     return np.asarray([classes.index(f) for f in fams], dtype=np.int64), classes
 

@@ -37,13 +37,20 @@ def _fmt(v, key: str, ci: float | None = None) -> str:
     return s
 
 
-def rows_of(results: Mapping, columns: Sequence[tuple[str, str]] = COLUMNS) -> list[tuple[str, list[str]]]:
-    """(method, cells) per row; for PHYSICS_COLUMNS the rows that have physical metrics."""
+def family_columns(results: Mapping) -> tuple[tuple[str, str], ...]:
+    """(family, family) for every interaction family some row has in ``mpjpe_by_family``."""
+    return tuple((f, f) for f in sorted({f for m in results["rows"].values() for f in m.get("mpjpe_by_family") or {}}))
+
+
+def rows_of(results: Mapping, columns: Sequence[tuple[str, str]] = COLUMNS,
+            section: str | None = None) -> list[tuple[str, list[str]]]:
+    """(method, cells) per row; with `section` (``"physics"``, ``"mpjpe_by_family"``), the cells of that
+    dict of each row, for the rows that have it, to one decimal."""
     out = []
     for name, m in results["rows"].items():
-        if columns is PHYSICS_COLUMNS:
-            if "physics" in m:
-                out.append((name, [f"{m['physics'].get(k, float('nan')):.1f}" for k, _ in columns]))
+        if section is not None:
+            if m.get(section):
+                out.append((name, [_fmt(float(m[section].get(k, math.nan)), "mpjpe") for k, _ in columns]))
             continue
         cells = [_fmt(m.get(k), k, m.get("multimodality_ci95") if k == "multimodality" else None) for k, _ in columns]
         out.append((name, cells))
@@ -54,18 +61,26 @@ def has_physics(results: Mapping) -> bool:
     return any("physics" in m for m in results["rows"].values())
 
 
-def markdown_table(results: Mapping, columns: Sequence[tuple[str, str]] = COLUMNS) -> str:
-    """A Markdown table of ``results["rows"]`` ({method: {metric: value}})."""
-    head = "| Method | " + " | ".join(h for _, h in columns) + " |"
+def markdown_table(results: Mapping, columns: Sequence[tuple[str, str]] = COLUMNS, section: str | None = None,
+                   corner: str = "Method") -> str:
+    """A Markdown table of ``results["rows"]`` ({method: {metric: value}}; see :func:`rows_of` for `section`)."""
+    head = f"| {corner} | " + " | ".join(h for _, h in columns) + " |"
     sep = "|---|" + "---|" * len(columns)
     lines = [head, sep]
-    for name, cells in rows_of(results, columns):
+    for name, cells in rows_of(results, columns, section):
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
-def _text(results: Mapping, columns: Sequence[tuple[str, str]]) -> str:
-    rows = rows_of(results, columns)
+def family_table(results: Mapping) -> str:
+    """A Markdown table of MPJPE [mm] per interaction family (one column each) for the rows that have
+    ``mpjpe_by_family``; empty where none has."""
+    columns = family_columns(results)
+    return markdown_table(results, columns, "mpjpe_by_family", "MPJPE (mm) ↓ by family") if columns else ""
+
+
+def _text(results: Mapping, columns: Sequence[tuple[str, str]], section: str | None = None) -> str:
+    rows = rows_of(results, columns, section)
     headers = ["Method"] + [h for _, h in columns]
     cols = [[name] + cells for name, cells in rows]
     widths = [max(len(headers[i]), *(len(r[i]) for r in cols)) for i in range(len(headers))]
@@ -77,9 +92,12 @@ def _text(results: Mapping, columns: Sequence[tuple[str, str]]) -> str:
 
 
 def text_table(results: Mapping) -> str:
-    """A fixed-width table for the terminal (and the physical metrics below it, where measured)."""
+    """A fixed-width table for the terminal (and below it MPJPE by interaction family and the physical
+    metrics, where measured)."""
     out = _text(results, COLUMNS)
+    if families := family_columns(results):
+        out += "\n\nMPJPE (mm) by interaction family\n" + _text(results, families, "mpjpe_by_family")
     if has_physics(results):
         out += "\n\nPhysical plausibility (reactor; simulated: residual force, tracking error)\n"
-        out += _text(results, PHYSICS_COLUMNS)
+        out += _text(results, PHYSICS_COLUMNS, "physics")
     return out
