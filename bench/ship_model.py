@@ -56,7 +56,7 @@ def main() -> int:
 
     from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint
     from remos_sim.eval.features import default_extractor_dir, load_extractor
-    from remos_sim.eval.table import markdown_table
+    from remos_sim.eval.table import family_table, markdown_table
     from remos_sim.motion.dataset import dataset_info, load_split
     from remos_sim.nn import load_model
     from remos_sim.train.export import export_model, run_summary
@@ -98,6 +98,7 @@ def main() -> int:
         f"Evaluation took {res['eval_seconds']:.0f} s on "
         f"{machine}.", "",
         table, "",
+        *([by_family, ""] if (by_family := family_table(res)) else []),
         "MPJPE split (mean over samples; body / fingers; best of the samples per clip): "
         + "; ".join(f"{k}: {v['mpjpe_body']:.1f} / {v['mpjpe_hands']:.1f} / {v['mpjpe_best']:.1f}"
                     for k, v in res["rows"].items() if "mpjpe_body" in v) + ".", "",
