@@ -68,6 +68,7 @@ def main() -> int:
     from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint
     from remos_sim.eval.features import default_extractor_dir, load_extractor
     from remos_sim.eval.table import family_table, markdown_table
+    from remos_sim.fileio import write_text_atomic
     from remos_sim.motion.dataset import load_split
     from remos_sim.nn import load_model
     from remos_sim.train.export import average_weights, run_summary
@@ -150,7 +151,7 @@ def main() -> int:
                "train": {v: costs[v] for v in order}, "labels": {v: labels[v] for v in order},
                "commands": commands, "args": vars(a),
                "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}"}
-    out.with_suffix(".json").write_text(json.dumps(results, indent=2) + "\n")
+    write_text_atomic(out.with_suffix(".json"), json.dumps(results, indent=2) + "\n", overwrite=True)
     times = ", ".join(f"{LABELS[v]} {c['train_seconds'] / 60:.0f} min" for v, c in results["train"].items()
                       if "train_seconds" in c) or "not recorded"
     md = [
@@ -170,7 +171,7 @@ def main() -> int:
         markdown_table(results), "",
         *([by_family, ""] if (by_family := family_table(results)) else []),
     ]
-    out.with_suffix(".md").write_text("\n".join(md))
+    write_text_atomic(out.with_suffix(".md"), "\n".join(md), overwrite=True)
     print("\n".join(md))
     return 0
 
