@@ -27,6 +27,7 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from remos_sim.fileio import write_text_atomic  # noqa: E402
 from remos_sim.guidance import GuidanceContext  # noqa: E402
 from remos_sim.guidance.contact import ContactGuidance, ContactGuidanceConfig  # noqa: E402
 from remos_sim.skeleton import SMPLH22, SMPLH52  # noqa: E402
@@ -234,8 +235,8 @@ def _write(results: dict, args) -> None:
         lines.append("")
     text = "\n".join(lines)
     print(text)
-    (out / "contact_guidance.md").write_text(text + "\n")
-    (out / "contact_guidance.json").write_text(json.dumps(results, indent=2) + "\n")
+    write_text_atomic(out / "contact_guidance.md", text + "\n", overwrite=True)
+    write_text_atomic(out / "contact_guidance.json", json.dumps(results, indent=2) + "\n", overwrite=True)
 
 
 def main() -> None:

@@ -75,6 +75,7 @@ def main() -> None:
     ap.add_argument("--out", default=str(REPO / "bench" / "results_sampler"))
     args = ap.parse_args()
 
+    from remos_sim.fileio import write_text_atomic
     from remos_sim.guidance import SpatialGuidance
     from remos_sim.nn.checkpoint import load_model
     from remos_sim.sampling import SampleConfig, synthesize_clip
@@ -146,8 +147,8 @@ def main() -> None:
     print(text)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
-    out.with_suffix(".md").write_text(text + "\n")
+    write_text_atomic(out.with_suffix(".json"), json.dumps(result, indent=2) + "\n", overwrite=True)
+    write_text_atomic(out.with_suffix(".md"), text + "\n", overwrite=True)
 
 
 if __name__ == "__main__":

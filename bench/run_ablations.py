@@ -14,7 +14,8 @@ changed, to its step count, and scored with the average of the same checkpoints)
 Re-running resumes the trainings (same run folders) and re-evaluates; `--train-only` only trains, so that
 variants can train side by side in separate processes (`--variants V --threads 1` each). Writes OUT.md
 and OUT.json; an OUT.json made with the same data, budget and evaluation settings keeps the rows of the
-variants not named this time, so a variant can be scored as soon as its training ends.
+variants not named this time, so a variant can be scored as soon as its training ends (one made with other
+settings stops the run before any work, unless `--fresh` replaces it).
 """
 
 from __future__ import annotations
@@ -61,6 +62,8 @@ def main() -> int:
                         "scored with the average of the same checkpoints its weights average; replaces --steps, "
                         "--average, --batch-size and --lr")
     p.add_argument("--train-only", action="store_true", help="train (or resume) the variants, do not evaluate")
+    p.add_argument("--fresh", action="store_true",
+                   help="replace an OUT.json made with other settings (without it, such a file stops the run)")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
 
@@ -90,6 +93,17 @@ def main() -> int:
         base = TrainConfig.from_dict(train_dict)
     else:
         base = TrainConfig(batch_size=a.batch_size, lr=a.lr, foot_after_epoch=1.0, max_steps=a.steps)
+    out = Path(a.out)
+    settings = ("data", "steps", "max_clips", "samples", "ddim_steps", "full_run", "full_model")
+    before = json.loads(out.with_suffix(".json").read_text()) if out.with_suffix(".json").is_file() else None
+    if before is not None:  # its rows of variants not named this time are kept: only with the same settings
+        differ = [f"{k} {before['args'].get(k)} -> {vars(a)[k]}" for k in settings
+                  if before["args"].get(k) != vars(a)[k]]
+        if differ and not a.fresh and not a.train_only:
+            raise SystemExit(f"{out.with_suffix('.json')} was made with other settings ({', '.join(differ)}): "
+                             "give another --out, or --fresh to replace it")
+        if differ:
+            before = None
     costs = {}
     for v in a.variants:
         if v == "full" and a.full_model is not None:
@@ -136,15 +150,11 @@ def main() -> int:
             rows.update(r["rows"])
             labels.setdefault(v, []).extend(r["rows"])
             print(label, json.dumps(r["rows"][LABELS[label]]), flush=True)
-    out = Path(a.out)
     commands = {v: "python " + " ".join(sys.argv) for v in a.variants}
-    settings = ("data", "steps", "max_clips", "samples", "ddim_steps", "full_run", "full_model")
-    if out.with_suffix(".json").is_file():  # keep the variants scored before with the same settings
-        before = json.loads(out.with_suffix(".json").read_text())
-        if all(before["args"].get(k) == vars(a)[k] for k in settings):
-            for v in set(before.get("labels", {})) - set(labels):
-                labels[v], costs[v], commands[v] = before["labels"][v], before["train"][v], before["commands"][v]
-                rows.update({k: before["rows"][k] for k in labels[v]})
+    kept = set(before.get("labels", {})) - set(labels) if before is not None else set()  # scored before
+    for v in kept:
+        labels[v], costs[v], commands[v] = before["labels"][v], before["train"][v], before["commands"][v]
+        rows.update({k: before["rows"][k] for k in labels[v]})
     order = [v for v in VARIANTS if v in labels]
     commands = {v: commands[v] for v in order}
     results = {"rows": {"GT": gt, **{k: rows[k] for v in order for k in labels[v]}},

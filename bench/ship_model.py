@@ -57,6 +57,7 @@ def main() -> int:
     from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint
     from remos_sim.eval.features import default_extractor_dir, load_extractor
     from remos_sim.eval.table import family_table, markdown_table
+    from remos_sim.fileio import write_text_atomic
     from remos_sim.motion.dataset import dataset_info, load_split
     from remos_sim.nn import load_model
     from remos_sim.train.export import export_model, run_summary
@@ -80,7 +81,7 @@ def main() -> int:
     res["eval_seconds"] = time.time() - t0
     res["checkpoint"] = str(out)
     res["data"] = a.data
-    (out / "results.json").write_text(json.dumps(res, indent=2) + "\n")
+    write_text_atomic(out / "results.json", json.dumps(res, indent=2) + "\n", overwrite=True)
     table = markdown_table(res)
     machine = f"{platform.machine()} CPU, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}"
     tc = summary["config"]["train"]
@@ -123,7 +124,7 @@ def main() -> int:
         verdict.append(f"against {bname}: better in {', '.join(better) or 'nothing'}; "
                        f"not better in {', '.join(worse) or 'nothing'}")
     verdict_md = "Reading (computed from the table): " + "; ".join(verdict) + "."
-    (out / "RESULTS.md").write_text(results_md + verdict_md + "\n")
+    write_text_atomic(out / "RESULTS.md", results_md + verdict_md + "\n", overwrite=True)
     last, nan = summary["last"], float("nan")
     card = "\n".join([
         "# remos-synth: the shipped ReMoS checkpoint", "",
@@ -170,7 +171,7 @@ def main() -> int:
     ])
     if a.notes:
         card += "\n" + Path(a.notes).read_text().strip() + "\n"
-    (out / "MODEL_CARD.md").write_text(card)
+    write_text_atomic(out / "MODEL_CARD.md", card, overwrite=True)
     print(card)
     return 0
 

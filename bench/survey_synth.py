@@ -169,7 +169,9 @@ def main() -> None:
     print()
     print(family_table(rows))
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=1))
+        from remos_sim.fileio import write_text_atomic
+
+        write_text_atomic(args.json, json.dumps(rows, indent=1), overwrite=True)
 
 
 if __name__ == "__main__":
