@@ -160,7 +160,7 @@ def main() -> int:
     results = {"rows": {"GT": gt, **{k: rows[k] for v in order for k in labels[v]}},
                "train": {v: costs[v] for v in order}, "labels": {v: labels[v] for v in order},
                "commands": commands, "args": vars(a),
-               "machine": f"{platform.machine()}, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}"}
+               "machine": f"{platform.machine()}, torch {torch.__version__} (torch threads: see each command)"}
     write_text_atomic(out.with_suffix(".json"), json.dumps(results, indent=2) + "\n", overwrite=True)
     times = ", ".join(f"{LABELS[v]} {c['train_seconds'] / 60:.0f} min" for v, c in results["train"].items()
                       if "train_seconds" in c) or "not recorded"
