@@ -145,8 +145,7 @@ def main() -> None:
               f"checkpoint {args.checkpoint}; command: `{result['command']}`"]
     text = "\n".join(lines)
     print(text)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    out = Path(args.out)  # write_text_atomic makes its folder
     write_text_atomic(out.with_suffix(".json"), json.dumps(result, indent=2) + "\n", overwrite=True)
     write_text_atomic(out.with_suffix(".md"), text + "\n", overwrite=True)
 

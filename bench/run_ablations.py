@@ -95,11 +95,12 @@ def main() -> int:
         base = TrainConfig(batch_size=a.batch_size, lr=a.lr, foot_after_epoch=1.0, max_steps=a.steps)
     out = Path(a.out)
     settings = ("data", "steps", "max_clips", "samples", "ddim_steps", "full_run", "full_model")
-    before = json.loads(out.with_suffix(".json").read_text()) if out.with_suffix(".json").is_file() else None
-    if before is not None:  # its rows of variants not named this time are kept: only with the same settings
+    before = None  # the OUT.json whose rows of variants not named this time are kept: only with the same settings
+    if out.with_suffix(".json").is_file() and not a.train_only:
+        before = json.loads(out.with_suffix(".json").read_text())
         differ = [f"{k} {before['args'].get(k)} -> {vars(a)[k]}" for k in settings
                   if before["args"].get(k) != vars(a)[k]]
-        if differ and not a.fresh and not a.train_only:
+        if differ and not a.fresh:
             raise SystemExit(f"{out.with_suffix('.json')} was made with other settings ({', '.join(differ)}): "
                              "give another --out, or --fresh to replace it")
         if differ:
