@@ -71,6 +71,38 @@ _SMPLH_BODY = (
     ("left_foot", "left_ankle", "left_foot", -0.25, 1.25, 0.04, "foot"),
     ("right_foot", "right_ankle", "right_foot", -0.25, 1.25, 0.04, "foot"),
 )
+def _fingers(side: str) -> tuple[str, ...]:
+    return tuple(
+        f"{side}_{f}{k}" for f in ("index", "middle", "pinky", "ring", "thumb") for k in ("1", "2", "3", "_tip")
+    )
+
+
+# The capsules of a hand itself (the touching side of a contact): palm and fingers.
+HAND_CAPSULES = {side: (f"{side}_palm", *_fingers(side)) for side in ("left", "right")}
+# Part names a contact may name, and the capsules (names of this table) each one covers. A hand part
+# takes in its wrist capsule, where a grasping hand's fingers end.
+CONTACT_PARTS: dict[str, tuple[str, ...]] = {
+    "left_hand": ("left_palm", *_fingers("left"), "left_wrist"),
+    "right_hand": ("right_palm", *_fingers("right"), "right_wrist"),
+    "left_forearm": ("left_wrist",),
+    "right_forearm": ("right_wrist",),
+    "left_upper_arm": ("left_elbow", "left_shoulder"),
+    "right_upper_arm": ("right_elbow", "right_shoulder"),
+    "chest": ("spine3", "chest_left", "chest_right", "spine2"),
+    "abdomen": ("spine1", "spine2"),
+    "head": ("head", "neck"),
+}
+
+
+def contact_part_indices(capsules: CapsuleSet, part: str) -> np.ndarray:
+    """(C_p,) indices into `capsules` of contact part `part` (a key of :data:`CONTACT_PARTS`): the part's
+    capsules that the table has; a hand part of a skeleton without fingers is its ``<side>_hand``."""
+    names = set(CONTACT_PARTS[part])
+    if part.endswith("_hand"):
+        names.add(part)
+    return np.asarray([i for i, n in enumerate(capsules.names) if n in names], dtype=np.int64)
+
+
 # Hands: the palm from the wrist to middle1 where there are fingers, else past the wrist along the forearm.
 _PALM = (0.0, 1.0, 0.03)
 _HAND_NO_FINGERS = (1.0, 1.3, 0.04)

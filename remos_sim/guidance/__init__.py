@@ -86,9 +86,11 @@ from remos_sim.guidance.spatial import SpatialGuidance  # noqa: E402
 GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")
 
 
-def guidance_terms(kind: str, *, mask_threshold: float, gamma: float = 1e-3, contact=None) -> list[GuidanceTerm]:
+def guidance_terms(kind: str, *, mask_threshold: float, gamma: float = 1e-3, contact=None,
+                   plan=None) -> list[GuidanceTerm]:
     """The terms of a ``--guidance`` choice: none, spatial (Sec. 3.4), contact (feedback from MuJoCo), or
-    all (spatial and contact). `contact` is a ``ContactGuidanceConfig`` (default settings where None)."""
+    all (spatial and contact). `contact` is a ``ContactGuidanceConfig`` (default settings where None);
+    `plan` a ``seek.TouchPlan`` over the clip's frames, which turns on contact seeking."""
     if kind not in GUIDANCE_CHOICES:
         from remos_sim.errors import InputError
 
@@ -99,7 +101,7 @@ def guidance_terms(kind: str, *, mask_threshold: float, gamma: float = 1e-3, con
     if kind in ("contact", "all"):
         from remos_sim.guidance.contact import ContactGuidanceConfig, contact_terms
 
-        terms += contact_terms(contact or ContactGuidanceConfig(mask_threshold=mask_threshold))
+        terms += contact_terms(contact or ContactGuidanceConfig(mask_threshold=mask_threshold), plan=plan)
     return terms
 
 

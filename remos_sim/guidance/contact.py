@@ -53,14 +53,15 @@ from torch import Tensor
 
 from remos_sim.capsules import body_capsules
 from remos_sim.errors import InputError
-from remos_sim.guidance import ClipEstimate, capsule_terms
+from remos_sim.guidance import ClipEstimate, capsule_terms, seek
 from remos_sim.guidance.capsule_terms import TorchCapsules, TorchSoles
+from remos_sim.guidance.seek import SeekGroups, TouchPlan
 from remos_sim.motion.masks import DEFAULT_THRESHOLD, hand_interaction
 from remos_sim.motion.normalize import fingers_from_wrist, rotate_z
 from remos_sim.skeleton import Skeleton, body_skeleton
 
 WEIGHT_NAMES = ("penetration", "hand_pull", "hand_push", "ground", "floating", "skating", "projection",
-                "bones", "finger_penetration")
+                "bones", "finger_penetration", "seek", "finger_seek")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -73,6 +74,25 @@ class ContactGuidanceConfig:
       simulate: False: contact statistics from the capsules, no MuJoCo (cheap; no forces, no residual).
       w_penetration, w_hand_pull, w_hand_push, w_ground, w_floating, w_skating, w_projection: term weights.
       w_bones: weight of the bone-length term, which keeps the guided joints on a rigid skeleton.
+      w_seek: weight of contact seeking (:mod:`remos_sim.guidance.seek`): the parts a touch plan calls
+        for are pulled together (replaces the mask-based hand pull where a plan is given).
+      w_finger_seek: the seek weight of the hand stage, where every palm and finger capsule of a touching
+        hand seeks on its own (the phalanges share joints, so their pulls add up).
+      seek_start_t: contact seeking acts at steps t <= seek_start_t (earlier than the other terms:
+        the network then has steps left to make the reach its own).
+      seek_tol: [m] surface distance within which a called-for pair touches (no pull).
+      touch_overlap: [m] overlap the capsules of a called-for pair may have before the penetration
+        term pushes them apart.
+      seek_missed_boost: extra seek weight on frames where the simulation found a called-for reactor
+        hand not touching (1: double).
+      seek_tol_coarse, touch_overlap_coarse: `seek_tol` and `touch_overlap` [m] on a capsule table without
+        fingers (the body stage), whose one hand capsule past the wrist stands in for palm and fingers:
+        in the synthetic references' touches it lies from 64 mm inside the partner's part (handshake,
+        10th percentile) to 80 mm outside (dance, 90th), so the body stage brings it to contact and
+        the hand stage's palm and fingers close the rest.
+      seek_smooth: lambda [frames^2] of contact seeking's own temporal metric (see `smooth`): lower,
+        so that a hand follows the partner's through a shake (a 0.4 s pumping keeps 63 % of its
+        correction at 1, 18 % at 8).
       w_finger_penetration: the penetration weight of the hand stage (:meth:`hand_objective`): a finger
         capsule inside several of the partner's capsules at once sums their pushes, and above 0.5 the
         step overshoots (measured: finger penetration then grows instead of halving).
@@ -107,7 +127,7 @@ class ContactGuidanceConfig:
 
     gamma: float = 1.0
     start_t: int = 150
-    sim_at: tuple[int, ...] = (40, 5)
+    sim_at: tuple[int, ...] = (120, 60)
     simulate: bool = True
     w_penetration: float = 0.8
     w_hand_pull: float = 0.05
@@ -118,6 +138,15 @@ class ContactGuidanceConfig:
     w_projection: float = 0.3
     w_bones: float = 0.3
     w_finger_penetration: float = 0.5
+    w_seek: float = 0.5
+    w_finger_seek: float = 0.22
+    seek_start_t: int = 300
+    seek_tol: float = 0.005
+    touch_overlap: float = 0.01
+    seek_missed_boost: float = 1.0
+    seek_smooth: float = 1.0
+    seek_tol_coarse: float = 0.0
+    touch_overlap_coarse: float = 0.05
     force_scale: float = 100.0
     depth_scale: float = 0.01
     max_pair_boost: float = 0.25
@@ -143,7 +172,12 @@ class ContactGuidanceConfig:
                 raise InputError(f"contact guidance: {name} must be > 0, got {getattr(self, name)}")
         if self.backend not in ("warp", "torch"):
             raise InputError(f"contact guidance: backend must be 'warp' or 'torch', got {self.backend!r}")
-        if any(int(s) != s or s < 0 for s in self.sim_at) or self.start_t < 0:
+        for name in ("seek_tol", "touch_overlap", "seek_missed_boost", "seek_smooth", "seek_tol_coarse",
+                     "touch_overlap_coarse"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0:
+                raise InputError(f"contact guidance: {name} must be a finite number >= 0, got {v}")
+        if any(int(s) != s or s < 0 for s in self.sim_at) or self.start_t < 0 or self.seek_start_t < 0:
             raise InputError(f"contact guidance: start_t and sim_at must be steps >= 0, got {self.start_t}, "
                              f"{self.sim_at}")
         object.__setattr__(self, "sim_at", tuple(sorted({int(s) for s in self.sim_at}, reverse=True)))
@@ -219,14 +253,20 @@ class ContactGuidance:
     replaces MuJoCo tracking: ``simulator(actor_w (W, J_B, 3), reactor_w (W, J_B, 3), skeleton, fps)``
     returns an object with the fields of :class:`remos_sim.physics.tracker.TrackResult` that are read
     here (``sim_positions``, ``residual_wrench``, ``contacts``, ``unstable_frame``, ``input_positions``).
+    `plan` (:class:`~remos_sim.guidance.seek.TouchPlan`, over the clip's frames) turns on contact
+    seeking: the pairs it calls for are pulled together, their own overlap is allowed, and the hand
+    push follows it instead of the Eq. 4 mask of the estimate itself.
     """
 
     name = "contact"
 
     def __init__(
-        self, config: ContactGuidanceConfig | None = None, *, simulator: Simulator | None = None
+        self, config: ContactGuidanceConfig | None = None, *, simulator: Simulator | None = None,
+        plan: TouchPlan | None = None,
     ) -> None:
         self.config = config or ContactGuidanceConfig()
+        self.plan = plan if plan is not None and len(plan.pairs) else None
+        self._groups: dict[tuple, SeekGroups] = {}
         self.gamma = self.config.gamma
         self._simulator = simulator or _track
         self._state: dict[tuple[int, int], dict] = {}  # per window (chained sampling)
@@ -271,9 +311,22 @@ class ContactGuidance:
                 self._soles[key] = hit
         return hit
 
+    def seek_groups(self, skeleton: Skeleton, device) -> SeekGroups:
+        """The capsule groups of the plan's pairs on `skeleton`'s capsule table (cached)."""
+        key = (skeleton.name, skeleton.num_joints, str(device))
+        if key not in self._groups:
+            self._groups[key] = SeekGroups.build(self.plan.pairs, body_capsules(skeleton), device)
+        return self._groups[key]
+
+    def plan_window(self, start: int, length: int, device) -> Tensor | None:
+        """(1, W, P) the plan's weights over frames ``[start, start + W)``; None without a plan."""
+        if self.plan is None:
+            return None
+        return torch.as_tensor(self.plan.window(int(start), int(length)), device=device)[None]
+
     def terms(
         self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton, feedback: ContactFeedback | None = None,
-        soles: TorchSoles | None = None,
+        soles: TorchSoles | None = None, plan: Tensor | None = None,
     ) -> dict[str, Tensor]:
         """The unweighted terms of G, each a scalar (summed over samples and frames) [m^2].
 
@@ -282,6 +335,8 @@ class ContactGuidance:
           skeleton: the body skeleton of both.
           feedback: contact statistics; None: from the capsules (kinematic).
           soles: the reactor's sole model; None: :meth:`reference_soles` of the actor.
+          plan: (1, W, P) the touch plan's weights of these frames (:meth:`plan_window`); None: no
+            seeking, the hand pull and push follow the Eq. 4 mask of the estimate.
         """
         cfg, mod = self.config, self._mod()
         caps = _capsules(skeleton, reactor_w.device)
@@ -298,13 +353,35 @@ class ContactGuidance:
         else:
             w_pair = 1.0 + feedback.pair_weight.to(eb0)
             touch = feedback.hand_contact.to(d_hand.device)
-        depth = torch.relu(-sd)
+        if plan is None:
+            depth = torch.relu(-sd)
+            # Hand consistency (Eq. 4 masks against the contacts).
+            with torch.no_grad():
+                expect = hand_interaction(reactor_w, actor_w.expand_as(reactor_w), skeleton, cfg.mask_threshold)
+            out["seek"] = sd.new_zeros(())
+        else:  # contact seeking: the plan says which parts touch, and allows their own overlap
+            groups = self.seek_groups(skeleton, sd.device)
+            plan = plan.to(sd)
+            fine = skeleton.has_hands  # palm and finger capsules (the hand stage)
+            tol = cfg.seek_tol if fine else cfg.seek_tol_coarse
+            allow = cfg.touch_overlap if fine else cfg.touch_overlap_coarse
+            depth = torch.relu(-sd - seek.overlap_allowance(plan, groups, sd.shape[-2:], allow))
+            expect = seek.expected_hands(plan, groups).expand_as(touch)
+            boost = plan
+            if feedback is not None and feedback.simulated:  # called for, and missed in the simulation
+                missed = ~feedback.hand_contact.to(sd.device)
+                side = torch.as_tensor(groups.reactor_hand, device=sd.device)
+                hit = (side >= 0) & missed[..., side.clamp(min=0)]
+                boost = plan * (1.0 + cfg.seek_missed_boost * hit.to(sd.dtype))
+            sd_body = None
+            if not fine and any(h < 0 for h in groups.reactor_hand):
+                eb0r, eb1r = caps.endpoints(_rigid_xy(reactor_w))
+                sd_body = mod.pair_signed_distance(ea0, ea1, r, eb0r, eb1r, r)
+            out["seek"] = seek.seek_energy(sd, boost, groups, tol=tol, per_capsule=fine, sd_body=sd_body,
+                                           wrt=None if fine or not reactor_w.requires_grad else reactor_w)
         pen = depth**2 if w_pair is None else w_pair * depth**2
         out["penetration"] = 0.5 * pen.sum()
-        # Hand consistency (Eq. 4 masks against the contacts).
-        with torch.no_grad():
-            expect = hand_interaction(reactor_w, actor_w.expand_as(reactor_w), skeleton, cfg.mask_threshold)
-        pull = (expect & ~touch).to(d_hand.dtype)
+        pull = (expect & ~touch).to(d_hand.dtype) if plan is None else torch.zeros_like(d_hand)
         push = (~expect & touch).to(d_hand.dtype)
         out["hand_pull"] = 0.5 * (pull * torch.relu(d_hand) ** 2).sum()
         out["hand_push"] = 0.5 * (push * torch.relu(cfg.push_margin - d_hand) ** 2).sum()
@@ -349,11 +426,21 @@ class ContactGuidance:
 
     def energy(self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
                feedback: ContactFeedback | None = None, soles: TorchSoles | None = None,
-               weights: Mapping[str, float] | None = None) -> Tensor:
+               weights: Mapping[str, float] | None = None, plan: Tensor | None = None) -> Tensor:
         """G = sum of weighted terms, a scalar [m^2]; see :meth:`terms` (`weights`: the config's)."""
-        terms = self.terms(reactor_w, actor_w, skeleton, feedback, soles)
+        return sum(self.energy_parts(reactor_w, actor_w, skeleton, feedback, soles, weights, plan))
+
+    def energy_parts(self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
+                     feedback: ContactFeedback | None = None, soles: TorchSoles | None = None,
+                     weights: Mapping[str, float] | None = None, plan: Tensor | None = None
+                     ) -> tuple[Tensor, Tensor]:
+        """(G without contact seeking, the contact-seeking part of G), scalars [m^2]: the guided step
+        takes the two in their own temporal metrics (``smooth``, ``seek_smooth``)."""
+        terms = self.terms(reactor_w, actor_w, skeleton, feedback, soles, plan)
         weights = self.config.weights if weights is None else weights
-        return sum(weights[k] * v for k, v in terms.items() if weights[k] > 0) + 0.0 * reactor_w.sum()
+        zero = 0.0 * reactor_w.sum()
+        main = sum(weights[k] * v for k, v in terms.items() if weights.get(k, 0) > 0 and k != "seek") + zero
+        return main, weights["seek"] * terms["seek"] + zero
 
     # Statistics -----------------------------------------------------------------------------------
 
@@ -493,7 +580,8 @@ class ContactGuidance:
         """G of the (B, W, J_B, 3) normalized reactor body estimate [m] (Eq. 11 takes its gradient)."""
         step = int(t.max()) if t.numel() else 0
         zero = 0.0 * reactor_body.sum()
-        if not self.config.active or step > self.config.start_t:
+        weights = self.weights_at(step)
+        if weights is None:
             return zero
         sk = body_skeleton(ctx.skeleton)
         J_B = reactor_body.shape[-2]
@@ -503,33 +591,56 @@ class ContactGuidance:
         root = ctx.root_w[..., None, :].to(reactor_body.dtype)
         reactor_w = reactor_body + root
         actor_w = ctx.actor[..., :J_B, :].to(reactor_body.dtype) + root
-        fb = self._clip_window(ctx, step, reactor_body.shape[-3]) if self.config.simulate else None
-        if fb is None:
+        W = reactor_body.shape[-3]
+        fb = self._clip_window(ctx, step, W) if self.config.simulate else None
+        if fb is None and step <= self.config.start_t:
             key = (int(ctx.start), int(reactor_body.shape[0]))
             fb = self.feedback_for(key, reactor_w.detach(), actor_w.detach(), sk, float(ctx.fps), step)
         actor_w = actor_w.detach()
-        return self._objective(reactor_w, lambda z: self.energy(z, actor_w, sk, fb)).to(reactor_body.dtype) + zero
+        plan = self.plan_window(ctx.start, W, reactor_body.device)
+        energy = lambda z: self.energy_parts(z, actor_w, sk, fb, weights=weights, plan=plan)  # noqa: E731
+        return self._objective(reactor_w, energy).to(reactor_body.dtype) + zero
+
+    def weights_at(self, step: int) -> dict[str, float] | None:
+        """The term weights at denoising step `step`: all of them at t <= start_t, contact seeking alone
+        at start_t < t <= seek_start_t (where there is a plan), None (no guidance) above."""
+        cfg = self.config
+        if not cfg.active:
+            return None
+        if step <= cfg.start_t:
+            return cfg.weights
+        if self.plan is not None and step <= cfg.seek_start_t and (cfg.w_seek > 0 or cfg.w_finger_seek > 0):
+            keep = ("seek", "finger_seek", "penetration", "finger_penetration")
+            return {k: (v if k in keep else 0.0) for k, v in cfg.weights.items()}
+        return None
 
     def descend(self, reactor_w: Tensor, actor_w: Tensor, skeleton: Skeleton,
                 feedback: ContactFeedback | None = None, steps: int | None = None) -> Tensor:
         """`steps` (default `inner_steps`) guided steps of size gamma on G from the (B, W, J_B, 3) world
         `reactor_w` [m], each in the temporal metric of `smooth` (no graph)."""
-        return self._descend(reactor_w, lambda z: self.energy(z, actor_w, skeleton, feedback), steps)
+        return self._descend(reactor_w, lambda z: self.energy_parts(z, actor_w, skeleton, feedback), steps)
 
-    def _descend(self, x: Tensor, energy: Callable[[Tensor], Tensor], steps: int | None = None) -> Tensor:
+    def _descend(self, x: Tensor, energy: Callable[[Tensor], tuple[Tensor, Tensor]],
+                 steps: int | None = None) -> Tensor:
+        cfg = self.config
         x = x.detach()
-        for _ in range(steps or self.config.inner_steps):
+        for _ in range(steps or cfg.inner_steps):
             with torch.enable_grad():
                 z = x.clone().requires_grad_(True)
-                (g,) = torch.autograd.grad(energy(z), z)
-            x = x - self.gamma * temporal_precondition(g.to(x.dtype), self.config.smooth)
+                main, seek_part = energy(z)
+                (g,) = torch.autograd.grad(main, z, retain_graph=True)
+                (g_seek,) = torch.autograd.grad(seek_part, z)
+            step = temporal_precondition(g.to(x.dtype), cfg.smooth)
+            step = step + temporal_precondition(g_seek.to(x.dtype), cfg.seek_smooth)
+            x = x - self.gamma * step
         return x
 
-    def _objective(self, x: Tensor, energy: Callable[[Tensor], Tensor]) -> Tensor:
+    def _objective(self, x: Tensor, energy: Callable[[Tensor], tuple[Tensor, Tensor]]) -> Tensor:
         """What Eq. 11 differentiates: G itself (plain gradient, one step), or the squared distance to
         the estimate the guided steps land on, so that the hook's step ends there."""
-        if self.config.smooth == 0 and self.config.inner_steps == 1:
-            return energy(x)
+        cfg = self.config
+        if cfg.smooth == 0 and cfg.seek_smooth == 0 and cfg.inner_steps == 1:
+            return sum(energy(x))
         target = self._descend(x, energy)
         return ((x - target) ** 2).sum() / (2.0 * self.gamma)
 
@@ -544,18 +655,20 @@ class ContactGuidance:
         step = int(t.max()) if t.numel() else 0
         zero = 0.0 * reactor_hands.sum()
         sk = ctx.skeleton
-        if not self.config.active or step > self.config.start_t or not sk.has_hands:
+        weights = self.weights_at(step)
+        if weights is None or not sk.has_hands:
             return zero
         body_skeleton(sk)  # checks that the body joints come first
         body = reactor_body.detach().to(reactor_hands.dtype)
         root = ctx.root_w[..., None, :].to(reactor_hands.dtype)
         actor_w = fingers_from_wrist(ctx.actor.to(reactor_hands.dtype), sk) + root
 
-        weights = {**self.config.weights, "penetration": self.config.w_finger_penetration}
+        weights = {**weights, "penetration": weights["finger_penetration"], "seek": weights["finger_seek"]}
+        plan = self.plan_window(ctx.start, reactor_hands.shape[-3], reactor_hands.device)
 
-        def energy(hands: Tensor) -> Tensor:
+        def energy(hands: Tensor) -> tuple[Tensor, Tensor]:
             reactor_w = fingers_from_wrist(torch.cat([body, hands], dim=-2), sk) + root
-            return self.energy(reactor_w, actor_w, sk, None, weights=weights)
+            return self.energy_parts(reactor_w, actor_w, sk, None, weights=weights, plan=plan)
 
         return self._objective(reactor_hands, energy).to(reactor_hands.dtype) + zero
 
@@ -581,6 +694,15 @@ def temporal_precondition(g: Tensor, smooth: float) -> Tensor:
         K = torch.linalg.inv(torch.eye(W, dtype=torch.float64) + smooth * lap).to(g.dtype).to(g.device)
         _PRECONDITIONERS[key] = K
     return torch.einsum("nm,...mjc->...njc", K, g)
+
+
+def _rigid_xy(x: Tensor) -> Tensor:
+    """x (..., W, J, 3) [m] with the same values, differentiable only in each frame's rigid horizontal
+    translation (the gradient of every joint's x and y is the sum over its frame), as
+    :func:`_rigid_height` does for the height."""
+    xy = x[..., :2]
+    m = xy.sum(-2, keepdim=True)
+    return torch.cat([xy.detach() + (m - m.detach()), x[..., 2:].detach()], dim=-1)
 
 
 def _rigid_height(x: Tensor) -> Tensor:

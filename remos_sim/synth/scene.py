@@ -12,34 +12,11 @@ from functools import cache
 
 import numpy as np
 
-from remos_sim.capsules import body_capsules
+from remos_sim.capsules import CONTACT_PARTS, HAND_CAPSULES, body_capsules
 from remos_sim.skeleton import SMPLH52
 from remos_sim.synth.fingers import contact_curl
 from remos_sim.synth.geometry import segment_distance
 from remos_sim.synth.person import FINGER_IDX, SIDES, Person
-
-
-def _fingers(side: str) -> tuple[str, ...]:
-    return tuple(
-        f"{side}_{f}{k}" for f in ("index", "middle", "pinky", "ring", "thumb") for k in ("1", "2", "3", "_tip")
-    )
-
-
-# The capsules of a hand itself (the touching side of a contact): palm and fingers.
-HAND_CAPSULES = {side: (f"{side}_palm", *_fingers(side)) for side in ("left", "right")}
-# Part names a contact may name, and the capsules (capsules.py names) each one covers. A hand part
-# takes in its wrist capsule, where a grasping hand's fingers end.
-CONTACT_PARTS: dict[str, tuple[str, ...]] = {
-    "left_hand": ("left_palm", *_fingers("left"), "left_wrist"),
-    "right_hand": ("right_palm", *_fingers("right"), "right_wrist"),
-    "left_forearm": ("left_wrist",),
-    "right_forearm": ("right_wrist",),
-    "left_upper_arm": ("left_elbow", "left_shoulder"),
-    "right_upper_arm": ("right_elbow", "right_shoulder"),
-    "chest": ("spine3", "chest_left", "chest_right", "spine2"),
-    "abdomen": ("spine1", "spine2"),
-    "head": ("head", "neck"),
-}
 
 
 @cache

@@ -1,0 +1,209 @@
+"""The touch predictor: where an interaction calls for touch, read from the actor's motion alone.
+
+A small temporal convolution network maps the actor's body motion to per-frame probabilities of touch
+pairs: a part of the reactor against a part of the actor (``reactor:right_hand`` against
+``actor:right_hand`` in a handshake, ``reactor:chest`` against ``actor:left_hand`` in a push). It is
+trained on the planned contacts of the synthetic data (:mod:`remos_sim.train.touch`) and tells the
+contact-seeking guidance (:mod:`remos_sim.guidance.contact`) which parts to bring together, when.
+
+The input is the actor alone, so the prediction does not depend on the sample being guided: a
+reactor whose hand the network leaves 25 cm short is still asked to touch.
+
+Parts are the contact parts of :data:`remos_sim.capsules.CONTACT_PARTS`. A pair is written
+``"reactor:<part>|actor:<part>"``; at least one of the two parts is a hand (the touching side).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from remos_sim.capsules import CONTACT_PARTS
+from remos_sim.errors import CheckpointError, InputError
+from remos_sim.motion.normalize import hip_joints, rotate_z
+from remos_sim.skeleton import Skeleton, body_skeleton
+
+HANDS = ("left_hand", "right_hand")
+
+
+def touch_pairs() -> tuple[str, ...]:
+    """Every pair the predictor scores: hand against hand, an actor hand against a reactor part, a
+    reactor hand against an actor part (each unordered pair once)."""
+    others = [p for p in CONTACT_PARTS if p not in HANDS]
+    pairs = [f"reactor:{r}|actor:{a}" for r in HANDS for a in HANDS]
+    pairs += [f"reactor:{p}|actor:{h}" for h in HANDS for p in others]
+    pairs += [f"reactor:{h}|actor:{p}" for h in HANDS for p in others]
+    return tuple(pairs)
+
+
+def pair_of_contact(contact: dict) -> str:
+    """The pair name of a planned contact of ``meta_json["contacts"]`` (``{"hand", "other", ...}``)."""
+    a, b = contact["hand"], contact["other"]
+    if a.startswith("actor:"):
+        a, b = b, a
+    return f"{a}|{b}"
+
+
+def mirror_pair(pair: str) -> str:
+    """The pair with left and right exchanged on both sides (for mirrored clips)."""
+    return pair.replace("left", "\0").replace("right", "left").replace("\0", "right")
+
+
+def touch_targets(contacts: Sequence[dict], num_frames: int, pairs: Sequence[str]) -> np.ndarray:
+    """(N, P) float32 0/1: the planned contacts as per-frame pair labels (frames ``[start, end)``)."""
+    out = np.zeros((num_frames, len(pairs)), np.float32)
+    index = {p: i for i, p in enumerate(pairs)}
+    for c in contacts:
+        k = index.get(pair_of_contact(c))
+        if k is None:
+            raise InputError(f"touch: planned contact {c} is not one of the predictor's pairs")
+        out[max(0, int(c["start"])) : min(num_frames, int(c["end"])), k] = 1.0
+    return out
+
+
+def touch_features(actor_w: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """(N, F) float32 features of the actor's body motion, each frame in its own heading frame.
+
+    Per frame: the body joints relative to the root, turned so that the hips face +X (3 J_B values),
+    the root height, the root's horizontal velocity in that frame [m/frame] and the turn rate
+    [rad/frame]: the motion, not where the actor is in the world.
+    """
+    body = body_skeleton(skeleton)
+    x = np.asarray(actor_w, dtype=np.float64)[:, : body.num_joints]
+    left, right = hip_joints(body)
+    side = x[:, left] - x[:, right]
+    yaw = np.arctan2(-side[:, 0], side[:, 1])  # (N,) facing of each frame (0 = +X)
+    root = x[:, 0]
+    # each frame its own batch entry of rotate_z (one turn per frame); the root over the origin
+    local = rotate_z((x - root[:, None] * np.array([1.0, 1.0, 0.0]))[:, None], -yaw)[:, 0]
+    vel = np.diff(root, axis=0, prepend=root[:1])
+    vel = rotate_z(vel[:, None, None], -yaw)[:, 0, 0, :2]
+    turn = np.angle(np.exp(1j * np.diff(yaw, prepend=yaw[:1])))
+    feats = np.concatenate([local.reshape(len(x), -1), vel, turn[:, None]], axis=1)
+    return feats.astype(np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class TouchConfig:
+    """Attributes:
+      pairs: the P pairs scored (:func:`touch_pairs`).
+      num_features: F of :func:`touch_features`.
+      fps: the frame rate the network was trained at [1/s]; other rates are resampled to it.
+      d: channels; layers: residual blocks (dilations 1, 2, 4, ...); kernel: temporal kernel size.
+      threshold: probability above which a pair is called for.
+    """
+
+    pairs: tuple[str, ...]
+    num_features: int
+    fps: float = 20.0
+    d: int = 96
+    layers: int = 4
+    kernel: int = 5
+    threshold: float = 0.5
+
+    def to_dict(self) -> dict:
+        return {**dataclasses.asdict(self), "pairs": list(self.pairs)}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TouchConfig:
+        return cls(**{**d, "pairs": tuple(d["pairs"])})
+
+
+class TouchNet(nn.Module):
+    """(B, N, F) standardized features -> (B, N, P) logits; receptive field ``1 + (kernel-1) (2^layers)``
+    frames (81 at the defaults: 4 s at 20 fps)."""
+
+    def __init__(self, cfg: TouchConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.register_buffer("mean", torch.zeros(cfg.num_features))
+        self.register_buffer("std", torch.ones(cfg.num_features))
+        k = cfg.kernel
+        self.inp = nn.Conv1d(cfg.num_features, cfg.d, 1)
+        self.blocks = nn.ModuleList(
+            nn.Conv1d(cfg.d, cfg.d, k, padding=(k - 1) // 2 * 2**i, dilation=2**i, padding_mode="replicate")
+            for i in range(cfg.layers)
+        )
+        self.norms = nn.ModuleList(nn.GroupNorm(1, cfg.d) for _ in range(cfg.layers))
+        self.out = nn.Conv1d(cfg.d, len(cfg.pairs), 1)
+
+    def forward(self, feats: Tensor) -> Tensor:
+        h = self.inp(((feats - self.mean) / self.std).transpose(1, 2))
+        for conv, norm in zip(self.blocks, self.norms, strict=True):
+            h = h + conv(nn.functional.gelu(norm(h)))
+        return self.out(h).transpose(1, 2)
+
+
+class TouchPredictor:
+    """A trained :class:`TouchNet` with its configuration; :meth:`predict` scores an actor clip."""
+
+    def __init__(self, net: TouchNet) -> None:
+        self.net = net.eval()
+        self.cfg = net.cfg
+
+    def predict(self, actor_w: np.ndarray, skeleton: Skeleton, fps: float) -> np.ndarray:
+        """(N, P) float32 probability that each pair touches at each frame of the (N, J, 3) actor [m]."""
+        actor_w = np.asarray(actor_w, dtype=np.float64)
+        N = actor_w.shape[0]
+        t = np.arange(N) / float(fps)
+        if abs(fps - self.cfg.fps) > 1e-6:  # resample to the training rate and back
+            M = max(2, int(round(t[-1] * self.cfg.fps)) + 1)
+            tm = np.arange(M) / self.cfg.fps
+            flat = actor_w.reshape(N, -1)
+            actor_m = np.stack([np.interp(tm, t, flat[:, c]) for c in range(flat.shape[1])], 1).reshape(M, -1, 3)
+        else:
+            tm, actor_m = t, actor_w
+        with torch.no_grad():
+            x = torch.from_numpy(touch_features(actor_m, skeleton))[None]
+            p = torch.sigmoid(self.net(x))[0].numpy()
+        if tm is not t:
+            p = np.stack([np.interp(t, tm, p[:, k]) for k in range(p.shape[1])], 1)
+        return p.astype(np.float32)
+
+
+def save_touch(directory: str | os.PathLike, net: TouchNet, *, meta: dict, overwrite: bool = False) -> Path:
+    """Writes ``touch.safetensors`` and ``config.json`` into `directory` atomically."""
+    from safetensors.torch import save_file
+
+    from remos_sim.fileio import atomic_path, write_text_atomic
+
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    with atomic_path(d / "touch.safetensors", overwrite=overwrite) as tmp:
+        save_file({k: v.contiguous() for k, v in net.state_dict().items()}, str(tmp))
+    write_text_atomic(d / "config.json", json.dumps({"touch": net.cfg.to_dict(), "meta": meta}, indent=2),
+                      overwrite=overwrite)
+    return d
+
+
+def load_touch(directory: str | os.PathLike) -> TouchPredictor:
+    """Reads a folder written by :func:`save_touch`.
+
+    Raises:
+      CheckpointError: where the folder, its config or its weights are missing or corrupt.
+    """
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    d = Path(directory)
+    try:
+        cfg = TouchConfig.from_dict(json.loads((d / "config.json").read_text())["touch"])
+        net = TouchNet(cfg)
+        net.load_state_dict(load_file(str(d / "touch.safetensors")))
+    except FileNotFoundError as e:
+        raise CheckpointError(f"{d}: touch predictor file missing ({e.filename})") from None
+    except (json.JSONDecodeError, KeyError, TypeError, RuntimeError, SafetensorError) as e:
+        raise CheckpointError(f"{d}: corrupt touch predictor ({type(e).__name__}: {e})") from None
+    return TouchPredictor(net)
+
+
+def default_touch_dir() -> Path:
+    """``models/touch-synth`` of the repository."""
+    return Path(__file__).resolve().parents[2] / "models" / "touch-synth"
