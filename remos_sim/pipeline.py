@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from remos_sim.errors import InputError, RemosError
+from remos_sim.errors import InputError, RemosError, SkeletonError
 from remos_sim.fileio import write_text_atomic
 from remos_sim.motion.clip import PairClip, load_pair, save_pair
 from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT
@@ -52,9 +52,9 @@ def load_actor(scene: Scene) -> PairClip:
     if spec.file:
         path = scene.resolve(spec.file)
         if path.suffix.lower() == ".bvh":
-            from remos_sim.motion.convert import ConvertConfig, convert_bvh
+            from remos_sim.motion.convert import convert_bvh
 
-            return convert_bvh(path, config=ConvertConfig(fps=spec.fps))
+            return convert_bvh(path, config=spec.convert_config())
         return load_pair(path)
     from remos_sim.synth import SynthConfig, generate_clip
 
@@ -158,8 +158,14 @@ def run_scene(scene: Scene, out_dir: str | os.PathLike, *, overwrite: bool = Fal
         from remos_sim.sampling import fit_to_model
 
         actor = fit_to_model(load_pair(actor_path), model())
-        save_pair(_sample(actor, model(), scene, guidance=guidance, steps=steps, label=label), path,
-                  overwrite=True)
+        try:
+            sample = _sample(actor, model(), scene, guidance=guidance, steps=steps, label=label)
+        except SkeletonError as e:
+            if scene.actor.skeleton != "source":
+                raise
+            raise SkeletonError(f"{e}: actor.skeleton = 'source' keeps the BVH's own joints, which needs a "
+                                "checkpoint trained on them (sample.checkpoint)") from None
+        save_pair(sample, path, overwrite=True)
 
     runs = [("unguided", scene.sample.guidance, scene.sample.steps)]
     if scene.guided.enabled:

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from remos_sim.errors import InputError
+from remos_sim.motion.units import UNIT_CHOICES, UP_AXES
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -39,6 +40,16 @@ class ActorSpec:
       seconds: clip length [s] of a synthetic clip.
       file: a pair file or BVH file, relative to the scene file; overrides `family`.
       fps: frame rate [1/s] the actor is brought to.
+
+    A BVH file is converted by :func:`remos_sim.motion.convert.convert_bvh` with these keys (the
+    ``convert`` verb's options; other actors refuse them):
+      skeleton: ``cmu`` (a CMU BVH mapped onto smplh52's 22 body joints, the shipped model's) or
+        ``source`` (the file's own joints; sampling then needs a checkpoint trained on them).
+      units: the file's length unit (``auto``, ``m``, ``cm``, ``mm``, ``inch``, ``cmu``).
+      up: the file's up axis, ``y`` or ``z``.
+      first_frame: the file's first frame (0-based) to use; omitted: frame 0, or 1 where frame 0 is a
+        conversion T-pose.
+      end_frame: the file's frame the clip ends before; omitted: the last frame.
     """
 
     family: str = "handshake"
@@ -46,6 +57,20 @@ class ActorSpec:
     seconds: float = 4.0
     file: str = ""
     fps: float = 20.0
+    skeleton: str = "cmu"
+    units: str = "auto"
+    up: str = "y"
+    first_frame: int | None = None
+    end_frame: int | None = None
+
+    def convert_config(self) -> Any:
+        """The :class:`~remos_sim.motion.convert.ConvertConfig` a BVH actor file is converted with."""
+        from remos_sim.motion.convert import ConvertConfig
+
+        return ConvertConfig(fps=self.fps, units=self.units, up=self.up,
+                             skeleton="smplh52" if self.skeleton == "cmu" else self.skeleton,
+                             skip_frames="auto" if self.first_frame is None else self.first_frame,
+                             end_frame=self.end_frame)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -106,6 +131,9 @@ class Scene:
 
 
 _CHOICES = {
+    ("actor", "skeleton"): ("cmu", "source"),
+    ("actor", "units"): UNIT_CHOICES,
+    ("actor", "up"): UP_AXES,
     ("sample", "sampler"): ("ddpm", "ddim"),
     ("sample", "guidance"): ("none", "spatial", "contact", "all"),
     ("guided", "guidance"): ("contact", "all"),
@@ -145,6 +173,22 @@ def _build(cls: type, table: Any, where: str, path: str) -> Any:
     return cls(**kwargs)
 
 
+_BVH_KEYS = ("skeleton", "units", "up", "first_frame", "end_frame")
+
+
+def _check_bvh_keys(scene: Scene, table: dict, path: str) -> None:
+    """The BVH keys of [actor]: only with a .bvh file, and a frame range that holds frames."""
+    a = scene.actor
+    given = [k for k in _BVH_KEYS if k in table]
+    if given and not a.file.lower().endswith(".bvh"):
+        raise InputError(f"{path}: actor.{given[0]} applies to a BVH actor (actor.file = \"....bvh\") only")
+    if a.first_frame is not None and a.first_frame < 0:
+        raise InputError(f"{path}: actor.first_frame must be >= 0, got {a.first_frame}")
+    if a.end_frame is not None and a.end_frame <= (a.first_frame or 0):
+        raise InputError(f"{path}: actor.end_frame must be above actor.first_frame ({a.first_frame or 0}), "
+                         f"got {a.end_frame}")
+
+
 def load_scene(path: str | os.PathLike) -> Scene:
     """Reads and validates a scene file.
 
@@ -166,6 +210,7 @@ def load_scene(path: str | os.PathLike) -> Scene:
     for label, value in (("actor.seconds", scene.actor.seconds), ("actor.fps", scene.actor.fps)):
         if value <= 0:
             raise InputError(f"{path}: {label} must be positive, got {value}")
+    _check_bvh_keys(scene, table.get("actor", {}), str(path))
     for label, value in (("sample.steps", scene.sample.steps), ("sample.samples", scene.sample.samples),
                          ("guided.steps", scene.guided.steps)):  # fmt: skip
         if value < 1:

@@ -22,6 +22,11 @@ import numpy as np
 
 from remos_sim.errors import SkeletonError
 
+# [m] the ankle joint's height above the sole where the motion cannot tell it (a foot without a toe
+# joint): the humanoid builder's default (``HumanoidConfig.ankle_height``), and the height ``convert``
+# puts such an ankle at, so that the sole, not the ankle, stands on the floor.
+ANKLE_HEIGHT = 0.08
+
 
 @dataclasses.dataclass(frozen=True)
 class Skeleton:
@@ -36,6 +41,9 @@ class Skeleton:
       ankles: (left, right) joint indices.
       toes: (left, right) joint indices (the foot joint nearest the toes).
       mirror: (J,) index of each joint's left/right counterpart (itself on the mid-line).
+      rest_offsets: (J, 3) rest offset of each joint from its parent [m], Z up, facing -Y (the root's
+        is zero), where the source says what the rest pose is (a BVH's OFFSETs); None otherwise, and
+        then the humanoid builder takes SMPL-H's template or, for other joints, the clip's first frame.
     """
 
     name: str
@@ -46,10 +54,17 @@ class Skeleton:
     ankles: tuple[int, int]
     toes: tuple[int, int]
     mirror: tuple[int, ...]
+    rest_offsets: tuple[tuple[float, float, float], ...] | None = None
 
     def __post_init__(self) -> None:
         J = len(self.joint_names)
         _check_tree(self.name, self.joint_names, self.parents)
+        if self.rest_offsets is not None:
+            r = np.asarray(self.rest_offsets, dtype=np.float64)
+            if r.shape != (J, 3) or not np.isfinite(r).all():
+                raise SkeletonError(f"skeleton {self.name!r}: rest_offsets must be ({J}, 3) finite numbers, "
+                                    f"got shape {r.shape}")
+            object.__setattr__(self, "rest_offsets", tuple(tuple(float(v) for v in row) for row in r))
         for field in ("hand", "mirror"):
             if len(getattr(self, field)) != J:
                 raise SkeletonError(
@@ -149,8 +164,11 @@ class Skeleton:
         return np.linalg.norm(positions[..., b[:, 1], :] - positions[..., b[:, 0], :], axis=-1)
 
     @classmethod
-    def from_names(cls, name: str, joint_names: Sequence[str], parents: Sequence[int]) -> Skeleton:
+    def from_names(cls, name: str, joint_names: Sequence[str], parents: Sequence[int], *,
+                   rest_offsets: np.ndarray | None = None) -> Skeleton:
         """A generic skeleton; wrists, feet, toes, hands and mirror map are found from the names.
+
+        `rest_offsets`: (J, 3) rest offsets [m], Z up (see the class), or None.
 
         Raises:
           SkeletonError: if no left and right wrist or ankle can be found.
@@ -168,7 +186,8 @@ class Skeleton:
                 a = parents[a]
             hand[j] = a >= 0
         mirror = tuple(_mirror_index(names, j) for j in range(len(names)))
-        return cls(name, names, parents, tuple(hand), wrists, ankles, toes, mirror)  # type: ignore[arg-type]
+        rest = None if rest_offsets is None else tuple(map(tuple, np.asarray(rest_offsets, dtype=np.float64)))
+        return cls(name, names, parents, tuple(hand), wrists, ankles, toes, mirror, rest)  # type: ignore[arg-type]
 
 
 def _check_tree(name: str, names: tuple[str, ...], parents: tuple[int, ...]) -> None:
@@ -334,13 +353,15 @@ def get_skeleton(name: str) -> Skeleton:
         raise SkeletonError(f"unknown skeleton {name!r}; known: {', '.join(sorted(SKELETONS))}") from None
 
 
-def resolve_skeleton(name: str, joint_names: Sequence[str], parents: Sequence[int]) -> Skeleton:
-    """The skeleton a file names: a known one checked against the file's joints, else a generic one."""
+def resolve_skeleton(name: str, joint_names: Sequence[str], parents: Sequence[int], *,
+                     rest_offsets: np.ndarray | None = None) -> Skeleton:
+    """The skeleton a file names: a known one checked against the file's joints (its own rest pose),
+    else a generic one (with the file's `rest_offsets` (J, 3) [m] where it has them)."""
     if name in SKELETONS:
         skel = SKELETONS[name]
         skel.check_matches(joint_names, parents)
         return skel
-    return Skeleton.from_names(name, joint_names, parents)
+    return Skeleton.from_names(name, joint_names, parents, rest_offsets=rest_offsets)
 
 
 def joint_map(source: Skeleton, target: Skeleton, mapping: dict[str, str]) -> np.ndarray:

@@ -29,7 +29,7 @@ def test_shipped_scenes_load():
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("[actor]\nfamliy = 'handshake'\n", "unknown key \\[actor\\].famliy; known keys: family"),
+        ("[actor]\nfamliy = 'handshake'\n", "unknown key \\[actor\\].famliy; known keys: .*family"),
         ("[sample]\nsteps = 'ten'\n", "\\[sample\\].steps must be int, got str 'ten'"),
         ("[sample]\nsampler = 'euler'\n", "must be one of ddpm, ddim"),
         ("[actor]\nfile = 'missing.npz'\n", "actor.file names 'missing.npz', which does not exist"),

@@ -67,6 +67,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "(whole-degree angles, a jump to frame 1), as in CMU files (default auto)",
     )
     p.add_argument(
+        "--end-frame",
+        type=int,
+        default=None,
+        metavar="K",
+        help="the file's frame (0-based) the clip ends before (default: the last frame)",
+    )
+    p.add_argument(
         "--skeleton",
         choices=_SKELETONS,
         default="smplh52",
@@ -95,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         fps=args.fps,
         units=args.units,
         skip_frames=args.skip_frames,
+        end_frame=args.end_frame,
         skeleton=args.skeleton,
         up=args.up,
         floor=args.floor,

@@ -23,7 +23,7 @@ from remos_sim.skeleton import Skeleton, resolve_skeleton
 
 REQUIRED_KEYS = ("actor", "fps", "joint_names", "parents", "skeleton", "body_only")
 # Keys with a meaning of their own; any other key is kept in `extras` as read.
-_OWN_KEYS = REQUIRED_KEYS + ("reactor", "reactor_samples", "meta_json")
+_OWN_KEYS = REQUIRED_KEYS + ("reactor", "reactor_samples", "meta_json", "rest_offsets")
 # Extra keys whose shape SPEC fixes: (N, J, 3) joint positions.
 _JOINT_KEYS = ("actor_sim", "reactor_sim")
 
@@ -153,8 +153,13 @@ def load_pair(path: str | os.PathLike) -> PairClip:
         raise InputError(
             f"{path}: parents must be ({len(names)},) integers like joint_names, got {parents.shape} {parents.dtype}"
         )
+    rest = data.get("rest_offsets")
+    if rest is not None and (rest.shape != (len(names), 3) or rest.dtype.kind != "f"):
+        raise InputError(f"{path}: rest_offsets must be ({len(names)}, 3) floats like joint_names, got "
+                         f"{rest.shape} {rest.dtype}")
     try:
-        skeleton = resolve_skeleton(str(_scalar(data, "skeleton", "US", path)), names.tolist(), parents.tolist())
+        skeleton = resolve_skeleton(str(_scalar(data, "skeleton", "US", path)), names.tolist(), parents.tolist(),
+                                    rest_offsets=rest)
         meta = json.loads(str(data["meta_json"])) if "meta_json" in data else {}
         return PairClip(
             actor=data["actor"],
@@ -183,6 +188,8 @@ def clip_arrays(clip: PairClip) -> dict[str, np.ndarray]:
         "body_only": np.asarray(clip.body_only),
         "meta_json": np.asarray(json.dumps(clip.meta)),
     }
+    if clip.skeleton.rest_offsets is not None:  # float64: read back, the skeleton is the same
+        out["rest_offsets"] = np.asarray(clip.skeleton.rest_offsets, dtype=np.float64)
     if clip.reactor is not None:
         out["reactor"] = clip.reactor.astype(np.float32)
     if clip.reactor_samples is not None:

@@ -12,12 +12,18 @@ The steps, in order (``remos-sim convert`` runs them through :func:`convert_bvh`
      standing height), rotate Y up to Z up (``(x, y, z) -> (x, -z, y)``, right-handed).
   5. Map the joints: a CMU file (joints of ``cmu31``) onto ``smplh22``, the 22 body joints of
      ``smplh52`` (``skeleton="smplh52"``), or keep the file's own joints (``skeleton="source"``).
-  6. Shift vertically so the lowest ankle or toe joint over the clip is at z = 0. ``floor="each"``
+  6. Shift vertically so the lowest ankle or toe joint over the clip is at z = 0; a foot without a toe
+     joint has its sole, not its ankle, on the floor: its lowest ankle is put at ``ANKLE_HEIGHT`` (the
+     height above the sole that the humanoid builder gives such an ankle). ``floor="each"``
      (the default) shifts each person separately, so both persons' feet touch z = 0: joint centres sit
      at subject-dependent heights above the real floor (in the CMU pair the lowest toe joints are
      4.5 cm and 2.0 cm above it), so one shared offset would leave one person floating for good.
      ``"shared"`` uses one offset for both (the lower person's feet touch z = 0, the file's relative
      height is kept); ``"none"`` keeps the file's heights. Horizontal positions are kept as in the file.
+
+A generic skeleton (``skeleton="source"`` on a non-CMU file) records the file's rest pose, its OFFSETs
+in metres and Z up, as the skeleton's ``rest_offsets`` (the motion file's ``rest_offsets`` key), so the
+humanoid is built on the file's rest pose rather than on its first frame.
 """
 
 from __future__ import annotations
@@ -44,7 +50,7 @@ from remos_sim.motion.bvh import (
 )
 from remos_sim.motion.clip import PairClip
 from remos_sim.motion.units import UNIT_CHOICES, UP_AXES, guess_units, unit_scale, up_to_z, vertical_extent
-from remos_sim.skeleton import CMU31, CMU31_TO_SMPLH22, SMPLH22, Skeleton, joint_map
+from remos_sim.skeleton import ANKLE_HEIGHT, CMU31, CMU31_TO_SMPLH22, SMPLH22, Skeleton, joint_map
 
 SKELETON_CHOICES = ("smplh52", "smplh22", "cmu31", "source")
 FLOOR_CHOICES = ("each", "shared", "none")
@@ -61,6 +67,8 @@ class ConvertConfig:
       units: file units: ``auto`` (from a plausible standing height), ``m``, ``cm``, ``mm``, ``inch``,
         or ``cmu`` (1/0.45 inch = 0.05644 m per unit, CMU's BVH conversion).
       skip_frames: leading frames to drop, or ``"auto"`` (frame 0 where it is a T-pose).
+      end_frame: the file's frame (0-based) the clip ends before, or None for the last frame: the clip
+        is the file's frames ``skip_frames:end_frame``, taken before resampling to `fps`.
       skeleton: ``smplh52`` (or its alias ``smplh22``): map a CMU file onto smplh52's 22 body joints;
         ``cmu31``: keep a CMU file's 31 joints; ``source``: keep the file's own joints, whatever they are.
       up: the file's up axis, ``y`` (most BVH) or ``z``.
@@ -71,6 +79,7 @@ class ConvertConfig:
     fps: float | None = 20.0
     units: str = "auto"
     skip_frames: int | str = "auto"
+    end_frame: int | None = None
     skeleton: str = "smplh52"
     up: str = "y"
     floor: str = "each"
@@ -86,6 +95,10 @@ class ConvertConfig:
             isinstance(self.skip_frames, bool) or not isinstance(self.skip_frames, int) or self.skip_frames < 0
         ):
             raise InputError(f"skip_frames must be 'auto' or a whole number >= 0, got {self.skip_frames!r}")
+        if self.end_frame is not None and (
+            isinstance(self.end_frame, bool) or not isinstance(self.end_frame, int) or self.end_frame < 1
+        ):
+            raise InputError(f"end_frame must be a whole number >= 1 (or None for the last frame), got {self.end_frame!r}")
         if self.skeleton not in SKELETON_CHOICES:
             raise InputError(f"skeleton must be one of {', '.join(SKELETON_CHOICES)}, got {self.skeleton!r}")
         if self.up not in UP_AXES:
@@ -144,8 +157,8 @@ def _person(motion: BvhMotion, *, config: ConvertConfig, skip: int, what: str) -
     height = standing_height(motion, up=config.up, start=skip)
     units = guess_units(height, what=what) if config.units == "auto" else config.units
     scale = unit_scale(units)
-    quat = local_rotations(motion)[skip:]
-    trans = local_translations(motion)[skip:]
+    quat = local_rotations(motion)[skip : config.end_frame]
+    trans = local_translations(motion)[skip : config.end_frame]
     if config.fps is not None and abs(config.fps * motion.frame_time - 1.0) > 1e-6:
         quat, trans = resample_local(quat, trans, frame_time=motion.frame_time, fps=config.fps)
     pos = forward_kinematics(motion.hierarchy, quat, trans).positions
@@ -153,8 +166,10 @@ def _person(motion: BvhMotion, *, config: ConvertConfig, skip: int, what: str) -
     return _Person(pos_w, units, scale, height * scale)
 
 
-def _target_skeleton(motion: BvhMotion, config: ConvertConfig, name: str) -> tuple[Skeleton, np.ndarray, bool]:
-    """(output skeleton, (J,) source joint of each output joint, body_only)."""
+def _target_skeleton(motion: BvhMotion, config: ConvertConfig, name: str, scale: float) -> tuple[
+        Skeleton, np.ndarray, bool]:
+    """(output skeleton, (J,) source joint of each output joint, body_only); `scale` [m per file unit]
+    brings a generic skeleton's rest offsets to metres."""
     h = motion.hierarchy
     cmu = is_cmu(motion)
     if config.skeleton in ("smplh52", "smplh22"):
@@ -171,8 +186,22 @@ def _target_skeleton(motion: BvhMotion, config: ConvertConfig, name: str) -> tup
         return CMU31, np.arange(CMU31.num_joints), True
     if cmu:  # source: CMU's fingers were not captured (its README), so the clip stays body-only
         return CMU31, np.arange(CMU31.num_joints), True
-    skel = Skeleton.from_names(f"bvh:{name}", h.names, h.parents)
+    rest = up_to_z(h.offsets * scale, config.up)
+    rest[0] = 0.0
+    skel = Skeleton.from_names(f"bvh:{name}", h.names, h.parents, rest_offsets=rest)
     return skel, np.arange(h.num_joints), not skel.has_hands
+
+
+def _floor_height(positions_m: np.ndarray, skeleton: Skeleton) -> float:
+    """The floor's height [m] under joint positions (N, J, 3): the lowest ankle or toe joint, or, for a
+    foot without a toe joint, its lowest ankle less ``ANKLE_HEIGHT`` (the sole the humanoid gets)."""
+    lows = []
+    for ankle, toe in zip(skeleton.ankles, skeleton.toes, strict=True):
+        if toe == ankle:
+            lows.append(float(positions_m[:, ankle, 2].min()) - ANKLE_HEIGHT)
+        else:
+            lows.append(float(positions_m[:, [ankle, toe], 2].min()))
+    return min(lows)
 
 
 def convert_motions(
@@ -225,10 +254,11 @@ def convert_motions(
         skip = int(any(is_tpose_frame(m) for m in motions))
     else:
         skip = int(config.skip_frames)
-    if skip >= actor.num_frames:
-        raise InputError(f"skip_frames={skip} leaves no frames of the {actor.num_frames} in the file")
+    end = actor.num_frames if config.end_frame is None else min(config.end_frame, actor.num_frames)
+    if skip >= end:
+        raise InputError(f"the frames {skip}:{end} leave none of the {actor.num_frames} in the file "
+                         f"(skip_frames={config.skip_frames!r}, end_frame={config.end_frame!r})")
 
-    skeleton, src_idx, body_only = _target_skeleton(actor, config, name)
     people = [_person(m, config=config, skip=skip, what=f"the {r}") for m, r in zip(motions, roles, strict=False)]
     if len({p.units for p in people}) > 1:
         raise InputError(
@@ -236,9 +266,9 @@ def convert_motions(
             + ", ".join(f"{r}: {p.units}" for r, p in zip(roles, people, strict=False))
             + "); pass --units explicitly"
         )
+    skeleton, src_idx, body_only = _target_skeleton(actor, config, name, people[0].scale)
     joints = [p.positions_m[:, src_idx] for p in people]
-    feet = np.asarray(skeleton.ankles + skeleton.toes, dtype=np.int64)
-    lows = [float(x[:, feet, 2].min()) for x in joints]
+    lows = [_floor_height(x, skeleton) for x in joints]
     if config.floor == "shared":
         shifts = [min(lows)] * len(joints)
     elif config.floor == "each":
@@ -256,6 +286,7 @@ def convert_motions(
         "up": config.up,
         "skip_frames": skip,
         "skip_frames_asked": config.skip_frames,
+        "end_frame": end,
         "source_fps": actor.fps,
         "source_frames": actor.num_frames,
         "fps": fps,

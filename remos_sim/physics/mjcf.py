@@ -27,8 +27,8 @@ import numpy as np
 
 from remos_sim.capsules import CapsuleSet, body_capsules
 from remos_sim.errors import InputError
-from remos_sim.physics.ground import ground_capsules, sole_model
-from remos_sim.skeleton import SMPLH52, Skeleton
+from remos_sim.physics.ground import DEFAULT_FOOT, ground_capsules, sole_model
+from remos_sim.skeleton import ANKLE_HEIGHT, SMPLH52, Skeleton
 
 PERSONS = ("actor", "reactor")
 
@@ -121,7 +121,7 @@ class HumanoidConfig:
     root_armature: float = 0.1
     sole_width: float = 0.09
     sole_thickness: float = 0.03
-    ankle_height: float = 0.08
+    ankle_height: float = ANKLE_HEIGHT
     friction: float = 1.0
 
     def __post_init__(self) -> None:
@@ -210,7 +210,9 @@ def person_geometry(skeleton: Skeleton, positions: np.ndarray | None = None, *,
     x = np.asarray(positions, dtype=np.float64)
     if x.ndim != 3 or x.shape[1:] != (J, 3):
         raise InputError(f"positions must have shape (N, {J}, 3), got {x.shape}")
-    if template is None:  # generic skeleton: the first frame is the rest pose
+    if template is None and skeleton.rest_offsets is not None:  # the source's rest pose (BVH OFFSETs)
+        template = np.asarray(skeleton.rest_offsets, dtype=np.float64)
+    elif template is None:  # a generic skeleton of unknown rest pose: the first frame
         template = np.zeros((J, 3))
         template[1:] = x[0, 1:] - x[0, list(skeleton.parents[1:])]
     lengths = np.zeros(J)
@@ -298,13 +300,21 @@ class PersonLayout:
         return self.qpos_adr[1] - self.qpos_adr[0]
 
 
+def toeless_ankles(skeleton: Skeleton) -> tuple[int, ...]:
+    """The ankle joints of `skeleton` without a toe joint below them (a foot the motion does not pose)."""
+    return tuple(a for a, t in zip(skeleton.ankles, skeleton.toes, strict=True) if a == t)
+
+
 def _hinge_axes(skeleton: Skeleton, j: int, offsets: np.ndarray) -> list[tuple[np.ndarray, tuple[float, float], str]]:
     """The hinges of joint j's body: (axis in the body frame, range [rad], group) in chain order."""
     name = skeleton.joint_names[j]
     group = _group(name)
     kids = [c for c, p in enumerate(skeleton.parents) if p == j]
-    if not kids:
+    toeless = not kids and j in toeless_ankles(skeleton)  # the foot turns about the ankle to stand flat
+    if not kids and not toeless:
         return []
+    if toeless:
+        group = "ankle"
     if skeleton.hand[j] and group in ("finger", "thumb"):
         bone = offsets[kids[0]]
         d = bone / max(np.linalg.norm(bone), 1e-9)
@@ -317,8 +327,8 @@ def _hinge_axes(skeleton: Skeleton, j: int, offsets: np.ndarray) -> list[tuple[n
         out = [(np.array([0.0, 0.0, 1.0]), tuple(np.radians(_FINGER_SPREAD_DEG)), group)] if first else []
         out.append((flex, tuple(np.radians(_FINGER_FLEX_DEG)), group))
         return out
-    # body joint: three hinges, the middle one along the (longest) child bone
-    bone = offsets[max(kids, key=lambda c: np.linalg.norm(offsets[c]))]
+    # body joint: three hinges, the middle one along the (longest) child bone (a toe-less foot's rest direction)
+    bone = np.asarray(DEFAULT_FOOT) if toeless else offsets[max(kids, key=lambda c: np.linalg.norm(offsets[c]))]
     twist = int(np.argmax(np.abs(bone))) if np.linalg.norm(bone) > 1e-6 else 2
     others = [k for k in range(3) if k != twist]
     order = [others[0], twist, others[1]]
@@ -377,7 +387,9 @@ def add_person(spec, geom: BodyGeometry, *, person: int, config: HumanoidConfig,
     x = geom.rest_positions
     seg0, seg1 = caps.segments(x)
     mass = total_mass(geom, config)
-    cap_mass = _capsule_masses(caps, seg0, seg1, mass)
+    # a toe-less foot has no capsule of its own: its sole carries its mass (de Leva's foot, one side)
+    sole_mass = {a: mass * _MASS_FRACTION["foot"] / 2 for a in toeless_ankles(sk)}
+    cap_mass = _capsule_masses(caps, seg0, seg1, mass - sum(sole_mass.values()))
     bit, foot_bit = (_A, _AF) if person == 0 else (_R, _RF)
     mscale = mass / 70.0
     bodies = {}
@@ -429,7 +441,7 @@ def add_person(spec, geom: BodyGeometry, *, person: int, config: HumanoidConfig,
         bodies[a].add_geom(name=f"{prefix}{foot_name}_sole", type=mujoco.mjtGeom.mjGEOM_BOX,
                            pos=[float(v) for v in soles.center[side]], quat=[float(v) for v in soles.quat[side]],
                            size=[float(v) for v in soles.half[side]],
-                           mass=0.0, contype=_SOLE, conaffinity=_COLLIDE[_SOLE],
+                           mass=float(sole_mass.get(a, 0.0)), contype=_SOLE, conaffinity=_COLLIDE[_SOLE],
                            friction=[config.friction, 0.005, 0.0001])
     for name, group in actuated:
         kp = _KP.get(group, 300.0) * mscale * config.kp_scale

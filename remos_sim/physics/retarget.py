@@ -14,7 +14,15 @@ import numpy as np
 
 from remos_sim.errors import InputError
 from remos_sim.physics.blas import single_blas_thread
-from remos_sim.physics.mjcf import BodyGeometry, HumanoidConfig, build_scene, compile_scene, person_layout
+from remos_sim.physics.ground import DEFAULT_FOOT
+from remos_sim.physics.mjcf import (
+    BodyGeometry,
+    HumanoidConfig,
+    build_scene,
+    compile_scene,
+    person_layout,
+    toeless_ankles,
+)
 
 LOST_FACTOR = 5.0  # a warm start more than LOST_FACTOR * restart_mm off may jump (RetargetConfig)
 
@@ -115,6 +123,32 @@ class PersonKinematics:
                 self._body_hinges.append((np.asarray(m.jnt_qposadr[jids]), "".join("XYZ"[k] for k in basis)))
             else:
                 self._body_hinges.append(None)
+        # toe-less feet: (ankle body, shin body, qpos addresses, Euler sequence) of those with 3 hinges
+        self._flat_feet = [(int(self.body_ids[a]), int(self.body_ids[sk.parents[a]]), *self._body_hinges[a])
+                           for a in toeless_ankles(sk) if self._body_hinges[a] is not None]
+
+    def flatten_feet(self, qpos: np.ndarray) -> np.ndarray:
+        """`qpos` (nq,) with each toe-less foot flat on a level floor, pointing where its shin points.
+
+        Joint positions do not pose a foot without a toe joint (its hinges move no joint), so its
+        sole is held level (yaw: the shin's turn of the rest foot direction ``DEFAULT_FOOT``), within
+        the ankle's ranges. Joint positions are unchanged.
+        """
+        from scipy.spatial.transform import Rotation
+
+        if not self._flat_feet:
+            return qpos
+        q = np.asarray(qpos, dtype=np.float64).copy()
+        self.forward(q)
+        rest = np.asarray(DEFAULT_FOOT, dtype=np.float64) / np.linalg.norm(DEFAULT_FOOT)
+        for _, shin, adr, seq in self._flat_feet:
+            R_shin = self.data.xmat[shin].reshape(3, 3)
+            f = R_shin @ rest
+            yaw = np.arctan2(f[1], f[0]) - np.arctan2(rest[1], rest[0])
+            want = Rotation.from_rotvec([0.0, 0.0, yaw]).as_matrix()
+            q[adr] = np.clip(_euler_in_range(Rotation.from_matrix(R_shin.T @ want), seq, self.lo[adr], self.hi[adr]),
+                             self.lo[adr], self.hi[adr])
+        return q
 
     def forward(self, qpos: np.ndarray) -> np.ndarray:
         """(J, 3) joint positions [m] at `qpos` (nq,)."""
@@ -287,6 +321,7 @@ def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig
                 q, x, err = q2, x2, err2
             floor = err
         floor = min(floor, err)
+        q = kin.flatten_feet(q)
         qpos[n] = q
         pos[n] = x
     res = np.linalg.norm(pos - targets, axis=-1).mean(axis=-1) * 1000.0
