@@ -67,8 +67,10 @@ def test_validation_catches_a_bad_stage():
 
 @pytest.mark.parametrize("which", ["Sim", "Ghost"])
 def test_read_back_capsules_match_mujoco_geoms_at_every_frame(scene, usdc, which):
-    """Every gprim of both persons sits at MuJoCo's geom pose (mj_kinematics) within 1e-5 m."""
+    """Every gprim of both persons sits at MuJoCo's geom pose (mj_kinematics) within 1e-5 m (the
+    ``native`` shapes variant: UsdGeom capsules)."""
     stage = Usd.Stage.Open(str(usdc))
+    stage.GetPrimAtPath("/World").GetVariantSet("shapes").SetVariantSelection("native")
     qpos = scene.qpos if which == "Sim" else scene.target_qpos
     xpos, xmat = geom_poses(scene.model, qpos)
     ids = _geom_ids(scene.model)
@@ -142,17 +144,17 @@ def test_joints_and_contacts_per_frame(scene, usdc):
     stage = Usd.Stage.Open(str(usdc))
     joints = UsdGeom.Points(stage.GetPrimAtPath("/World/Actor/Sim/Joints")).GetPointsAttr()
     ghost = UsdGeom.Points(stage.GetPrimAtPath("/World/Reactor/Ghost/Joints")).GetPointsAttr()
-    pts = UsdGeom.Points(stage.GetPrimAtPath("/World/Contacts/Person")).GetPointsAttr()
+    pts = UsdGeom.Points(stage.GetPrimAtPath("/World/Contacts/Touch")).GetPointsAttr()
     gpts = UsdGeom.Points(stage.GetPrimAtPath("/World/Contacts/Ground")).GetPointsAttr()
-    arrows = UsdGeom.BasisCurves(stage.GetPrimAtPath("/World/Contacts/PersonForce"))
+    arrows = UsdGeom.BasisCurves(stage.GetPrimAtPath("/World/Contacts/TouchForce"))
     scale = stage.GetPrimAtPath("/World/Contacts").GetCustomDataByKey("remos:force_scale_m_per_N")
     c = scene.contacts
-    ground = (c.part1 == "ground") | (c.part2 == "ground")
+    ground = ((c.part1 == "ground") | (c.part2 == "ground")) & ~c.near
     counts = [0, 0]
     for t in range(scene.num_frames):
         np.testing.assert_allclose(np.array(joints.Get(t)), scene.joints_sim("actor")[t], atol=1e-6)
         np.testing.assert_allclose(np.array(ghost.Get(t)), scene.clip.reactor[t], atol=1e-6)
-        sel = (c.frame == t) & ~ground
+        sel = (c.frame == t) & ~ground & ~c.near
         np.testing.assert_allclose(np.array(pts.Get(t)).reshape(-1, 3), c.pos_w[sel], atol=1e-6)
         np.testing.assert_allclose(np.array(gpts.Get(t)).reshape(-1, 3), c.pos_w[(c.frame == t) & ground],
                                    atol=1e-6)
@@ -306,3 +308,123 @@ def test_cli_bad_inputs_get_one_error_line_and_no_output(cli, tmp_path, sim_path
 def test_build_stage_is_in_memory(scene):
     stage = build_stage(scene, config=UsdExportConfig(display="ghost"))
     assert stage.GetRootLayer().anonymous
+
+
+# What animation tools read: materials on every gprim, near contacts apart, a UsdSkel rig ------------
+
+def test_every_gprim_carries_its_persons_material(usdc):
+    from pxr import UsdShade
+
+    stage = Usd.Stage.Open(str(usdc))
+    seen = {"Actor": 0, "Reactor": 0}
+    for prim in stage.Traverse():
+        if not prim.IsA(UsdGeom.Gprim):
+            continue
+        direct = UsdShade.MaterialBindingAPI(prim).GetDirectBinding().GetMaterialPath()
+        assert not direct.isEmpty, f"{prim.GetPath()} has no material of its own"
+        parts = str(prim.GetPath()).split("/")
+        if parts[2] in seen and parts[3] == "Sim":
+            assert direct == f"/World/Looks/{parts[2].lower()}"
+            seen[parts[2]] += 1
+        elif parts[2] in seen and parts[3] == "Ghost":
+            assert direct == f"/World/Looks/{parts[2].lower()}_ghost"
+    assert seen["Actor"] > 10 and seen["Reactor"] > 10
+
+
+def test_near_contacts_have_their_own_prim_and_colour(sim_path, tmp_path):
+    with np.load(sim_path) as z:
+        arrays = {k: z[k] for k in z.files}
+    C = len(arrays["contact_frame"])
+    near = np.zeros(C, bool)
+    near[::3] = True  # as issue 18's tracker writes: True = near (no overlap, no force)
+    arrays["contact_near"] = near
+    path = tmp_path / "SIM.npz"
+    np.savez(path, **arrays)
+    scene = load_sim(path)
+    stage = build_stage(scene)
+    c = scene.contacts
+    near_pts = UsdGeom.Points(stage.GetPrimAtPath("/World/Contacts/Near")).GetPointsAttr()
+    touch_pts = UsdGeom.Points(stage.GetPrimAtPath("/World/Contacts/Touch")).GetPointsAttr()
+    ground = (c.part1 == "ground") | (c.part2 == "ground")
+    for t in range(scene.num_frames):
+        np.testing.assert_allclose(np.array(near_pts.Get(t)).reshape(-1, 3), c.pos_w[(c.frame == t) & c.near],
+                                   atol=1e-6)
+        np.testing.assert_allclose(np.array(touch_pts.Get(t)).reshape(-1, 3),
+                                   c.pos_w[(c.frame == t) & ~c.near & ~ground], atol=1e-6)
+    colours = {k: tuple(UsdGeom.Gprim(stage.GetPrimAtPath(f"/World/Contacts/{k}")).GetDisplayColorAttr().Get()[0])
+               for k in ("Near", "Touch", "Ground")}
+    assert len(set(colours.values())) == 3
+    assert not stage.GetPrimAtPath("/World/Contacts/NearForce")  # near contacts carry no force
+    # without the key, negative depth is a near contact
+    del arrays["contact_near"]
+    arrays["contact_depth"] = np.where(near, -0.01, np.abs(arrays["contact_depth"])).astype(np.float32)
+    np.savez(path, **arrays)
+    np.testing.assert_array_equal(load_sim(path).contacts.near, np.sort(arrays["contact_frame"], kind="stable") * 0 +
+                                  near[np.argsort(arrays["contact_frame"], kind="stable")])
+
+
+def test_usdskel_joints_follow_the_simulated_joints(scene, usdc):
+    from pxr import UsdSkel
+
+    stage = Usd.Stage.Open(str(usdc))
+    cache = UsdSkel.Cache()
+    for p in ("actor", "reactor"):
+        root = UsdSkel.Root(stage.GetPrimAtPath(f"/World/{p.capitalize()}/Sim/Skel"))
+        cache.Populate(root, Usd.PrimDefaultPredicate)
+        skel = UsdSkel.Skeleton(stage.GetPrimAtPath(f"/World/{p.capitalize()}/Sim/Skel/Skeleton"))
+        query = cache.GetSkelQuery(skel)
+        assert list(skel.GetJointNamesAttr().Get()) == list(scene.clip.skeleton.joint_names)
+        for t in range(scene.num_frames):
+            world = query.ComputeJointWorldTransforms(UsdGeom.XformCache(t))
+            pos = np.array([m.ExtractTranslation() for m in world])
+            np.testing.assert_allclose(pos, scene.joints_sim(p)[t], atol=1e-5)
+
+
+def test_metadata_names_no_absolute_path(sim_path, tmp_path):
+    from remos_sim.export.usd import portable_paths
+    from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT
+
+    assert portable_paths({"c": str(SHIPPED_CHECKPOINT), "s": ["/data/elsewhere/18_01.bvh", "rel/x.bvh", 3]}) == {
+        "c": "models/remos-synth", "s": ["18_01.bvh", "rel/x.bvh", 3]}
+    with np.load(sim_path) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays["meta_json"]))
+    meta["history"].append({"verb": "sample", "checkpoint": str(SHIPPED_CHECKPOINT),
+                            "sources": [str(tmp_path / "actor.bvh")]})
+    arrays["meta_json"] = np.asarray(json.dumps(meta))
+    np.savez(tmp_path / "SIM.npz", **arrays)
+    out = export_usd(load_sim(tmp_path / "SIM.npz"), tmp_path / "s.usda")
+    text = out.read_text()
+    assert str(tmp_path) not in text and str(SHIPPED_CHECKPOINT) not in text
+    stage = Usd.Stage.Open(str(out))
+    assert stage.GetRootLayer().customLayerData["remos_sim"]["checkpoint"] == "models/remos-synth"
+
+
+def test_mesh_shapes_lie_on_mujocos_capsules(scene, usdc):
+    """The default ``mesh`` variant: every capsule mesh vertex is on the capsule's surface (within
+    float precision), placed by the same body transforms as the native shapes."""
+    stage = Usd.Stage.Open(str(usdc))
+    assert stage.GetPrimAtPath("/World").GetVariantSet("shapes").GetVariantSelection() == "mesh"
+    xpos, xmat = geom_poses(scene.model, scene.qpos)
+    ids = _geom_ids(scene.model)
+    cache = UsdGeom.XformCache(Usd.TimeCode(3))
+    meshes = 0
+    for prim in Usd.PrimRange(stage.GetPrimAtPath("/World/Actor/Sim/Body")):
+        name = prim.GetCustomDataByKey("mujoco:geom")
+        if name is None:
+            continue
+        assert prim.IsA(UsdGeom.Mesh), prim.GetPath()
+        g = ids[name]
+        if scene.model.geom_type[g] != mujoco.mjtGeom.mjGEOM_CAPSULE:
+            continue
+        meshes += 1
+        m = np.array(cache.GetLocalToWorldTransform(prim))
+        pts = np.array(UsdGeom.Mesh(prim).GetPointsAttr().Get(), np.float64)
+        world = pts @ m[:3, :3] + m[3, :3]
+        r, h = scene.model.geom_size[g, :2]
+        a = xpos[3, g] - h * xmat[3, g, :, 2]
+        b = xpos[3, g] + h * xmat[3, g, :, 2]
+        s = np.clip((world - a) @ (b - a) / max(np.dot(b - a, b - a), 1e-12), 0, 1)
+        d = np.linalg.norm(world - (a + s[:, None] * (b - a)), axis=-1)
+        np.testing.assert_allclose(d, r, atol=1e-5)
+    assert meshes > 10

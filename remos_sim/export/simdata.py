@@ -35,6 +35,8 @@ class Contacts:
       normal_w: (C, 3) unit normals from part1 to part2, world.
       depth: (C,) penetration depth [m] (positive: overlap).
       force: (C,) normal force [N].
+      near: (C,) bool, True for a near contact (the bodies within reach, not touching: no overlap,
+        no force): SIM.npz's ``contact_near`` where the file has it, else ``depth < 0``.
     """
 
     frame: np.ndarray
@@ -44,6 +46,13 @@ class Contacts:
     normal_w: np.ndarray
     depth: np.ndarray
     force: np.ndarray
+    near: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        near = np.asarray(self.depth) < 0 if self.near is None else np.asarray(self.near, dtype=bool)
+        if near.shape != np.shape(self.frame):
+            raise InputError(f"contact_near must have shape {np.shape(self.frame)} like contact_frame, got {near.shape}")
+        object.__setattr__(self, "near", near)
 
     def __len__(self) -> int:
         return int(self.frame.shape[0])
@@ -146,8 +155,15 @@ def _contacts(extras: dict, path: Path) -> Contacts:
         if a.shape[0] != C or (a.ndim == 2 and a.shape[1] != 3):
             want = f"({C}, 3)" if a.ndim == 2 else f"({C},)"
             raise InputError(f"{path}: {k} must have shape {want} like contact_frame, got {a.shape}")
+    near = None
+    if "contact_near" in extras:
+        near = np.asarray(extras["contact_near"])
+        if near.dtype.kind != "b" or near.shape != (C,):
+            raise InputError(f"{path}: contact_near must be ({C},) booleans like contact_frame, got "
+                             f"{near.shape} {near.dtype}")
     order = np.argsort(frame, kind="stable")
-    return Contacts(frame[order], p1[order], p2[order], pos[order], nrm[order], depth[order], force[order])
+    return Contacts(frame[order], p1[order], p2[order], pos[order], nrm[order], depth[order], force[order],
+                    None if near is None else near[order])
 
 
 def read_stats(path: str | os.PathLike) -> dict:
