@@ -428,3 +428,38 @@ def test_mesh_shapes_lie_on_mujocos_capsules(scene, usdc):
         d = np.linalg.norm(world - (a + s[:, None] * (b - a)), axis=-1)
         np.testing.assert_allclose(d, r, atol=1e-5)
     assert meshes > 10
+
+
+def test_local_poses_agree_with_scipy_in_float64(scene):
+    """Gf's quaternion math (local_poses) against scipy's Rotation, at 1e-12."""
+    from scipy.spatial.transform import Rotation
+
+    from remos_sim.export.simdata import body_poses
+    from remos_sim.export.usd import local_poses
+
+    pos, quat = body_poses(scene.model, scene.qpos)
+    parent = scene.model.body_parentid.copy()
+    parent[0] = -1
+    lpos, lquat = local_poses(scene.model, pos, quat, parent)
+    has = parent >= 0
+    pp = np.where(has, parent, 0)
+    rp = Rotation.from_quat(quat[:, pp][..., [1, 2, 3, 0]].reshape(-1, 4))
+    rb = Rotation.from_quat(quat[..., [1, 2, 3, 0]].reshape(-1, 4))
+    want_q = (rp.inv() * rb).as_quat().reshape(quat.shape)[..., [3, 0, 1, 2]]
+    want_p = rp.inv().apply((pos - pos[:, pp]).reshape(-1, 3)).reshape(pos.shape)
+    want_q = np.where(has[None, :, None], want_q, quat)
+    want_p = np.where(has[None, :, None], want_p, pos)
+    want_q *= np.where(want_q[..., :1] < 0, -1.0, 1.0)
+    np.testing.assert_allclose(lpos, want_p, atol=1e-12)
+    np.testing.assert_allclose(lquat, want_q, atol=1e-12)
+    assert np.all(lquat[..., 0] >= 0)
+
+
+def test_a_bad_contact_near_is_one_error_line(cli, sim_path, tmp_path):
+    with np.load(sim_path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["contact_near"] = np.zeros(len(arrays["contact_frame"]), np.int32)  # not booleans
+    np.savez(tmp_path / "SIM.npz", **arrays)
+    code, _, err = cli("export", tmp_path / "SIM.npz", "-o", tmp_path / "s.usda")
+    assert code == 2 and err.startswith("error:") and "contact_near must be" in err and err.count("\n") == 1
+    assert not (tmp_path / "s.usda").exists()

@@ -115,19 +115,22 @@ def local_poses(model: Any, xpos_w: np.ndarray, xquat_w: np.ndarray, parent: np.
 
     del model  # the poses say everything; kept for callers that pass the model
     N, B = xpos_w.shape[:2]
-    lpos, lquat = np.empty((N, B, 3)), np.empty((N, B, 4))
+    parent = [int(p) for p in parent]
+    pos_rows, quat_rows = [], []
     for n in range(N):
-        q_w = [Gf.Quatd(*map(float, q)) for q in xquat_w[n]]
-        p_w = [Gf.Vec3d(*map(float, p)) for p in xpos_w[n]]
-        for b in range(B):
+        q_w = [Gf.Quatd(*q) for q in xquat_w[n].tolist()]
+        p_w = [Gf.Vec3d(*p) for p in xpos_w[n].tolist()]
+        inv = [q.GetInverse() for q in q_w]
+        for b, pb in enumerate(parent):
             q, p = q_w[b], p_w[b]
-            if parent[b] >= 0:
-                inv = q_w[parent[b]].GetInverse()
-                p, q = inv.Transform(p - p_w[parent[b]]), inv * q
+            if pb >= 0:
+                p, q = inv[pb].Transform(p - p_w[pb]), inv[pb] * q
             if q.GetReal() < 0:  # one hemisphere, so interpolation takes the short way
                 q = -q
-            lpos[n, b] = tuple(p)
-            lquat[n, b] = (q.GetReal(), *q.GetImaginary())
+            pos_rows.append(p)
+            quat_rows.append((q.GetReal(), *q.GetImaginary()))
+    lpos = np.asarray(pos_rows, dtype=np.float64).reshape(N, B, 3)
+    lquat = np.asarray(quat_rows, dtype=np.float64).reshape(N, B, 4)
     return lpos, lquat
 
 
@@ -571,7 +574,8 @@ def _skel(stage: Any, path: str, skeleton: Any, rest_pos: np.ndarray, rest_quat:
     anim.CreateScalesAttr().Set(Vt.Vec3hArray([Gf.Vec3h(1, 1, 1)] * len(tokens)))
     for i in range(len(lpos)):
         t_attr.Set(Vt.Vec3fArray.FromNumpy(lpos[i].astype(np.float32)), float(i))
-        r_attr.Set(Vt.QuatfArray([Gf.Quatf(*map(float, q)) for q in lquat[i]]), float(i))
+        # a GfQuatf is laid out imaginary first: (x, y, z, w)
+        r_attr.Set(Vt.QuatfArray.FromNumpy(np.ascontiguousarray(lquat[i][:, [1, 2, 3, 0]], np.float32)), float(i))
     lo, hi = pos_w.reshape(-1, 3).min(0), pos_w.reshape(-1, 3).max(0)
     root.CreateExtentAttr([Gf.Vec3f(*lo.tolist()), Gf.Vec3f(*hi.tolist())])
 
