@@ -177,7 +177,7 @@ def _target_skeleton(motion: BvhMotion, config: ConvertConfig, name: str, scale:
             raise SkeletonError(
                 f"{name}: cannot map this BVH's {h.num_joints} joints ({', '.join(h.names[:6])}, ...) onto "
                 f"smplh52: only CMU BVH files (joints of cmu31) have a built-in mapping; pass "
-                "--skeleton source to keep the file's own joints"
+                "--skeleton source (a scene: actor.skeleton = \"source\") to keep the file's own joints"
             )
         return SMPLH22, joint_map(CMU31, SMPLH22, CMU31_TO_SMPLH22), True
     if config.skeleton == "cmu31":
