@@ -48,10 +48,11 @@ from remos_sim.motion.normalize import denormalize, facing_yaw, normalize, rotat
 from remos_sim.nn.cascade import ReMoS
 
 __all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan", "check_actor", "swap_roles",
-           "fit_to_model"]
+           "fit_to_model", "touch_plan"]
 
 
 WINDOW_MODES = ("fuse", "chain")
+TOUCH_SOURCES = ("predicted", "planned", "none")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -485,3 +486,45 @@ def fit_to_model(actor: PairClip, model: ReMoS) -> PairClip:
 
     return PairClip(actor=full(actor.actor), skeleton=target, fps=actor.fps, body_only=True,
                     reactor=None if actor.reactor is None else full(actor.reactor), meta=actor.meta)
+
+
+def touch_plan(clip: PairClip, source: str = "predicted", *, predictor_dir=None):
+    """Where a reaction to `clip`'s actor calls for touch: a
+    :class:`~remos_sim.guidance.seek.TouchPlan` over the clip's frames for contact seeking, or None.
+
+    Args:
+      source: ``predicted`` (the touch predictor on the actor's motion alone; the shipped
+        ``models/touch-synth`` unless `predictor_dir`), ``planned`` (the clip's own planned contacts from
+        its meta_json: an oracle for synthetic clips; None where it has none) or ``none``.
+    """
+    from remos_sim.guidance.seek import TouchPlan
+
+    if source not in TOUCH_SOURCES:
+        raise InputError(f"touch must be one of {', '.join(TOUCH_SOURCES)}, got {source!r}")
+    if source == "none":
+        return None
+    if source == "planned":
+        contacts = clip.meta.get("contacts")
+        if contacts is None:
+            return None
+        if clip.meta.get("swapped"):  # the roles of a swapped clip (motion.augment.swap_roles)
+            role = {"actor": "reactor", "reactor": "actor"}
+            contacts = [{**c, **{k: role[c[k].split(":")[0]] + ":" + c[k].split(":", 1)[1] for k in ("hand", "other")}}
+                        for c in contacts]
+        return TouchPlan.from_contacts(contacts, clip.num_frames)
+    from remos_sim.nn.touch import default_touch_dir
+
+    pred = _touch_predictor(str(predictor_dir or default_touch_dir()))
+    return TouchPlan.from_probabilities(pred.cfg.pairs, pred.predict(clip.actor, clip.skeleton, clip.fps),
+                                        pred.cfg.threshold)
+
+
+_PREDICTORS: dict[str, Any] = {}
+
+
+def _touch_predictor(directory: str):
+    from remos_sim.nn.touch import load_touch
+
+    if directory not in _PREDICTORS:
+        _PREDICTORS[directory] = load_touch(directory)
+    return _PREDICTORS[directory]

@@ -164,3 +164,18 @@ def test_touch_predictor_round_trip(tmp_path, handshake):
     p30 = a.predict(a30, handshake.skeleton, 30.0)
     assert p30.shape == (len(t30), len(touch_pairs()))
     np.testing.assert_allclose(p30[::3], pa[: len(p30[::3]) * 2 : 2], atol=0.05)
+
+
+def test_a_pair_out_of_reach_is_not_pulled(handshake):
+    """A touch called for where the estimate is nowhere near it (farther than seek_reach) moves nothing."""
+    sk = body_skeleton(handshake.skeleton)
+    J = sk.num_joints
+    plan = TouchPlan.from_contacts(handshake.meta["contacts"], handshake.num_frames)
+    actor = torch.as_tensor(handshake.actor[None, :, :J], dtype=torch.float64)
+    reactor = torch.as_tensor(handshake.reactor[None, :, :J], dtype=torch.float64) + torch.tensor([3.0, 0, 0])
+    assert _group_gap(actor, reactor, sk, plan)[0].min() > 0.35
+    cfg = ContactGuidanceConfig(**{**ZERO, "w_seek": 1.0}, simulate=False, backend="torch")
+    g = ContactGuidance(cfg, plan=plan)
+    pw = g.plan_window(0, handshake.num_frames, "cpu")
+    x = g._descend(reactor, lambda z: g.energy_parts(z, actor, sk, plan=pw))
+    torch.testing.assert_close(x, reactor, rtol=0, atol=0)

@@ -81,6 +81,8 @@ class ContactGuidanceConfig:
       seek_start_t: contact seeking acts at steps t <= seek_start_t (earlier than the other terms:
         the network then has steps left to make the reach its own).
       seek_tol: [m] surface distance within which a called-for pair touches (no pull).
+      seek_reach: [m] a called-for pair farther apart than this in the estimate is not pulled (a wrong
+        call does not drag the body across; the shipped model's handshakes miss by 0.1-0.3 m).
       touch_overlap: [m] overlap the capsules of a called-for pair may have before the penetration
         term pushes them apart.
       seek_missed_boost: extra seek weight on frames where the simulation found a called-for reactor
@@ -142,6 +144,7 @@ class ContactGuidanceConfig:
     w_finger_seek: float = 0.22
     seek_start_t: int = 300
     seek_tol: float = 0.005
+    seek_reach: float = 0.35
     touch_overlap: float = 0.01
     seek_missed_boost: float = 1.0
     seek_smooth: float = 1.0
@@ -172,7 +175,7 @@ class ContactGuidanceConfig:
                 raise InputError(f"contact guidance: {name} must be > 0, got {getattr(self, name)}")
         if self.backend not in ("warp", "torch"):
             raise InputError(f"contact guidance: backend must be 'warp' or 'torch', got {self.backend!r}")
-        for name in ("seek_tol", "touch_overlap", "seek_missed_boost", "seek_smooth", "seek_tol_coarse",
+        for name in ("seek_tol", "seek_reach", "touch_overlap", "seek_missed_boost", "seek_smooth", "seek_tol_coarse",
                      "touch_overlap_coarse"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
@@ -377,7 +380,8 @@ class ContactGuidance:
             if not fine and any(h < 0 for h in groups.reactor_hand):
                 eb0r, eb1r = caps.endpoints(_rigid_xy(reactor_w))
                 sd_body = mod.pair_signed_distance(ea0, ea1, r, eb0r, eb1r, r)
-            out["seek"] = seek.seek_energy(sd, boost, groups, tol=tol, per_capsule=fine, sd_body=sd_body,
+            out["seek"] = seek.seek_energy(sd, boost, groups, tol=tol, per_capsule=fine, reach=cfg.seek_reach,
+                                           sd_body=sd_body,
                                            wrt=None if fine or not reactor_w.requires_grad else reactor_w)
         pen = depth**2 if w_pair is None else w_pair * depth**2
         out["penetration"] = 0.5 * pen.sum()

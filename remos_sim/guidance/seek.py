@@ -127,7 +127,7 @@ class SeekGroups:
 
 
 def seek_energy(sd: Tensor, weight: Tensor, groups: SeekGroups, *, tol: float, per_capsule: bool,
-                sd_body: Tensor | None = None, wrt: Tensor | None = None) -> Tensor:
+                reach: float = float("inf"), sd_body: Tensor | None = None, wrt: Tensor | None = None) -> Tensor:
     """``sum_k sum_n 1/2 w_nk max(0, d_nk - tol)^2 / |grad d_nk|^2`` [m^2] over the batch.
 
     Dividing by the squared gradient norm of each frame's distance (taken with respect to `wrt`, the
@@ -142,6 +142,9 @@ def seek_energy(sd: Tensor, weight: Tensor, groups: SeekGroups, *, tol: float, p
         frame only; used for pairs whose reactor part is no hand (an actor hand reaching for the chest
         is met by the reactor stepping in, not by its chest bending out). None: `sd`.
       weight: (B or 1, W, P) how strongly pair k is called for at frame n (the plan times any boost).
+      reach: [m] a pair farther apart than this in the estimate is not pulled: a touch the plan calls
+        for where the sample is nowhere near it (a wrong call of the predictor, or another timing) does
+        not drag the body across the scene.
       per_capsule: True (hand stage): each palm/finger capsule of a touching reactor hand seeks on its
         own; False: the pair's nearest two capsules.
     """
@@ -152,13 +155,13 @@ def seek_energy(sd: Tensor, weight: Tensor, groups: SeekGroups, *, tol: float, p
             continue
         src = sd if sd_body is None or groups.reactor_hand[k] >= 0 else sd_body
         d = src[..., ai, :][..., ri]  # (B, W, C_a, C_r)
-        reach = groups.reach[k]
-        if per_capsule and len(reach):
-            d = sd[..., ai, :][..., reach].amin(-2)  # (B, W, C_reach): each capsule to the actor part
-            v = 0.5 * (torch.relu(d - tol) ** 2).sum(-1)
+        own = groups.reach[k]
+        if per_capsule and len(own):
+            d = sd[..., ai, :][..., own].amin(-2)  # (B, W, C_own): each capsule to the actor part
+            v = 0.5 * (torch.relu(d - tol) ** 2 * (d.detach() < reach)).sum(-1)
         else:
             dmin = d.amin((-1, -2))  # (B, W)
-            v = 0.5 * torch.relu(dmin - tol) ** 2
+            v = 0.5 * torch.relu(dmin - tol) ** 2 * (dmin.detach() < reach)
             if wrt is not None and dmin.requires_grad:
                 (gd,) = torch.autograd.grad(dmin.sum(), wrt, retain_graph=True, allow_unused=True)
                 if gd is not None:  # each frame's distance depends on that frame's joints alone
