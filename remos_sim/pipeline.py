@@ -63,18 +63,20 @@ def load_actor(scene: Scene) -> PairClip:
 
 def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, label: str) -> PairClip:
     from remos_sim.guidance import guidance_terms
-    from remos_sim.sampling import SampleConfig, synthesize_clip
+    from remos_sim.sampling import SampleConfig, synthesize_clip, touch_plan
 
     s = scene.sample
     config = SampleConfig(sampler=s.sampler, steps=steps, samples=s.samples)
-    terms = guidance_terms(guidance, mask_threshold=model.config.mask_threshold, gamma=s.gamma)
+    plan = touch_plan(actor, s.touch) if guidance in ("contact", "all") else None
+    terms = guidance_terms(guidance, mask_threshold=model.config.mask_threshold, gamma=s.gamma, plan=plan)
     samples = synthesize_clip(actor, model, config, guidance=terms, seed=s.seed)
     extras = dict(actor.extras)
     if actor.reactor is not None:
         extras["reactor_reference"] = actor.reactor.astype(np.float32)
     return actor.replace(reactor=samples[0], reactor_samples=samples, extras=extras).with_record(
         "sample", stage=label, checkpoint=str(scene.sample.checkpoint or SHIPPED_CHECKPOINT), seed=s.seed,
-        sampler=s.sampler, steps=steps, samples=s.samples, guidance=guidance, gamma=s.gamma)
+        sampler=s.sampler, steps=steps, samples=s.samples, guidance=guidance, gamma=s.gamma,
+        touch=s.touch if plan is not None else "none", touch_pairs=list(plan.pairs) if plan is not None else [])
 
 
 def _track(clip: PairClip, scene: Scene, sim_path: Path, stats_path: Path) -> dict:

@@ -75,7 +75,9 @@ class ActorSpec:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class SampleSpec:
-    """Sampling the reaction: checkpoint (empty: the shipped one), sampler, steps, samples, guidance."""
+    """Sampling the reaction: checkpoint (empty: the shipped one), sampler, steps, samples, guidance, and
+    where contact guidance's touch plan comes from (`touch`: predicted, planned or none; see
+    :func:`remos_sim.sampling.touch_plan`)."""
 
     checkpoint: str = ""
     sampler: str = "ddim"
@@ -84,6 +86,7 @@ class SampleSpec:
     seed: int = 0
     guidance: str = "spatial"
     gamma: float = 1e-3
+    touch: str = "predicted"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -137,6 +140,7 @@ _CHOICES = {
     ("sample", "sampler"): ("ddpm", "ddim"),
     ("sample", "guidance"): ("none", "spatial", "contact", "all"),
     ("guided", "guidance"): ("contact", "all"),
+    ("sample", "touch"): ("predicted", "planned", "none"),
     ("export", "usd"): ("usda", "usdc"),
 }
 

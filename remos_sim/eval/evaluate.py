@@ -42,6 +42,8 @@ class EvalConfig:
         ``contact`` (feedback from MuJoCo, `contact`) or ``all`` (both); see guidance.guidance_terms.
       gamma: the spatial guidance scale.
       contact: a guidance.contact.ContactGuidanceConfig for ``contact``/``all`` (None: its defaults).
+      touch: where contact seeking gets its touch plan (sampling.touch_plan): ``predicted`` (the touch
+        predictor on each actor), ``planned`` (the clip's planned contacts: an oracle) or ``none``.
       max_clips: evaluate only this many clips, evenly spread over the split (None: all).
       seed: clip i is sampled with seed + i.
       baselines: add the mean-pose and mirrored-actor rows.
@@ -55,6 +57,7 @@ class EvalConfig:
     guidance: str = "spatial"
     gamma: float = 1e-3
     contact: Any = None
+    touch: str = "predicted"
     max_clips: int | None = None
     seed: int = 0
     baselines: bool = True
@@ -68,6 +71,8 @@ class EvalConfig:
 
         if self.guidance not in GUIDANCE_CHOICES:
             raise InputError(f"guidance must be one of {', '.join(GUIDANCE_CHOICES)}, got {self.guidance!r}")
+        if self.touch not in ("predicted", "planned", "none"):  # sampling.TOUCH_SOURCES (no torch here)
+            raise InputError(f"touch must be one of predicted, planned, none, got {self.touch!r}")
         if self.max_clips is not None and self.max_clips < 1:
             raise InputError(f"max_clips must be >= 1, got {self.max_clips}")
 
@@ -192,7 +197,7 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
                   callback: Callable[[int, int], None] | None = None) -> tuple[list[np.ndarray], float]:
     """(S, N, J, 3) reactors of `model` for each clip, and the mean sampling time per clip [s]."""
     from remos_sim.guidance import guidance_terms
-    from remos_sim.sampling import SampleConfig, synthesize_clip
+    from remos_sim.sampling import SampleConfig, synthesize_clip, touch_plan
 
     want = model.skeleton
     for c in clips:
@@ -207,11 +212,12 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
         from remos_sim.guidance.contact import ContactGuidanceConfig
 
         contact = ContactGuidanceConfig(mask_threshold=model.config.mask_threshold)
-    guidance = guidance_terms(cfg.guidance, mask_threshold=model.config.mask_threshold, gamma=cfg.gamma,
-                              contact=contact)
     out = []
     t0 = time.perf_counter()
     for i, c in enumerate(clips):
+        plan = touch_plan(c, cfg.touch) if contact is not None else None
+        guidance = guidance_terms(cfg.guidance, mask_threshold=model.config.mask_threshold, gamma=cfg.gamma,
+                                  contact=contact, plan=plan)
         out.append(synthesize_clip(c, model, sconf, guidance=guidance, seed=cfg.seed + i))
         if callback is not None:
             callback(i + 1, len(clips))
