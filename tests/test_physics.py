@@ -12,6 +12,7 @@ from remos_sim.physics import ground, mjcf  # noqa: E402
 from remos_sim.physics import plausibility as pl  # noqa: E402
 from remos_sim.physics.contacts import ContactReader, summarize_contacts  # noqa: E402
 from remos_sim.physics.retarget import PersonKinematics, retarget  # noqa: E402
+from remos_sim.resources import shipped_path  # noqa: E402
 from remos_sim.skeleton import SMPLH22, SMPLH52  # noqa: E402
 
 
@@ -49,6 +50,8 @@ def test_shipped_mjcf_is_regenerated_by_the_builder(tmp_path, cli):
     for name in mjcf.DEFAULT_FILES:
         m = mujoco.MjModel.from_xml_path(str(tmp_path / name))
         assert m.nbody > 20
+        # the shipped copy (package data of a wheel, mjcf/ of the repository) is what the builder writes
+        assert (tmp_path / name).read_bytes() == shipped_path("mjcf", name).read_bytes(), name
     code, _, err = cli("mjcf", "-o", tmp_path)
     assert code == 2 and err.startswith("error:") and "already exists" in err
 

@@ -14,10 +14,11 @@ from remos_sim.cli._common import (
     add_seed,
     positive_int,
 )
+from remos_sim.resources import shipped_path
 
 HELP = "metrics (MPJPE, MPJVE, FID body/hands, Diversity, Multimodality) of a checkpoint or of pair files"
 
-_MODELS = Path(__file__).resolve().parents[2] / "models"
+_MODELS = shipped_path("models")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

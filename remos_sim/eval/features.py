@@ -237,8 +237,10 @@ def load_extractor(directory: str | os.PathLike) -> FeatureExtractor:
 
 
 def default_extractor_dir() -> Path:
-    """``models/features-synth`` of the repository."""
-    return Path(__file__).resolve().parents[2] / "models" / "features-synth"
+    """The shipped ``models/features-synth`` (package data of an installed wheel, or the repository's)."""
+    from remos_sim.resources import shipped_path
+
+    return shipped_path("models", "features-synth")
 
 
 def build_extractor(data_dir: str | os.PathLike, out_dir: str | os.PathLike, *, steps: int = 600, seed: int = 0,

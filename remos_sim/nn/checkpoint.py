@@ -18,9 +18,10 @@ from remos_sim.errors import CheckpointError, RemosError
 from remos_sim.fileio import atomic_path, check_output, write_text_atomic
 from remos_sim.nn.cascade import ReMoS, build_model
 from remos_sim.nn.config import ModelConfig
+from remos_sim.resources import shipped_path
 
 FORMAT = "remos-sim-model/1"
-SHIPPED_CHECKPOINT = Path(__file__).resolve().parents[2] / "models" / "remos-synth"  # used without --checkpoint
+SHIPPED_CHECKPOINT = shipped_path("models", "remos-synth")  # used without --checkpoint
 WEIGHTS = "model.safetensors"
 CONFIG = "config.json"
 

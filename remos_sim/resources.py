@@ -1,0 +1,33 @@
+"""The files the package ships beside its code: the model folders of ``models/`` and the MJCF of ``mjcf/``.
+
+In the repository both are top-level folders. A wheel installs them as package data inside the package
+(``remos_sim/models``, ``remos_sim/mjcf``: ``setup.py`` maps the two folders onto those names).
+:func:`shipped_path` finds them through :mod:`importlib.resources`: inside the installed package first,
+else in the repository beside the package (a source tree on ``PYTHONPATH`` or an editable install).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+SHIPPED_FOLDERS = ("models", "mjcf")
+
+
+def shipped_path(folder: str, *parts: str) -> Path:
+    """The path of a shipped file or folder, e.g. ``shipped_path("models", "remos-synth")``.
+
+    Args:
+      folder: ``models`` or ``mjcf``.
+      parts: the path inside that folder (none: the folder itself).
+
+    Returns the path where it exists; where neither place holds `folder`, the path inside the package
+    (a wheel built without its data), so that the caller's "missing" message names where it was sought.
+    """
+    if folder not in SHIPPED_FOLDERS:
+        raise ValueError(f"folder must be one of {', '.join(SHIPPED_FOLDERS)}, got {folder!r}")
+    package = Path(str(resources.files("remos_sim")))
+    for base in (package, package.parent):
+        if (base / folder).is_dir():
+            return base.joinpath(folder, *parts)
+    return package.joinpath(folder, *parts)
