@@ -34,7 +34,7 @@ from remos_sim.errors import InputError, RemosError, SkeletonError
 from remos_sim.fileio import write_text_atomic
 from remos_sim.motion.clip import PairClip, load_pair, save_pair
 from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT
-from remos_sim.scene import Scene
+from remos_sim.scene import Scene, check_inputs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,8 +114,10 @@ def run_scene(scene: Scene, out_dir: str | os.PathLike, *, overwrite: bool = Fal
     """Runs every stage of `scene` into `out_dir`, reusing the stages whose files are there.
 
     Raises:
-      InputError: if `out_dir` holds a run of a different scene (unless `overwrite`).
+      InputError: if `out_dir` holds a run of a different scene (unless `overwrite`), or a file the scene
+        names is missing (an unset `${NAME}` variable included).
     """
+    check_inputs(scene)  # before anything is written: a missing input leaves no run folder behind
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     record = dataclasses.asdict(scene)

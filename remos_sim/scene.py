@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 import tomllib
 import types
 import typing
@@ -38,7 +39,9 @@ class ActorSpec:
       family: synthetic interaction family (``remos-sim synth --help`` lists them).
       seed: generator seed of the synthetic clip (test-split seeds start at 2,000,000).
       seconds: clip length [s] of a synthetic clip.
-      file: a pair file or BVH file, relative to the scene file; overrides `family`.
+      file: a pair file or BVH file, relative to the scene file; overrides `family`. ``${NAME}`` in it is
+        the environment variable NAME (``file = "${REMOS_CMU_DIR}/18_01.bvh"``): data that a scene
+        names but the repository does not hold.
       fps: frame rate [1/s] the actor is brought to.
 
     A BVH file is converted by :func:`remos_sim.motion.convert.convert_bvh` with these keys (the
@@ -125,9 +128,27 @@ class Scene:
     source: str = ""
 
     def resolve(self, path: str) -> Path:
-        """`path` relative to the scene file's folder (absolute paths unchanged)."""
-        p = Path(path).expanduser()
+        """`path` with its ``${NAME}`` environment variables put in, relative to the scene file's folder
+        (absolute paths unchanged).
+
+        Raises:
+          InputError: `path` names an environment variable that is not set.
+        """
+        unset = _unset_variables(path)
+        if unset:
+            raise InputError(f"{self.source or 'scene'}: {path!r} names the environment variable {unset[0]}, which "
+                             f"is not set: export {unset[0]}=DIR, the folder that holds {Path(path).name} (see the "
+                             f"scene file's comment)")
+        p = Path(_VARIABLE.sub(lambda m: os.environ[m.group(1)], path)).expanduser()
         return p if p.is_absolute() or not self.source else Path(self.source).parent / p
+
+
+_VARIABLE = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
+
+
+def _unset_variables(path: str) -> list[str]:
+    """The ``${NAME}`` variables of `path` that the environment does not set (or sets to nothing)."""
+    return [m.group(1) for m in _VARIABLE.finditer(path) if not os.environ.get(m.group(1))]
 
 
 _CHOICES = {
@@ -204,9 +225,9 @@ def load_scene(path: str | os.PathLike) -> Scene:
         raise InputError(f"{path}: not valid TOML ({e})") from None
     table.setdefault("name", path.stem)
     scene = dataclasses.replace(_build(Scene, table, "scene", str(path)), source=str(path))
-    for label, file in (("actor.file", scene.actor.file), ("sample.checkpoint", scene.sample.checkpoint)):
-        if file and not scene.resolve(file).exists():
-            raise InputError(f"{path}: {label} names {file!r}, which does not exist")
+    # a file behind an unset variable is checked when the scene runs (check_inputs): a scene whose data
+    # this machine lacks still loads
+    _check_files(scene, skip_unset=True)
     for label, value in (("actor.seconds", scene.actor.seconds), ("actor.fps", scene.actor.fps)):
         if value <= 0:
             raise InputError(f"{path}: {label} must be positive, got {value}")
@@ -216,3 +237,22 @@ def load_scene(path: str | os.PathLike) -> Scene:
         if value < 1:
             raise InputError(f"{path}: {label} must be >= 1, got {value}")
     return scene
+
+
+def check_inputs(scene: Scene) -> None:
+    """Checks that the files `scene` names are there (before a run writes anything).
+
+    Raises:
+      InputError: a file behind an unset environment variable, or a file that does not exist.
+    """
+    _check_files(scene, skip_unset=False)
+
+
+def _check_files(scene: Scene, *, skip_unset: bool) -> None:
+    for label, file in (("actor.file", scene.actor.file), ("sample.checkpoint", scene.sample.checkpoint)):
+        if not file or (skip_unset and _unset_variables(file)):
+            continue
+        p = scene.resolve(file)
+        if not p.exists():
+            shown = f"{file!r} ({p})" if _VARIABLE.search(file) else repr(file)
+            raise InputError(f"{scene.source}: {label} names {shown}, which does not exist")

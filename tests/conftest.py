@@ -1,4 +1,7 @@
-"""Shared fixtures: the data folder of ../shared, and the run-the-CLI helper."""
+"""Shared fixtures: the data folder of ../shared, the real CMU pair, and the run-the-CLI helper.
+
+The CMU pair (18_01.bvh, 19_01.bvh) is not in the repository: tests that need it read it from
+``$REMOS_CMU_DIR`` or ``../shared/data/cmu_pairs`` and skip without it (under CI=true: a failure)."""
 
 from __future__ import annotations
 
@@ -9,6 +12,13 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
+CMU_FILES = ("18_01.bvh", "19_01.bvh")
+
+
+def cmu_dir() -> Path:
+    """Where the CMU pair is sought: ``$REMOS_CMU_DIR`` (as the scene ``scenes/cmu_handshake.toml``), else
+    ``../shared/data/cmu_pairs``."""
+    return Path(os.environ["REMOS_CMU_DIR"]) if os.environ.get("REMOS_CMU_DIR") else SHARED_DATA / "cmu_pairs"
 
 
 @pytest.fixture(autouse=True)
@@ -33,10 +43,17 @@ def shared_data() -> Path:
 
 
 @pytest.fixture(scope="session")
-def cmu_pair(shared_data: Path) -> tuple[Path, Path]:
+def cmu_pair() -> tuple[Path, Path]:
     """The real CMU two-subject pair (18_01 actor, 19_01 reactor), as BVH paths."""
-    d = shared_data / "cmu_pairs"
-    return d / "18_01.bvh", d / "19_01.bvh"
+    d = cmu_dir()
+    missing = [f for f in CMU_FILES if not (d / f).is_file()]
+    if missing:
+        why = (f"the CMU pair {' and '.join(missing)} is not in {d}: download subjects 18 and 19, trial 01 (BVH) "
+               f"from mocap.cs.cmu.edu and set REMOS_CMU_DIR to their folder")
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"CI=true but {why}")
+        pytest.skip(why)
+    return d / CMU_FILES[0], d / CMU_FILES[1]
 
 
 @pytest.fixture

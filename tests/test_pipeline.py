@@ -106,3 +106,31 @@ render = false
     assert code == 0, err
     summary = _check_run(tmp_path / "cmu")
     assert "mpjpe_mm_vs_reference" not in summary["runs"]["guided"]  # the actor file has no reactor
+
+
+def test_cmu_scene_takes_its_files_from_remos_cmu_dir(tmp_path, cli, monkeypatch):
+    """The shipped CMU scene names no path outside the repository: its BVH comes from $REMOS_CMU_DIR, and a
+    run without it (or with a folder that lacks the file) is one error line that says so, writing nothing."""
+    path = REPO / "scenes" / "cmu_handshake.toml"
+    assert "${REMOS_CMU_DIR}" in path.read_text() and "mocap.cs.cmu.edu" in path.read_text()
+    monkeypatch.delenv("REMOS_CMU_DIR", raising=False)
+    assert load_scene(path).actor.file == "${REMOS_CMU_DIR}/18_01.bvh"  # it loads without the data
+    code, _, err = cli("run", path, "-o", tmp_path / "a")
+    assert code == 2 and err.startswith("error:") and err.count("\n") == 1 and "Traceback" not in err, err
+    assert "REMOS_CMU_DIR" in err and "not set" in err and "18_01.bvh" in err
+    monkeypatch.setenv("REMOS_CMU_DIR", str(tmp_path / "empty"))
+    code, _, err = cli("run", path, "-o", tmp_path / "b")
+    assert code == 2 and err.count("\n") == 1 and f"({tmp_path / 'empty' / '18_01.bvh'}), which does not exist" in err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    (tmp_path / "cmu").mkdir()
+    (tmp_path / "cmu" / "18_01.bvh").write_text("HIERARCHY\n")
+    monkeypatch.setenv("REMOS_CMU_DIR", str(tmp_path / "cmu"))
+    scene = load_scene(path)
+    assert scene.resolve(scene.actor.file) == tmp_path / "cmu" / "18_01.bvh"
+
+
+def test_shipped_scenes_name_no_path_outside_the_repository():
+    for p in sorted((REPO / "scenes").glob("*.toml")):
+        scene = load_scene(p)
+        for f in (scene.actor.file, scene.sample.checkpoint):
+            assert not f.startswith(("/", "..", "~")), (p.name, f)
