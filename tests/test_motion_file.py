@@ -75,7 +75,7 @@ def _write(tmp_path, **changes):
         ({"joint_names": np.asarray(["x"] * 52)}, "joint 0 should be 'pelvis'|duplicate"),
         ({"parents": np.zeros(52, np.float32)}, "parents must be"),
         ({"meta_json": np.asarray("{")}, "meta_json is not valid JSON"),
-        ({"actor": np.asarray([["a"]])}, "actor must hold numbers"),
+        ({"actor": np.asarray([["a"]])}, "actor must hold floating-point joint positions"),
     ],
 )
 def test_malformed_files_say_what_was_expected(tmp_path, changes, message):
@@ -97,3 +97,37 @@ def test_body_only_skeleton(tmp_path):
     d = load_pair(save_pair(c, tmp_path / "b.npz"))
     assert d.skeleton is SMPLH22 and d.body_only and not d.skeleton.has_hands
     assert json.loads(str(np.load(tmp_path / "b.npz")["meta_json"]))["family"] == "test"
+
+
+@pytest.mark.parametrize(
+    "key, dtype",
+    [("actor", np.int64), ("reactor", np.int32), ("actor", np.bool_), ("reactor_samples", np.uint8),
+     ("actor_sim", np.int16)],
+)
+def test_non_float_joint_arrays_are_refused(tmp_path, key, dtype):
+    c = _clip()
+    values = {"actor": c.actor, "reactor": c.reactor, "reactor_samples": np.stack([c.reactor] * 2),
+              "actor_sim": c.actor}
+    p = _write(tmp_path, **{key: values[key].astype(dtype)})
+    with pytest.raises(InputError, match=f"{key} must hold floating-point joint positions \\[m\\], got dtype "):
+        load_pair(p)
+
+
+@pytest.mark.parametrize("verb", ["track", "sample", "export", "render", "eval"])
+def test_integer_actor_is_one_error_line_in_every_verb(tmp_path, cli, verb):
+    """A pair file whose actor is int64 (metres truncated) was tracked without a word: 575.6 mm error."""
+    arrays = clip_arrays(_clip(N=12, skeleton=SMPLH22))
+    arrays["actor"] = np.round(arrays["actor"]).astype(np.int64)
+    p = tmp_path / "int.npz"
+    np.savez(p, **arrays)
+    out = tmp_path / "out"
+    argv = {"track": ("track", p, "-o", out / "sim.npz"),
+            "sample": ("sample", "--actor", p, "-o", out / "s.npz", "--steps", "2"),
+            "export": ("export", p, "-o", out / "scene.usda"),
+            "render": ("render", p, "-o", out / "p.mp4"),
+            "eval": ("eval", "--pairs", p, "-o", out / "r.json")}[verb]
+    code, _, err = cli(*argv)
+    assert code == 2, err
+    assert err.startswith("error:") and err.count("\n") == 1 and "Traceback" not in err, err
+    assert "actor must hold floating-point joint positions" in err and "int64" in err
+    assert not out.exists()

@@ -146,6 +146,11 @@ def load_pair(path: str | os.PathLike) -> PairClip:
     missing = [k for k in REQUIRED_KEYS if k not in data]
     if missing:
         raise InputError(f"{path}: missing keys {missing}; a motion file needs {list(REQUIRED_KEYS)}")
+    for key in ("actor", "reactor", "reactor_samples", *_JOINT_KEYS):
+        # integer joint positions are metres truncated (or another unit): a pose nobody meant, tracked without a word
+        if key in data and data[key].dtype.kind != "f":
+            raise InputError(f"{path}: {key} must hold floating-point joint positions [m], got dtype "
+                             f"{data[key].dtype}; convert it with astype(np.float32) after scaling to metres")
     names, parents = data["joint_names"], data["parents"]
     if names.ndim != 1 or names.dtype.kind not in "US":
         raise InputError(f"{path}: joint_names must be a (J,) string array, got {names.shape} {names.dtype}")
