@@ -90,3 +90,78 @@ def test_bad_joint_files_one_error_line(tmp_path, cli, case, words):
     code, _, err = cli("import", "joints", tmp_path / "p.npz", "-o", out)
     assert code == 2 and err.startswith("error:") and err.count("\n") == 1 and words in err, err
     assert not out.exists() or not any(out.rglob("*.npz"))
+
+
+def _folder_of_clips(src, n, frames=20):
+    src.mkdir()
+    for i in range(n):
+        a, _ = rigid_motion(SMPLH22, frames, seed=10 + i)
+        r, _ = rigid_motion(SMPLH22, frames, seed=50 + i, x0=1.0)
+        np.savez(src / f"clip{i:02d}.npz", actor=a, reactor=r, joint_names=np.asarray(SMPLH22.joint_names))
+
+
+def _splits(out):
+    return {p.stem: p.parent.name for p in sorted(out.glob("*/*.npz"))}
+
+
+def test_split_by_clip_seeded_reported_and_trains(tmp_path, cli):
+    src = tmp_path / "mine"
+    _folder_of_clips(src, 10)
+    code, stdout, err = cli("import", "joints", src, "-o", tmp_path / "a", "--fps", "20", "--split", "80/10/10",
+                            "--split-seed", "3")  # fmt: skip
+    assert code == 0, err
+    assert "splits: by clip, seed 3: 80/10/10 of 10 clips -> train 8, val 1, test 1" in stdout
+    a = _splits(tmp_path / "a")
+    assert sorted(a) == [f"clip{i:02d}" for i in range(10)]  # every clip once, whole
+    assert sorted(a.values()) == ["test"] + ["train"] * 8 + ["val"]
+    assert read_json(tmp_path / "a" / "dataset.json")["splits"] == {"train": 8, "val": 1, "test": 1}
+    # the same seed gives the same splits; the seed matters
+    assert cli("import", "joints", src, "-o", tmp_path / "b", "--fps", "20", "--split", "80/10/10",
+               "--split-seed", "3")[0] == 0  # fmt: skip
+    assert _splits(tmp_path / "b") == a
+    others = []
+    for seed in ("4", "5"):
+        assert cli("import", "joints", src, "-o", tmp_path / f"s{seed}", "--fps", "20", "--split", "80/10/10",
+                   "--split-seed", seed)[0] == 0  # fmt: skip
+        others.append(_splits(tmp_path / f"s{seed}"))
+    assert any(o != a for o in others)
+    # the imported data trains
+    code, stdout, err = cli("train", "--data", tmp_path / "a", "-o", tmp_path / "run", "--max-steps", "2",
+                            "--d-model", "16", "--layers", "1", "--heads", "2", "--batch-size", "4", "--window",
+                            "10", "--stride", "10", "--quiet")  # fmt: skip
+    assert code == 0, err
+    assert (tmp_path / "run" / "checkpoints" / "step_000002").is_dir()
+
+
+def test_train_on_an_unsplit_import_says_how_to_split(tmp_path, cli):
+    src = tmp_path / "mine"
+    _folder_of_clips(src, 3)
+    code, stdout, _ = cli("import", "joints", src, "-o", tmp_path / "d", "--fps", "20")
+    assert code == 0 and "splits: no split: 'all'" in stdout
+    code, _, err = cli("train", "--data", tmp_path / "d", "-o", tmp_path / "run", "--max-steps", "1")
+    assert code == 2 and err.startswith("error:") and err.count("\n") == 1
+    assert "no split 'train'" in err and "--split 80/10/10" in err
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("text", ["80/20", "80/10/5", "0/50/50", "a/b/c", "90/20/-10"])
+def test_bad_split_is_one_error_line(tmp_path, cli, text):
+    src = tmp_path / "mine"
+    _folder_of_clips(src, 2, frames=5)
+    code, _, err = cli("import", "joints", src, "-o", tmp_path / "d", "--split", text, "--fps", "20")
+    assert code == 2 and err.startswith("error:") and err.count("\n") == 1 and "TRAIN/VAL/TEST" in err, err
+    assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("n, percent, expected", [
+    (10, (80, 10, 10), (8, 1, 1)),
+    (3, (80, 10, 10), (3, 0, 0)),   # 2.4/0.3/0.3: the largest remainder is train's
+    (7, (70, 15, 15), (5, 1, 1)),   # 4.9/1.05/1.05 -> 4/1/1 + train's 0.9
+    (1, (0 + 1, 49, 50), (1, 0, 0)),  # at least one training clip
+    (2, (50, 50, 0), (1, 1, 0)),
+])
+def test_split_counts_round_by_largest_remainder(n, percent, expected):
+    from remos_sim.datasets.split import SplitConfig, split_counts
+
+    cfg = SplitConfig(train=percent[0], val=percent[1], test=percent[2])
+    assert tuple(split_counts(n, cfg).values()) == expected

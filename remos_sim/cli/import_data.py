@@ -32,6 +32,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("src", metavar="SRC", help="the data set folder (or file, for 'joints')")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="the data set folder to write")
     p.add_argument("--floor", choices=("none", "shared", "each"), default="none", help=_FLOOR_HELP)
+    p.add_argument("--split", metavar="TRAIN/VAL/TEST",
+                   help="split by clip into train/val/test with these percentages, e.g. 80/10/10 (seeded by "
+                        "--split-seed), instead of the source's own split or 'all'")  # fmt: skip
+    p.add_argument("--split-seed", type=int, default=0, help="seed of the clip shuffle of --split (default 0)")
     add_overwrite(p)
     add_quiet(p)
 
@@ -109,9 +113,12 @@ def _config(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from remos_sim.datasets import plan_import, run_import
+    from remos_sim.datasets import SplitConfig, plan_import, run_import, split_plan
 
+    split = SplitConfig.parse(args.split, seed=args.split_seed) if args.split else None
     plan = plan_import(args.format, args.src, _config(args))
+    if split is not None:
+        plan = split_plan(plan, split)
     summary = run_import(
         plan,
         args.output,
@@ -121,4 +128,5 @@ def run(args: argparse.Namespace) -> int:
         progress=lambda tasks, total: progress(tasks, quiet=args.quiet, total=total, desc=f"import {args.format}"),
     )
     print(summary.text())
+    print(f"splits: {plan.split_rule}" if plan.split_rule else "splits: none")
     return 0

@@ -16,6 +16,7 @@ from remos_sim.datasets.expi import ExpiConfig
 from remos_sim.datasets.interhuman import InterHumanConfig
 from remos_sim.datasets.joints import JointsConfig
 from remos_sim.datasets.remocap import RemocapConfig
+from remos_sim.datasets.split import SplitConfig, split_plan
 from remos_sim.errors import InputError
 
 # format name -> (plan function, configuration class)
@@ -55,7 +56,9 @@ __all__ = [
     "JointsConfig",
     "RemocapConfig",
     "SkipClip",
+    "SplitConfig",
     "import_dataset",
     "plan_import",
     "run_import",
+    "split_plan",
 ]

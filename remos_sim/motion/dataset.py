@@ -49,7 +49,8 @@ def list_split(data_dir: str | os.PathLike, split: str) -> list[Path]:
     else:
         subdirs = sorted(p.name for p in root.iterdir() if p.is_dir() and any(p.glob("*.npz")))
         if subdirs:
-            raise InputError(f"{root}: no split {split!r}; it has {subdirs}")
+            raise InputError(f"{root}: no split {split!r}; it has {subdirs} (to split a folder by clip, import it "
+                             f"with --split 80/10/10, e.g. remos-sim import joints SRC -o DIR --split 80/10/10)")
         files = sorted(root.glob("*.npz"))
     if not files:
         raise InputError(f"{folder if folder.is_dir() else root}: no .npz pair files")
