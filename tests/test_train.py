@@ -284,3 +284,22 @@ def test_a_run_written_before_new_options_resumes(data_dir, tmp_path):
     doc["model"].pop("zero_snr")
     (run / "train_config.json").write_text(json.dumps(doc))
     assert train(TrainConfig(**TINY, max_steps=2), data_dir, run).step == 2
+
+
+def test_data_parallel_on_a_data_set_smaller_than_the_batches(tmp_path, cli):
+    """2 processes x batch 32 on 12 training windows and a 6-window validation split end with a checkpoint,
+    and rank 0's validation loss (on the whole validation batch, with one process's noise) is one process's
+    within 1 % (the weights agree to Adam-amplified summation noise, see the test above; measured 0.1 %). It was a
+    traceback: the validation batch was noised as if it were a rank's 16-row shard of the training batch."""
+    data = make_dataset(tmp_path / "small", train=3, val=2, test=0, frames=30)
+    small = dict(TINY, batch_size=32)
+    small.pop("val_windows")  # the default (256): all 6 validation windows
+    flags = ("--d-model", "16", "--layers", "1", "--heads", "2", "--window", "10", "--stride", "10", "--threads", "1",
+             "--quiet", "--max-steps", "2")  # fmt: skip
+    one = train(TrainConfig(**small, max_steps=2), data, tmp_path / "one")
+    code, _, err = cli("train", "--data", data, "-o", tmp_path / "two", "--nproc", "2", *flags)
+    assert code == 0, err
+    assert (tmp_path / "two" / "checkpoints" / "step_000002" / "model.safetensors").is_file()
+    got, ref = _log(tmp_path / "two")[-1], _log(one.run_dir)[-1]
+    assert got["step"] == ref["step"] == 2
+    assert got["val_loss"] == pytest.approx(ref["val_loss"], rel=1e-2)

@@ -476,12 +476,18 @@ def train(
 
 @torch.no_grad()
 def validation_loss(stepper: _Stepper, b: Batch, seed: int) -> float:
-    """The total loss on a fixed validation batch with fixed noise (eval mode; the RNG is put back)."""
-    rng = torch.get_rng_state()
+    """The total loss on a fixed validation batch with fixed noise (eval mode; the RNG is put back).
+
+    The batch is whole, not a rank's shard: under data parallelism rank 0 alone computes it, with the
+    noise drawn for this batch as one process draws it (not sliced as a shard of the training batch).
+    """
+    rng, rows = torch.get_rng_state(), stepper.rows
     stepper.model.eval()
+    stepper.rows = (0, 0)
     try:
         torch.manual_seed(_seed(seed, 5))
         return float(stepper.losses(b, foot_on=False)["loss"])
     finally:
         stepper.model.train()
+        stepper.rows = rows
         torch.set_rng_state(rng)
