@@ -1,7 +1,7 @@
 """Seconds per training step (body + hand stage, forward + backward + Adam) for candidate model sizes,
 side by side in one run, and the peak resident memory of the process.
 
-    python bench/bench_train_sizes.py --data /tmp/synth_v1 --steps 6 --threads 1
+    python bench/bench_train_sizes.py --data data/synth_v1 --steps 6 --threads 1
 """
 
 from __future__ import annotations

@@ -2,13 +2,13 @@
 the same data, configuration, seed and number of optimizer steps, evaluated on the same test clips
 with the same sampler, plus the two trivial baselines and the no-guidance ablation at sampling.
 
-    python bench/run_ablations.py --data /tmp/synth_v1 --steps 200 --batch-size 16 --max-clips 40 \
+    python bench/run_ablations.py --data data/synth_v1 --steps 200 --batch-size 16 --max-clips 40 \
         --out bench/results_ablations_short
 
 Against the shipped model (the full row as shipped; every ablation trained with its recipe, one flag
 changed, to its step count, and scored with the average of the same checkpoints):
 
-    python bench/run_ablations.py --data /work/data/synth_v4 --full-model models/remos-synth --threads 2 \
+    python bench/run_ablations.py --data data/synth_v4 --full-model models/remos-synth --threads 2 \
         --max-clips 28 --samples 2 --out bench/results_ablations_shipped
 
 Re-running resumes the trainings (same run folders) and re-evaluates; `--train-only` only trains, so that
@@ -88,7 +88,10 @@ def main() -> int:
             meta = json.loads((Path(a.full_model) / "config.json").read_text())["meta"]
             data, train_dict = meta["data"], meta["train_config"]
             a.steps, averaged = meta["steps"], meta.get("averaged_checkpoints") or [f"step_{meta['steps']:06d}"]
-        if Path(data).resolve() != Path(a.data).resolve():
+        # a recorded relative path (the committed model card's data/synth_v4) names the folder by its last parts
+        recorded, given = Path(data), Path(a.data).resolve()
+        tail = given.parts[-len(recorded.parts):]
+        if (recorded.resolve() != given) if recorded.is_absolute() else (tail != recorded.parts):
             raise SystemExit(f"{a.full_run or a.full_model} was trained on {data}, not on --data {a.data}")
         base = TrainConfig.from_dict(train_dict)
     else:

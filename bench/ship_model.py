@@ -2,7 +2,7 @@
 two trivial baselines, and write ``models/remos-synth/{model.safetensors, config.json, MODEL_CARD.md,
 RESULTS.md, results.json}``.
 
-    python bench/ship_model.py --run runs/remos-synth --data /tmp/synth_v1 --max-clips 50 --samples 5 --steps 25
+    python bench/ship_model.py --run runs/remos-synth --data data/synth_v1 --max-clips 50 --samples 5 --steps 25
 """
 
 from __future__ import annotations

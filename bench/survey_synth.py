@@ -1,7 +1,7 @@
 """Survey of `track` on the synthetic families: tracking error, residual force, falls, stability, hand contacts.
 
-    python bench/survey_synth.py                      # 3 test clips per family from /tmp/synth_final/test
-    python bench/survey_synth.py --dir DIR --per-family 5 --families dance,spar --json /tmp/survey.json
+    python bench/survey_synth.py                      # 3 test clips per family from data/synth_final/test
+    python bench/survey_synth.py --dir DIR --per-family 5 --families dance,spar --json survey.json
     python bench/survey_synth.py --feasibility          # input red flags over every clip of the folder
 
 For every clip (the first `--per-family` files ``<family>_<seed>.npz`` of the folder, by name) it runs
@@ -150,7 +150,7 @@ def feasibility_table(folder: Path, families: list[str]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--dir", type=Path, default=Path("/tmp/synth_final/test"))
+    ap.add_argument("--dir", type=Path, default=Path("data/synth_final/test"))
     ap.add_argument("--per-family", type=int, default=3)
     ap.add_argument("--families", default="handshake,high_five,push,dance,spar,pull,shadow_walk")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows here")

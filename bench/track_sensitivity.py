@@ -25,7 +25,7 @@ def main() -> None:
     from remos_sim.physics.tracker import TrackConfig, track
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--dir", type=Path, default=Path("/tmp/synth_final/test"))
+    ap.add_argument("--dir", type=Path, default=Path("data/synth_final/test"))
     ap.add_argument("--clips", default=DEFAULT_CLIPS)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sigma", type=float, default=1e-6, help="input noise [m]")
