@@ -205,5 +205,7 @@ def load_touch(directory: str | os.PathLike) -> TouchPredictor:
 
 
 def default_touch_dir() -> Path:
-    """``models/touch-synth`` of the repository."""
-    return Path(__file__).resolve().parents[2] / "models" / "touch-synth"
+    """The shipped ``models/touch-synth`` (package data of an installed wheel, or the repository's)."""
+    from remos_sim.resources import shipped_path
+
+    return shipped_path("models", "touch-synth")
