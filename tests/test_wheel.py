@@ -25,7 +25,8 @@ REPO = Path(__file__).resolve().parents[1]
 PACKAGE_FILES = ("pyproject.toml", "setup.py", "README.md", "remos_sim", "models", "mjcf")
 SHIPPED = ("remos_sim/models/remos-synth/model.safetensors", "remos_sim/models/remos-synth/config.json",
            "remos_sim/models/features-synth/body.safetensors", "remos_sim/models/features-synth/hands.safetensors",
-           "remos_sim/models/features-synth/config.json", "remos_sim/mjcf/humanoid_smplh52.xml",
+           "remos_sim/models/features-synth/config.json", "remos_sim/models/touch-synth/touch.safetensors",
+           "remos_sim/models/touch-synth/config.json", "remos_sim/mjcf/humanoid_smplh52.xml",
            "remos_sim/mjcf/humanoid_smplh22.xml", "remos_sim/mjcf/pair_smplh52.xml", "remos_sim/py.typed")
 
 
@@ -75,7 +76,7 @@ def test_wheel_holds_the_shipped_files_and_is_small(installed):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert set(SHIPPED) <= names, sorted(set(SHIPPED) - names)
     assert not any(n.startswith(("tests/", "bench/", "scenes/", "models/", "mjcf/")) for n in names)
-    assert wheel.stat().st_size < 10e6  # measured 2.0 MB
+    assert wheel.stat().st_size < 10e6  # measured 2.75 MB (three models, the MJCF, the code)
 
 
 @pytest.mark.slow
@@ -85,12 +86,14 @@ def test_the_installed_package_finds_its_data_and_samples_without_checkpoint(ins
              "from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT\n"
              "from remos_sim.eval.features import default_extractor_dir, load_extractor\n"
              "from remos_sim.resources import shipped_path\n"
+             "from remos_sim.nn.touch import default_touch_dir\n"
              "m = mujoco.MjModel.from_xml_path(str(shipped_path('mjcf', 'humanoid_smplh52.xml')))\n"
              "load_extractor(default_extractor_dir())\n"
              "print(json.dumps({'package': remos_sim.__file__, 'model': str(SHIPPED_CHECKPOINT),\n"
-             "  'features': str(default_extractor_dir()), 'mjcf': str(shipped_path('mjcf')), 'nbody': m.nbody}))\n")
+             "  'features': str(default_extractor_dir()), 'touch': str(default_touch_dir()),\n"
+             "  'mjcf': str(shipped_path('mjcf')), 'nbody': m.nbody}))\n")
     found = json.loads(_run([py, "-c", probe], tmp_path, env).strip().splitlines()[-1])
-    for key in ("package", "model", "features", "mjcf"):
+    for key in ("package", "model", "features", "touch", "mjcf"):
         assert Path(found[key]).is_relative_to(purelib / "remos_sim"), (key, found[key])  # not the source tree
     assert found["nbody"] > 20
 
