@@ -78,8 +78,9 @@ class ContactGuidanceConfig:
         for are pulled together (replaces the mask-based hand pull where a plan is given).
       w_finger_seek: the seek weight of the hand stage, where every palm and finger capsule of a touching
         hand seeks on its own (the phalanges share joints, so their pulls add up).
-      seek_start_t: contact seeking acts at steps t <= seek_start_t (earlier than the other terms:
-        the network then has steps left to make the reach its own).
+      seek_start_t: contact seeking acts on the body at steps t <= seek_start_t (earlier than the other
+        terms: the network then has steps left to make the reach its own); on the hand stage, like every
+        term, from start_t.
       seek_tol: [m] surface distance within which a called-for pair touches (no pull).
       seek_reach: [m] a called-for pair farther apart than this in the estimate is not pulled (a wrong
         call does not drag the body across; the shipped model's handshakes miss by 0.1-0.3 m).
@@ -660,7 +661,7 @@ class ContactGuidance:
         zero = 0.0 * reactor_hands.sum()
         sk = ctx.skeleton
         weights = self.weights_at(step)
-        if weights is None or not sk.has_hands:
+        if weights is None or not sk.has_hands or step > self.config.start_t:  # fingers close late: from start_t
             return zero
         body_skeleton(sk)  # checks that the body joints come first
         body = reactor_body.detach().to(reactor_hands.dtype)
