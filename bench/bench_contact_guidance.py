@@ -6,11 +6,17 @@
 
   python bench/bench_contact_guidance.py compare --checkpoint models/remos-synth --data DATA_DIR \
       [--split test] [--clips 8] [--cmu ../shared/data/cmu_pairs] [--steps 25] [--out bench/results]
+      [--modes none spatial contact all]
       For every test clip (and the real CMU actor), samples the reactor four ways (guidance none,
-      spatial, contact, all), tracks each result in MuJoCo and reports: inter-person penetration,
-      ground penetration, floating, skating [mm], residual force [N], tracking error [mm], MPJPE [mm]
-      (against the clip's reactor), FID (with the shipped feature extractor, where there is one) and
-      seconds per clip, each with its ratio to the unguided sampler. Writes contact_guidance.md/.json.
+      spatial, contact, all; --modes picks), tracks each result in MuJoCo and reports: inter-person
+      penetration, ground penetration, floating, skating [mm], residual force [N] and torque [N m],
+      tracking error [mm], MPJPE [mm] (against the clip's reactor), the contact fidelity
+      (physics.fidelity: recall and precision of MuJoCo ("touch") and near contacts against the clip's
+      planned contacts, or on CMU the contacts of the tracked partner; kin_: of the sampled joints),
+      FID (with the shipped feature extractor, where there is one) and seconds per clip, each with its
+      ratio to the unguided sampler; the tracked reference reactor is a column of its own ("reference").
+      The contact fidelity is also pooled over all clips and samples, and per family.
+      Writes contact_guidance.md/.json.
 """
 
 from __future__ import annotations
@@ -107,20 +113,37 @@ def _terms(mode: str, model, args):
     return guidance_terms(mode, mask_threshold=model.config.mask_threshold, gamma=args.gamma, contact=contact)
 
 
-def _metrics(actor, reactor, ref, skeleton, fps, soles_from=None) -> dict:
-    """The physical metrics of one sample (physics.plausibility.reaction_report; ground metrics on the soles
-    of `soles_from`: the reference reactor on synthetic clips, the actor on CMU) and its MPJPE [mm]."""
+def _metrics(actor, reactor, ref, skeleton, fps, soles_from=None, planned=None, hands=False):
+    """(metrics, (simulated, kinematic) FidelityResult) of one sample: the physical metrics and the contact
+    fidelity against `planned` (physics.plausibility.reaction_physics; ground metrics on the soles of
+    `soles_from`: the reference reactor on synthetic clips, the actor on CMU) and its MPJPE [mm]."""
     from remos_sim.eval.metrics import mpjpe
-    from remos_sim.physics.plausibility import reaction_report
+    from remos_sim.physics.plausibility import reaction_physics
 
-    out = reaction_report(actor, reactor, skeleton, fps, soles_from=soles_from)
+    rp = reaction_physics(actor, reactor, skeleton, fps, soles_from=soles_from, planned=planned, hands=hands)
+    out = dict(rp.report)
     out["mpjpe_mm"] = mpjpe(reactor, ref) if ref is not None else float("nan")
+    return out, (rp.fidelity, rp.kinematic_fidelity)
+
+
+def _fidelity_table(fid: dict) -> dict:
+    """{row: {"pooled": counts and shares, "by_family": {family: ...}}} from {row: [(family, (sim, kin))]}."""
+    from remos_sim.physics.fidelity import pool
+
+    out = {}
+    for row, items in fid.items():
+        fams = sorted({f for f, _ in items})
+        out[row] = {
+            "pooled": pool(s for _, (s, _) in items).to_dict(),
+            "pooled_kinematic": pool(k for _, (_, k) in items).to_dict(),
+            "by_family": {f: pool(s for g, (s, _) in items if g == f).to_dict() for f in fams},
+        }
     return out
 
 
 def bench_compare(args) -> None:
     from remos_sim.eval.features import default_extractor_dir, load_extractor
-    from remos_sim.eval.metrics import fid
+    from remos_sim.eval.metrics import fid as fid_score
     from remos_sim.motion.convert import convert_bvh
     from remos_sim.nn.checkpoint import load_model
     from remos_sim.sampling import SampleConfig, fit_to_model, synthesize_clip
@@ -156,23 +179,39 @@ def bench_compare(args) -> None:
         extractor = load_extractor(args.features or default_extractor_dir())
     except Exception as e:  # noqa: BLE001 (FID is optional where no extractor ships)
         print(f"(no FID: {e})")
+    from remos_sim.eval.features import clip_family
+    from remos_sim.physics.plausibility import reference_contacts
+
     cfg = SampleConfig(steps=args.steps, samples=args.samples)
+    modes = tuple(args.modes)
     results: dict = {}
     for set_name, clips in sets.items():
-        rows: dict = {m: [] for m in MODES}
-        emb: dict = {m: [] for m in MODES}
-        emb_real = []
         synthetic = set_name.startswith("synthetic")
+        cols = (("reference",) if synthetic else ()) + modes
+        rows: dict = {m: [] for m in cols}
+        fid: dict = {m: [] for m in cols}
+        emb: dict = {m: [] for m in modes}
+        emb_real = []
         for i, clip in enumerate(clips):
             ref = clip.reactor if synthetic else None
             soles_from = clip.reactor if synthetic else clip.actor
-            for mode in MODES:
+            # synthetic: the planned contacts; CMU: the contacts of the tracked partner
+            planned = reference_contacts(clip, hands=args.track_hands)
+            family = clip_family(clip) or set_name
+            if synthetic:  # the tracked reference reactor: what the contacts score when the motion is right
+                m, f = _metrics(clip.actor, clip.reactor, ref, clip.skeleton, clip.fps, soles_from, planned,
+                                args.track_hands)
+                rows["reference"].append({**m, "seconds": 0.0})
+                fid["reference"].append((family, f))
+            for mode in modes:
                 terms = _terms(mode, model, args)
                 t0 = time.perf_counter()
                 samples = synthesize_clip(clip, model, cfg, guidance=terms, seed=args.seed)
                 dt = time.perf_counter() - t0
-                per = [_metrics(clip.actor, s, ref, clip.skeleton, clip.fps, soles_from) for s in samples]
-                m = {k: float(np.mean([p[k] for p in per])) for k in per[0]}
+                per = [_metrics(clip.actor, s, ref, clip.skeleton, clip.fps, soles_from, planned, args.track_hands)
+                       for s in samples]
+                fid[mode] += [(family, f) for _, f in per]
+                m = {k: _nanmean([p[k] for p, _ in per]) for k in per[0][0]}
                 m["seconds"] = dt
                 rows[mode].append(m)
                 if extractor is not None and clip.skeleton.joint_names == extractor.skeleton.joint_names:
@@ -183,16 +222,22 @@ def bench_compare(args) -> None:
             if extractor is not None and ref is not None and clip.skeleton.joint_names == \
                     extractor.skeleton.joint_names:
                 emb_real.append(extractor.embed(clip.actor, ref, "body"))
-        agg = {m: {k: float(np.nanmean([r[k] for r in rows[m]])) for k in rows[m][0]} for m in MODES}
+        agg = {m: {k: _nanmean([r[k] for r in rows[m]]) for k in rows[m][0]} for m in cols}
         if emb_real and len(np.concatenate(emb_real)) > 2:
             real = np.concatenate(emb_real)
-            for m in MODES:
-                agg[m]["fid"] = fid(np.concatenate(emb[m]), real)
-        results[set_name] = {"clips": len(clips), "samples": args.samples, "modes": agg}
+            for m in modes:
+                agg[m]["fid"] = fid_score(np.concatenate(emb[m]), real)
+        results[set_name] = {"clips": len(clips), "samples": args.samples, "modes": agg,
+                             "contact_fidelity": _fidelity_table(fid)}
         if synthetic:
             results[set_name]["files"] = args.clip_files
     results["_checkpoint"] = _checkpoint_label(args.checkpoint)
     _write(results, args)
+
+
+def _nanmean(values) -> float:
+    x = np.asarray(values, np.float64)
+    return float(x[~np.isnan(x)].mean()) if (~np.isnan(x)).any() else float("nan")
 
 
 def _checkpoint_label(path: str) -> dict:
@@ -217,21 +262,47 @@ def _write(results: dict, args) -> None:
              "(one simulation of the whole clip per sample and simulation step); spatial "
              f"gamma={args.gamma}. Ratio = mode / none. Ground metrics on the soles of the reference "
              "person (synthetic: the clip's reference reactor; CMU: the actor 18_01, whose soles "
-             "the guidance uses too); seconds = wall time of "
+             "the guidance uses too); tracked on the "
+             f"{'humanoids with fingers' if args.track_hands else 'body humanoids'}; seconds = wall time of "
              "sampling one clip (all samples), not the metrics.", ""]
     for set_name, r in results.items():
         if set_name.startswith("_"):
             continue
-        keys = list(r["modes"]["none"])
-        header = "| metric | " + " | ".join(MODES) + " | " + " | ".join(f"{m}/none" for m in MODES[1:]) + " |"
+        cols = list(r["modes"])
+        base_mode = "none" if "none" in cols else cols[-1]
+        others = [m for m in cols if m not in ("reference", base_mode)]
+        keys = list(r["modes"][base_mode])
+        header = "| metric | " + " | ".join(cols) + " | " + " | ".join(f"{m}/{base_mode}" for m in others) + " |"
         lines += [f"## {set_name} ({r['clips']} clips)", "", header,
-                  "|---" * (1 + 2 * len(MODES) - 1) + "|"]
+                  "|---" * (1 + len(cols) + len(others)) + "|"]
         for k in keys:
-            base = r["modes"]["none"][k]
-            vals = [r["modes"][m][k] for m in MODES]
-            ratios = [(v / base if base else float("nan")) for v in vals[1:]]
+            base = r["modes"][base_mode][k]
+            vals = [r["modes"][m].get(k, float("nan")) for m in cols]
+            ratios = [(r["modes"][m][k] / base if base else float("nan")) for m in others]
             lines.append(f"| {k} | " + " | ".join(f"{v:.2f}" for v in vals) + " | "
                          + " | ".join(f"{x:.2f}" for x in ratios) + " |")
+        lines += ["", "Contact fidelity, pooled over clips and samples (recall: planned frames; precision: touch "
+                  "frames; +-0.15 s; touch = MuJoCo contacts, near = within 1 cm or MuJoCo; kin. = the sampled "
+                  "joints before tracking):", "",
+                  "| row | touch recall | touch precision | near recall | near precision | kin. touch recall | "
+                  "kin. near recall | planned frames |", "|---|---|---|---|---|---|---|---|"]
+
+        def pct(v) -> str:
+            return "-" if v is None else f"{100 * v:.0f} %"
+
+        fams = sorted({f for row in r["contact_fidelity"].values() for f in row["by_family"]})
+        for row, fr in r["contact_fidelity"].items():
+            p, k = fr["pooled"], fr["pooled_kinematic"]
+            lines.append(f"| {row} | {pct(p['recall_touch'])} | {pct(p['precision_touch'])} | "
+                         f"{pct(p['recall_near'])} | {pct(p['precision_near'])} | {pct(k['recall_touch'])} | "
+                         f"{pct(k['recall_near'])} | {p['planned_frames']} |")
+        lines += ["", "Per family: touch recall / near recall / touch precision", "",
+                  "| row | " + " | ".join(fams) + " |", "|---" * (1 + len(fams)) + "|"]
+        for row, fr in r["contact_fidelity"].items():
+            cells = [fr["by_family"].get(f) for f in fams]
+            lines.append(f"| {row} | " + " | ".join(
+                "-" if c is None else f"{pct(c['recall_touch'])} / {pct(c['recall_near'])} / "
+                f"{pct(c['precision_touch'])}" for c in cells) + " |")
         lines.append("")
     text = "\n".join(lines)
     print(text)
@@ -264,6 +335,9 @@ def main() -> None:
     c.add_argument("--threads", type=int, default=1, help="torch threads")
     c.add_argument("--contact-weights", default=None, help="NAME=W,... (see ContactGuidanceConfig)")
     c.add_argument("--no-cmu", dest="cmu", action="store_const", const=None)
+    c.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES), help="guidance rows (default: all)")
+    c.add_argument("--track-hands", action="store_true",
+                   help="track on humanoids with fingers (a grasp needs them; default: the body humanoids)")
     args = p.parse_args()
     bench_kernels(args) if args.what == "kernels" else bench_compare(args)
 

@@ -215,11 +215,17 @@ def test_reaction_report_sees_a_sunk_reaction_and_a_tracked_one():
     from remos_sim.synth.generate import SynthConfig, generate_clip
 
     clip = generate_clip("handshake", 3, SynthConfig(seconds=3.0))
-    true = reaction_report(clip.actor, clip.reactor, clip.skeleton, clip.fps, soles_from=clip.reactor)
+    from remos_sim.physics.fidelity import clip_planned_contacts
+
+    true = reaction_report(clip.actor, clip.reactor, clip.skeleton, clip.fps, soles_from=clip.reactor,
+                           planned=clip_planned_contacts(clip))
     sunk = reaction_report(clip.actor, clip.reactor - [0.0, 0.0, 0.05], clip.skeleton, clip.fps,
                            soles_from=clip.reactor)
     assert set(true) >= {"inter_person_penetration_mm", "ground_penetration_mm", "floating_mm", "foot_skating_mm",
                          "residual_force_N", "tracking_error_mm", "unstable"}
     assert true["ground_penetration_mm"] < 5.0 and true["tracking_error_mm"] < 40.0 and true["unstable"] == 0.0
+    assert true["residual_torque_Nm"] > 0.0 and "contact_recall_near" not in sunk
+    # the planned handshake happens: in the input joints and in the simulation
+    assert true["kin_contact_recall_near"] == 1.0 and true["contact_recall_near"] >= 0.9
     assert abs(sunk["ground_penetration_mm"] - true["ground_penetration_mm"] - 50.0) < 10.0
     assert sunk["floating_mm"] <= true["floating_mm"] + 1e-9

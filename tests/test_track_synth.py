@@ -88,8 +88,8 @@ def test_high_five_contacts_found_in_planned_frames(tracked):
 def test_near_contacts_have_no_force_and_lie_within_the_margin(tracked):
     clip, r = tracked["handshake", 0]
     rec = r.contacts
-    near = rec.depth < 0
-    assert near.any()
+    near = rec.near
+    assert near.any() and (rec.depth[~near] >= 0).all()
     assert (rec.depth[near] > -r.config.hand_contact_margin - 1e-9).all()
     assert (rec.force[near] == 0).all()
     # overlaps carry MuJoCo's normal force: somewhere in the grasp the hands press on each other
@@ -97,10 +97,28 @@ def test_near_contacts_have_no_force_and_lie_within_the_margin(tracked):
     assert (rec.force[person & ~near] > 0).any()
 
 
+def test_stats_and_sim_keys_keep_near_contacts_apart(tracked):
+    """SIM.npz's contact_near is the record's flag; STATS counts MuJoCo person contacts and near-only frames
+    apart (disjoint), for the persons and for the hands."""
+    from remos_sim.physics.simfile import sim_arrays
+
+    for (family, seed), (clip, r) in tracked.items():
+        rec = r.contacts
+        np.testing.assert_array_equal(sim_arrays(r)["contact_near"], rec.near)
+        s = track_stats(r, clip.skeleton)["contacts"]
+        person = rec.part2.astype(str) != "ground"
+        real = np.unique(rec.frame[person & ~rec.near])
+        assert s["person_contact_frames"] == len(real), (family, seed)
+        assert s["person_near_frames"] == len(np.setdiff1d(rec.frame[person & rec.near], real)), (family, seed)
+        assert not set(s["hands"]["frames"]) & set(s["hands"]["near_frames"])
+        assert s["num_near_contacts"] == int(rec.near.sum()) and s["num_contacts"] == int((~rec.near).sum())
+        assert all(p["force_max_n"] >= p["force_mean_n"] - 1e-9 for p in s["pairs"].values())
+
+
 def test_no_margin_records_overlaps_only(tracked):
     clip, _ = tracked["handshake", 0]
     r = track(clip, TrackConfig(hand_contact_margin=0.0))
-    assert (r.contacts.depth >= -1e-9).all()
+    assert (r.contacts.depth >= -1e-9).all() and not r.contacts.near.any()
 
 
 def test_synthetic_planted_feet_neither_sink_nor_float(tracked):

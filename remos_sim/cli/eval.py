@@ -74,11 +74,20 @@ def _pair_files(items: list[str]) -> list[Path]:
     return files
 
 
-def _reaction_physics(clip, reactor):
-    """The physical metrics of one reaction to `clip`'s actor (ground measures on the true reactor's soles)."""
-    from remos_sim.physics.plausibility import reaction_report
+def _reaction_physics():
+    """physics(clip, reactor): the physical metrics and the contact fidelity of one reaction to `clip`'s
+    actor (ground measures on the true reactor's soles; reference contacts found once per clip)."""
+    from remos_sim.physics.plausibility import reaction_report, reference_contacts
 
-    return reaction_report(clip.actor, reactor, clip.skeleton, clip.fps, soles_from=clip.reactor)
+    refs: dict[int, tuple] = {}  # id(clip) -> (clip, its reference contacts); the clip kept so its id stays
+
+    def physics(clip, reactor):
+        if id(clip) not in refs:
+            refs[id(clip)] = (clip, reference_contacts(clip))
+        return reaction_report(clip.actor, reactor, clip.skeleton, clip.fps, soles_from=clip.reactor,
+                               planned=refs[id(clip)][1])
+
+    return physics
 
 
 def run(args: argparse.Namespace) -> int:
@@ -96,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, windows=args.windows,
                      guidance=args.guidance[0],
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
-    physics = _reaction_physics if args.physics else None
+    physics = _reaction_physics() if args.physics else None
     if args.data is None and not args.pairs:
         raise InputError("evaluating a checkpoint needs --data DIR with the ground-truth clips")
     if args.address is not None and not args.ray:

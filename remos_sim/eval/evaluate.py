@@ -92,14 +92,21 @@ def _embed(ex: FeatureExtractor, actor: np.ndarray, reactor: np.ndarray, part: s
 PhysicsFn = Callable[[PairClip, np.ndarray], dict]
 
 
+def _nanmean(values: Sequence[float | None]) -> float:
+    x = np.asarray([np.nan if v is None else v for v in values], np.float64)
+    return float(x[~np.isnan(x)].mean()) if (~np.isnan(x)).any() else float("nan")
+
+
 def physics_row(clips: Sequence[PairClip], samples: Sequence[np.ndarray], physics: PhysicsFn) -> dict:
     """The mean over clips of the mean over samples of ``physics(clip, reactor)`` (a dict of numbers), e.g.
-    physics.plausibility.reaction_report wired by the command line."""
+    physics.plausibility.reaction_report wired by the command line. Undefined values (NaN: a contact
+    recall of a clip that plans no contact) are left out of the means; None where no value is defined."""
     per_clip = []
     for c, s in zip(clips, samples, strict=True):
         runs = [physics(c, np.asarray(x)) for x in s]
-        per_clip.append({k: float(np.mean([r[k] for r in runs])) for k in runs[0]})
-    return {k: float(np.mean([p[k] for p in per_clip])) for k in per_clip[0]}
+        per_clip.append({k: _nanmean([r[k] for r in runs]) for k in runs[0]})
+    out = {k: _nanmean([p[k] for p in per_clip]) for k in per_clip[0]}
+    return {k: None if np.isnan(v) else v for k, v in out.items()}
 
 
 def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: FeatureExtractor | None,

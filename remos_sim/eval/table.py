@@ -23,9 +23,22 @@ PHYSICS_COLUMNS = (
     ("floating_mm", "Floating (mm) ↓"),
     ("foot_skating_mm", "Skating (mm) ↓"),
     ("residual_force_N", "Residual force (N) ↓"),
+    ("residual_torque_Nm", "Residual torque (N m) ↓"),
     ("tracking_error_mm", "Tracking error (mm) ↓"),
     ("fell", "Falls (share) ↓"),
 )
+
+# (key in a row's "physics" dict, column header): the contact fidelity (physics.fidelity) of the simulation
+# ("touch": MuJoCo contacts, "near": within 1 cm too) and of the sampled joints before tracking (kin.)
+FIDELITY_COLUMNS = (
+    ("contact_recall_touch", "Touch recall ↑"),
+    ("contact_precision_touch", "Touch precision ↑"),
+    ("contact_recall_near", "Near recall ↑"),
+    ("contact_precision_near", "Near precision ↑"),
+    ("kin_contact_recall_touch", "Kin. touch recall ↑"),
+    ("kin_contact_recall_near", "Kin. near recall ↑"),
+)
+_SHARES = {k for k, _ in FIDELITY_COLUMNS} | {"fell"}
 
 
 def _fmt(v, key: str, ci: float | None = None) -> str:
@@ -50,7 +63,8 @@ def rows_of(results: Mapping, columns: Sequence[tuple[str, str]] = COLUMNS,
     for name, m in results["rows"].items():
         if section is not None:
             if m.get(section):
-                out.append((name, [_fmt(float(m[section].get(k, math.nan)), "mpjpe") for k, _ in columns]))
+                out.append((name, [_fmt(m[section].get(k), "mpjve" if k in _SHARES else "mpjpe")
+                                   for k, _ in columns]))
             continue
         cells = [_fmt(m.get(k), k, m.get("multimodality_ci95") if k == "multimodality" else None) for k, _ in columns]
         out.append((name, cells))
@@ -100,4 +114,7 @@ def text_table(results: Mapping) -> str:
     if has_physics(results):
         out += "\n\nPhysical plausibility (reactor; simulated: residual force, tracking error)\n"
         out += _text(results, PHYSICS_COLUMNS, "physics")
+        if any(m.get("physics", {}).get("contact_recall_near") is not None for m in results["rows"].values()):
+            out += "\n\nContact fidelity (share of planned frames recalled, of touch frames planned; +-0.15 s)\n"
+            out += _text(results, FIDELITY_COLUMNS, "physics")
     return out

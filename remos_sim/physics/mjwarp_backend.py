@@ -67,7 +67,9 @@ class MjwarpConfig:
       nconmax: contacts allocated per world (all worlds share one pool of ``nconmax * nworld``).
       njmax: constraint rows allocated per world.
       max_worlds: clips per batch at most (a longer list runs as several batches).
-      record_contacts: read the contacts of every frame (device -> host copy per frame).
+      record_contacts: read the contacts of every frame (device -> host copy per frame): MuJoCo's
+        contacts of the frame's last substep (``force_max`` = ``force``; no near contacts, unlike the C
+        tracker's substep means).
     """
 
     device: str | None = None
@@ -444,7 +446,7 @@ def _run_batch(preps: Sequence[_Prepared], skeleton, fps: Sequence[float], cfg: 
                 k = len(sel)
                 records[w].append(ContactRecord(np.full(k, n, np.int32), np.asarray(a, dtype=str),
                                                 np.asarray(b, dtype=str), pos[sel], np.asarray(normals),
-                                                -dist[sel], f_n[sel]))
+                                                -dist[sel], f_n[sel], f_n[sel], np.zeros(k, bool)))
 
         def record(n: int, active: np.ndarray) -> None:
             if backend.record_contacts:

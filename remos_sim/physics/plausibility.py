@@ -11,7 +11,9 @@ humanoid pass the heights of its geom poses (:func:`~remos_sim.physics.ground.si
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -148,17 +150,46 @@ def motion_report(persons: list[np.ndarray], skeleton: Skeleton, *, soles: Seque
     return out
 
 
-def reaction_report(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, fps: float, *,
-                    soles_from: np.ndarray | None = None, config=None) -> dict[str, float]:
+# The contact-fidelity keys of a reaction report (physics.fidelity): simulated, and kinematic (``kin_``).
+FIDELITY_KEYS = ("contact_recall_near", "contact_recall_touch", "contact_precision_near", "contact_precision_touch")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ReactionPhysics:
+    """What :func:`reaction_physics` measured.
+
+    Attributes:
+      report: the flat metrics (:func:`reaction_report`).
+      track: the MuJoCo run of the pair's body joints.
+      fidelity, kinematic_fidelity: contact fidelity of the simulation and of the input joints against
+        the reference contacts (None where no reference was given).
+    """
+
+    report: dict[str, float]
+    track: Any
+    fidelity: Any = None
+    kinematic_fidelity: Any = None
+
+
+def reaction_physics(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, fps: float, *,
+                     soles_from: np.ndarray | None = None, config=None, planned=None,
+                     fidelity=None, hands: bool = False) -> ReactionPhysics:
     """The physical metrics of one reaction, kinematic and simulated (means over frames; SPEC names),
     and whether the simulation went unstable or the reactor fell (1.0 or 0.0: a fall dominates the
     mean tracking error, so read the two together).
 
     The pair's body joints (N, J, 3) [m] are tracked together in MuJoCo (:func:`track_arrays`, with
-    `config`); the reactor's residual root force [N] and tracking error [mm] come from that run, its
-    ground penetration, floating, foot skating and the inter-person penetration [mm] from the input.
-    Ground measures use the soles of the person `soles_from` (N, J, 3) (e.g. the ground-truth reactor),
-    so that a reaction sinking or floating as a whole is seen; None: the reactor's own soles.
+    `config`; `hands`: all joints, on humanoids with fingers, where `skeleton` has them: a grasp
+    needs them, the body humanoid's hand is one capsule); the reactor's residual root force [N],
+    torque [N m] and tracking error [mm] (on the body joints) come from that run, its ground
+    penetration, floating, foot skating and the inter-person penetration [mm] from the input. Ground
+    measures use the soles of the person `soles_from` (N, J, 3) (e.g. the ground-truth reactor), so
+    that a reaction sinking or floating as a whole is seen; None: the reactor's own soles.
+
+    `planned`: reference contacts (:class:`~remos_sim.physics.fidelity.PlannedContact`, e.g.
+    :func:`reference_contacts`); with them the report adds :data:`FIDELITY_KEYS` (the simulation on the
+    body humanoids) and the same keys prefixed ``kin_`` (the input joints, fingers included), NaN
+    where undefined (nothing planned, no touch); `fidelity`: a FidelityConfig.
     """
     from remos_sim.physics.ground import sole_model
     from remos_sim.physics.mjcf import person_geometry
@@ -171,14 +202,61 @@ def reaction_report(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, 
     soles = None if soles_from is None else sole_model(person_geometry(sk, np.asarray(soles_from, np.float64)[:, body]))
     h = _heights(r, sk, soles, None)
     skate = foot_skating_mm(r, sk, heights=h)
-    res = track_arrays([a, r], sk, fps, config)
-    return {
+    full = hands and skeleton.has_hands
+    sk_sim = skeleton if full else sk
+    res = track_arrays([np.asarray(actor, np.float64), np.asarray(reactor, np.float64)] if full else [a, r],
+                       sk_sim, fps, config)
+    on_body = res.sim_positions[1][:, body] if full else res.sim_positions[1]
+    out = {
         "inter_person_penetration_mm": float(inter_person_penetration_mm(a, r, sk).mean()),
         "ground_penetration_mm": float(ground_penetration_mm(r, sk, heights=h).mean()),
         "floating_mm": float(floating_mm(r, sk, heights=h).mean()),
         "foot_skating_mm": float(np.mean(skate)) if len(skate) else 0.0,
         "residual_force_N": float(np.linalg.norm(res.residual_wrench[1, 1:, :3], axis=-1).mean()),
-        "tracking_error_mm": float(res.tracking_error_mm[1].mean()),
+        "residual_torque_Nm": float(np.linalg.norm(res.residual_wrench[1, 1:, 3:], axis=-1).mean()),
+        "tracking_error_mm": float(tracking_error_mm(on_body, r).mean()),
         "unstable": float(res.unstable_frame >= 0),  # averaged over samples: the share of unstable runs
         "fell": float(res.fall_frame[1] >= 0),  # ... and of runs where the reactor fell (TrackConfig.fall_distance)
     }
+    if planned is None:
+        return ReactionPhysics(out, res)
+    from remos_sim.physics import fidelity as fd
+
+    N = a.shape[0]
+    sim = fd.contact_fidelity(res.contacts, planned, num_frames=N, fps=fps, skeleton=sk_sim, config=fidelity)
+    kin_touches = fd.kinematic_touches(actor, reactor, skeleton, fidelity)
+    kin = fd.contact_fidelity(kin_touches, planned, num_frames=N, fps=fps, skeleton=skeleton, config=fidelity)
+    for key in FIDELITY_KEYS:
+        attr = key.removeprefix("contact_")
+        out[key] = float(getattr(sim, attr))
+        out["kin_" + key] = float(getattr(kin, attr))
+    return ReactionPhysics(out, res, sim, kin)
+
+
+def reaction_report(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, fps: float, *,
+                    soles_from: np.ndarray | None = None, config=None, planned=None,
+                    hands: bool = False) -> dict[str, float]:
+    """The metrics of :func:`reaction_physics` (same arguments) as a flat dict."""
+    return reaction_physics(actor, reactor, skeleton, fps, soles_from=soles_from, config=config,
+                            planned=planned, hands=hands).report
+
+
+def reference_contacts(clip, config=None, *, hands: bool = False) -> list:
+    """The reference contacts of a pair clip for the contact fidelity: a synthetic clip's planned contacts
+    (``meta["contacts"]``), else the hand contacts (near or MuJoCo) that the clip's own reactor makes
+    when the pair's body joints (`hands`: all joints, as :func:`reaction_physics`) are tracked with
+    `config` (a real pair); [] for a clip without reactor."""
+    from remos_sim.physics import fidelity as fd
+    from remos_sim.physics.tracker import track_arrays
+    from remos_sim.skeleton import body_skeleton
+
+    if "contacts" in (clip.meta or {}):
+        return fd.clip_planned_contacts(clip)
+    if clip.reactor is None:
+        return []
+    full = hands and clip.skeleton.has_hands
+    joints = np.arange(clip.skeleton.num_joints) if full else clip.skeleton.body_indices
+    sk = clip.skeleton if full else body_skeleton(clip.skeleton)
+    res = track_arrays([np.asarray(clip.actor, np.float64)[:, joints], np.asarray(clip.reactor, np.float64)[:, joints]],
+                       sk, clip.fps, config)
+    return fd.observed_contacts(res.contacts, num_frames=clip.num_frames, skeleton=sk)

@@ -369,7 +369,7 @@ def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: T
     badqacc0 = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
 
     def record(n: int) -> None:
-        records.append(reader.read(d, n))  # contacts of the last step's collision pass
+        records.append(reader.read(d, n))  # the frame's substeps (frame 0: the initial collision pass)
         mujoco.mj_kinematics(m, d)  # joint positions of the current qpos (mj_step leaves the previous)
         for i, pp in enumerate(pps):
             qpos_out[i, n] = d.qpos[pp.a0:pp.a1]
@@ -392,7 +392,9 @@ def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: T
                 if len(ra):
                     d.ctrl[ra] = np.clip(w, m.actuator_ctrlrange[ra, 0], m.actuator_ctrlrange[ra, 1])
                     acc[i] += _world_wrench(d, pp, d.ctrl[ra])
-            mujoco.mj_step(m, d, nstep=nsub)
+            for _ in range(nsub):  # one step at a time: the frame's contact forces are a substep mean
+                mujoco.mj_step(m, d)
+                reader.accumulate(d)
             t += T
             k += 1
             if _unstable(d, cfg.max_qvel, badqacc0):
