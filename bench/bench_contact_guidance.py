@@ -272,7 +272,7 @@ def _write(results: dict, args) -> None:
         base_mode = "none" if "none" in cols else cols[-1]
         others = [m for m in cols if m not in ("reference", base_mode)]
         keys = list(r["modes"][base_mode])
-        header = "| metric | " + " | ".join(cols) + " | " + " | ".join(f"{m}/{base_mode}" for m in others) + " |"
+        header = "| " + " | ".join(["metric", *cols, *(f"{m}/{base_mode}" for m in others)]) + " |"
         lines += [f"## {set_name} ({r['clips']} clips)", "", header,
                   "|---" * (1 + len(cols) + len(others)) + "|"]
         for k in keys:

@@ -72,7 +72,7 @@ def test_near_contact_is_never_counted_as_a_contact():
     assert s["hands"]["near_pairs"] == ["actor:left_palm|reactor:left_palm"]
     assert s["num_near_contacts"] == 2 and s["num_contacts"] == len(rec) - 1
     assert "actor:left_palm|reactor:left_palm" not in s["pairs"]
-    assert s["near_pairs"]["actor:left_palm|reactor:left_palm"]["frames"] == 2  # frames 3 and 5
+    assert s["near"]["pairs"]["actor:left_palm|reactor:left_palm"]["frames"] == 2  # frames 3 and 5
 
 
 def test_frame_force_is_the_substep_mean():

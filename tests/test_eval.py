@@ -211,9 +211,11 @@ def test_eval_cli_writes_table2_json(trained, tmp_path, cli):
 
 
 def test_eval_physics_rows_with_and_without_contact_guidance(trained, tmp_path, cli):
-    from remos_sim.eval.table import PHYSICS_COLUMNS
+    from remos_sim.eval.table import FIDELITY_COLUMNS, PHYSICS_COLUMNS
 
     data, ckpt, _ = trained
+    code, _, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--no-features", "--physics-hands")
+    assert code == 2 and err.startswith("error:") and "--physics" in err
     out = tmp_path / "phys.json"
     code, stdout, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--no-features", "--samples", "1",
                             "--steps", "3", "--max-clips", "1", "--guidance", "none", "contact", "--contact-no-sim",
@@ -224,6 +226,11 @@ def test_eval_physics_rows_with_and_without_contact_guidance(trained, tmp_path, 
     for name, row in rows.items():
         for k, _ in PHYSICS_COLUMNS:
             assert np.isfinite(row["physics"][k]), (name, k)
+        # the contact fidelity against the contacts the tracked GT reactor makes (these clips plan none):
+        # a key each, None (JSON null) where no clip defines it
+        for k, _ in FIDELITY_COLUMNS:
+            v = row["physics"][k]
+            assert v is None or 0.0 <= v <= 1.0, (name, k, v)
     assert rows["ReMoS (contact guidance)"]["guidance"] == "contact"
     assert "Physical plausibility" in stdout and "Inter-person pen." in stdout
     # the guidance changed the samples (the same seed otherwise gives the same reaction)

@@ -113,6 +113,14 @@ def test_stats_and_sim_keys_keep_near_contacts_apart(tracked):
         assert not set(s["hands"]["frames"]) & set(s["hands"]["near_frames"])
         assert s["num_near_contacts"] == int(rec.near.sum()) and s["num_contacts"] == int((~rec.near).sum())
         assert all(p["force_max_n"] >= p["force_mean_n"] - 1e-9 for p in s["pairs"].values())
+    # STATS of a clip that plans contacts carry the contact fidelity of the simulation: the tracked
+    # reference handshake holds the hands through the planned window
+    from remos_sim.physics.simfile import sim_clip
+
+    clip, r = tracked["handshake", 0]
+    fid = sim_clip(clip, r)[1]["contact_fidelity"]
+    assert fid["planned_frames"] == sum(c["end"] - c["start"] for c in clip.meta["contacts"])
+    assert fid["recall_near"] >= 0.9 and fid["recall_touch"] >= 0.8 and fid["precision_touch"] >= 0.9, fid
 
 
 def test_no_margin_records_overlaps_only(tracked):

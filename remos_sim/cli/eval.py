@@ -39,7 +39,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_guidance_arguments(p, several=True)
     p.add_argument("--physics", action="store_true",
                    help="also track every reaction with its actor in MuJoCo and report the physical metrics "
-                        "(inter-person and ground penetration, floating, skating, residual force, tracking error)")
+                        "(inter-person and ground penetration, floating, skating, residual force and torque, "
+                        "tracking error) and the contact fidelity (recall and precision of the planned contacts)")
+    p.add_argument("--physics-hands", action="store_true",
+                   help="with --physics: track on humanoids with fingers where the clips have them (a grasp needs "
+                        "them; default: the body humanoids, whose hand is one capsule)")
     p.add_argument("--max-clips", type=positive_int, default=None,
                    help="evaluate N clips evenly spread over the split (it is sorted by name, so by family)")
     p.add_argument("--features", default=None,
@@ -74,18 +78,19 @@ def _pair_files(items: list[str]) -> list[Path]:
     return files
 
 
-def _reaction_physics():
+def _reaction_physics(hands: bool = False):
     """physics(clip, reactor): the physical metrics and the contact fidelity of one reaction to `clip`'s
-    actor (ground measures on the true reactor's soles; reference contacts found once per clip)."""
+    actor (ground measures on the true reactor's soles; reference contacts found once per clip; `hands`:
+    tracked with fingers)."""
     from remos_sim.physics.plausibility import reaction_report, reference_contacts
 
     refs: dict[int, tuple] = {}  # id(clip) -> (clip, its reference contacts); the clip kept so its id stays
 
     def physics(clip, reactor):
         if id(clip) not in refs:
-            refs[id(clip)] = (clip, reference_contacts(clip))
+            refs[id(clip)] = (clip, reference_contacts(clip, hands=hands))
         return reaction_report(clip.actor, reactor, clip.skeleton, clip.fps, soles_from=clip.reactor,
-                               planned=refs[id(clip)][1])
+                               planned=refs[id(clip)][1], hands=hands)
 
     return physics
 
@@ -105,7 +110,9 @@ def run(args: argparse.Namespace) -> int:
     cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, windows=args.windows,
                      guidance=args.guidance[0],
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
-    physics = _reaction_physics() if args.physics else None
+    if args.physics_hands and not args.physics:
+        raise InputError("--physics-hands chooses the humanoids of --physics; add --physics or leave it out")
+    physics = _reaction_physics(args.physics_hands) if args.physics else None
     if args.data is None and not args.pairs:
         raise InputError("evaluating a checkpoint needs --data DIR with the ground-truth clips")
     if args.address is not None and not args.ray:

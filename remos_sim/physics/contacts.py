@@ -277,7 +277,7 @@ def summarize_contacts(rec: ContactRecord, *, num_frames: int, hand_names: Seque
       - ``pairs``: per ``part1|part2`` with MuJoCo contacts: frames, first/last frame, mean/max depth
         [mm] (per frame the deepest), ``force_mean_n`` (per frame the summed substep-mean force, averaged
         over the pair's frames), ``force_max_n`` (the largest substep total) [N];
-      - ``near_pairs``: the same for near contacts (depths negative: minus the gap; no force);
+      - ``near``: ``{"pairs": ...}``, the same for near contacts (depths negative: minus the gap; no force);
       - ``person_contact_frames`` / ``_share``: frames in which the persons are in MuJoCo contact;
         ``person_near_frames`` / ``_share``: frames with a near contact of the persons and no MuJoCo
         contact of theirs (the two are disjoint; their sum is the frames within the near margin);
@@ -309,7 +309,7 @@ def summarize_contacts(rec: ContactRecord, *, num_frames: int, hand_names: Seque
         "num_contacts": int((~near).sum()),
         "num_near_contacts": int(near.sum()),
         "pairs": _pair_table(rec.select(~near)),
-        "near_pairs": _pair_table(rec.select(near)),
+        "near": {"pairs": _pair_table(rec.select(near))},
         "person_contact_frames": int(len(person_frames)),
         "person_contact_share": float(len(person_frames) / n),
         "person_near_frames": int(len(person_near)),

@@ -11,6 +11,7 @@ from remos_sim.capsules import body_capsules
 from remos_sim.errors import InputError
 from remos_sim.physics import plausibility as pl
 from remos_sim.physics.contacts import HAND_PARTS, summarize_contacts
+from remos_sim.physics.fidelity import clip_planned_contacts, contact_fidelity
 from remos_sim.physics.ground import scene_sole_model, simulated_heights
 from remos_sim.physics.tracker import GRAVITY, TrackConfig, TrackResult, track, track_batch
 
@@ -115,14 +116,26 @@ def sim_clip(clip, result: TrackResult, *, sample_results: Sequence[TrackResult]
 
     The SIM clip keeps every key of `clip` and adds the SIM keys of `result` (and, with
     `sample_results`, the stacked ``reactor_samples_*`` keys) and a ``track`` provenance record
-    holding `record` and whether the run stayed stable.
+    holding `record` and whether the run stayed stable. Where the clip plans contacts (a synthetic
+    clip's ``meta["contacts"]``), the stats add ``contact_fidelity`` (and ``samples_contact_fidelity``):
+    :func:`~remos_sim.physics.fidelity.contact_fidelity` of the simulated contacts, counts and shares.
     """
     extras = dict(clip.extras)
     extras.update(sim_arrays(result))
     stats = track_stats(result, clip.skeleton)
+    planned = clip_planned_contacts(clip) if "contacts" in (clip.meta or {}) else None
+
+    def fidelity(r: TrackResult) -> dict:
+        return contact_fidelity(r.contacts, planned, num_frames=clip.num_frames, fps=clip.fps,
+                                skeleton=clip.skeleton).to_dict()
+
+    if planned is not None:
+        stats["contact_fidelity"] = fidelity(result)
     if sample_results is not None:
         extras.update(sample_arrays(sample_results))
         stats["samples"] = [track_stats(r, clip.skeleton)["tracking"] for r in sample_results]
+        if planned is not None:
+            stats["samples_contact_fidelity"] = [fidelity(r) for r in sample_results]
     out = clip.replace(extras=extras).with_record("track", **(record or {}), stable=result.unstable_frame < 0)
     return out, stats
 
