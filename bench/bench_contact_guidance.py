@@ -279,8 +279,7 @@ def _write(results: dict, args) -> None:
             base = r["modes"][base_mode][k]
             vals = [r["modes"][m].get(k, float("nan")) for m in cols]
             ratios = [(r["modes"][m][k] / base if base else float("nan")) for m in others]
-            lines.append(f"| {k} | " + " | ".join(f"{v:.2f}" for v in vals) + " | "
-                         + " | ".join(f"{x:.2f}" for x in ratios) + " |")
+            lines.append("| " + " | ".join([k, *(f"{v:.2f}" for v in vals + ratios)]) + " |")
         lines += ["", "Contact fidelity, pooled over clips and samples (recall: planned frames; precision: touch "
                   "frames; +-0.15 s; touch = MuJoCo contacts, near = within 1 cm or MuJoCo; kin. = the sampled "
                   "joints before tracking):", "",
