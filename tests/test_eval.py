@@ -335,3 +335,22 @@ def test_shipped_checkpoint_and_features_load_and_agree():
     assert (models / "remos-synth" / "MODEL_CARD.md").is_file()
     assert (models / "features-synth" / "MODEL_CARD.md").is_file()
     assert (models / "remos-synth" / "model.safetensors").stat().st_size < 20e6  # small enough for git
+
+
+def test_physics_rows_leave_undefined_values_out_and_split_by_family():
+    """A clip that plans no contact (NaN recall) is left out of the recall means, overall and per family;
+    a family where no clip defines it gets None (JSON null), and the text table shows the recalls."""
+    from remos_sim.eval.evaluate import physics_rows
+
+    clips = [make_clip(k, 10, fam) for k, fam in enumerate(("slow", "fast", "slow"))]
+    recall = {id(clips[0]): 0.5, id(clips[1]): float("nan"), id(clips[2]): 1.0}
+
+    def physics(clip, reactor):
+        return {"residual_force_N": 2.0, "contact_recall_touch": recall[id(clip)],
+                "contact_recall_near": recall[id(clip)]}
+
+    row, by_family = physics_rows(clips, [c.reactor[None] for c in clips], physics)
+    assert row == {"residual_force_N": 2.0, "contact_recall_touch": 0.75, "contact_recall_near": 0.75}
+    assert by_family["slow"]["contact_recall_touch"] == 0.75 and by_family["fast"]["contact_recall_touch"] is None
+    text = text_table({"rows": {"m": {"physics": row, "physics_by_family": by_family}}})
+    assert "Contact fidelity" in text and "0.75 / 0.75" in text and "- / -" in text

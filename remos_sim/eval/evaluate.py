@@ -97,22 +97,38 @@ def _nanmean(values: Sequence[float | None]) -> float:
     return float(x[~np.isnan(x)].mean()) if (~np.isnan(x)).any() else float("nan")
 
 
-def physics_row(clips: Sequence[PairClip], samples: Sequence[np.ndarray], physics: PhysicsFn) -> dict:
-    """The mean over clips of the mean over samples of ``physics(clip, reactor)`` (a dict of numbers), e.g.
-    physics.plausibility.reaction_report wired by the command line. Undefined values (NaN: a contact
-    recall of a clip that plans no contact) are left out of the means; None where no value is defined."""
+def _mean_row(per_clip: Sequence[dict]) -> dict:
+    out = {k: _nanmean([p[k] for p in per_clip]) for k in per_clip[0]}
+    return {k: None if np.isnan(v) else v for k, v in out.items()}
+
+
+def physics_rows(clips: Sequence[PairClip], samples: Sequence[np.ndarray], physics: PhysicsFn) -> tuple[dict, dict]:
+    """(row, by family): the mean over clips of the mean over samples of ``physics(clip, reactor)`` (a dict
+    of numbers, e.g. physics.plausibility.reaction_report wired by the command line), and the same per
+    interaction family ({} unless every clip names one). Undefined values (NaN: a contact recall of a
+    clip that plans no contact) are left out of the means; None where no value is defined."""
     per_clip = []
     for c, s in zip(clips, samples, strict=True):
         runs = [physics(c, np.asarray(x)) for x in s]
         per_clip.append({k: _nanmean([r[k] for r in runs]) for k in runs[0]})
-    out = {k: _nanmean([p[k] for p in per_clip]) for k in per_clip[0]}
-    return {k: None if np.isnan(v) else v for k, v in out.items()}
+    families = [clip_family(c) for c in clips]
+    by_family = {}
+    if None not in families:
+        by_family = {f: _mean_row([p for p, g in zip(per_clip, families, strict=True) if g == f])
+                     for f in sorted(set(families))}
+    return _mean_row(per_clip), by_family
+
+
+def physics_row(clips: Sequence[PairClip], samples: Sequence[np.ndarray], physics: PhysicsFn) -> dict:
+    """The row of :func:`physics_rows` alone."""
+    return physics_rows(clips, samples, physics)[0]
 
 
 def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: FeatureExtractor | None,
           cfg: EvalConfig, *, physics: PhysicsFn | None = None) -> dict:
     """The metrics of one method: `samples[i]` is the (S, N, J, 3) world reactors of `clips[i]`; with
-    `physics`, also ``out["physics"]`` (see :func:`physics_row`)."""
+    `physics`, also ``out["physics"]`` and, where every clip names its family, ``out["physics_by_family"]``
+    (see :func:`physics_rows`)."""
     _check_clips(clips)
     sk = clips[0].skeleton
     hands = sk.has_hands and not any(c.body_only for c in clips)
@@ -141,7 +157,9 @@ def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: F
         out["mpjpe_by_family"] = {f: float(np.mean([e for e, g in zip(pe, families, strict=True) if g == f]) * 1000)
                                   for f in sorted(set(families))}
     if physics is not None:
-        out["physics"] = physics_row(clips, samples, physics)
+        out["physics"], by_family = physics_rows(clips, samples, physics)
+        if by_family:
+            out["physics_by_family"] = by_family
     if extractor is None:
         return out
     parts = ["body"] + (["hands"] if hands and "hands" in extractor.nets else [])
@@ -171,7 +189,9 @@ def ground_truth_row(clips: Sequence[PairClip], extractor: FeatureExtractor | No
     physical metrics (what a perfect reaction scores)."""
     out: dict = {}
     if physics is not None:
-        out["physics"] = physics_row(clips, [c.reactor[None] for c in clips], physics)
+        out["physics"], by_family = physics_rows(clips, [c.reactor[None] for c in clips], physics)
+        if by_family:
+            out["physics_by_family"] = by_family
     if extractor is None:
         return out
     real = np.concatenate([_embed(extractor, c.actor, c.reactor, "body", cfg) for c in clips])
@@ -242,7 +262,7 @@ def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtr
     ``distributed.ray_jobs.model_samples_ray``); it must return the same samples.
     `guidances`: one model row per guidance choice (default: ``cfg.guidance``), labelled
     ``"<name> (<guidance> guidance)"`` where there are several; the same seeds for each.
-    `physics`: per-sample physical metrics for every row (see :func:`physics_row`).
+    `physics`: per-sample physical metrics for every row (see :func:`physics_rows`).
     """
     clips = spread(clips, cfg.max_clips)
     _check_clips(clips)

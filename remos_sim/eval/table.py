@@ -94,9 +94,22 @@ def family_table(results: Mapping) -> str:
 
 
 def _text(results: Mapping, columns: Sequence[tuple[str, str]], section: str | None = None) -> str:
-    rows = rows_of(results, columns, section)
-    headers = ["Method"] + [h for _, h in columns]
-    cols = [[name] + cells for name, cells in rows]
+    return _layout(["Method"] + [h for _, h in columns], [[name] + cells for name, cells in
+                                                          rows_of(results, columns, section)])
+
+
+def fidelity_family_rows(results: Mapping) -> tuple[list[str], list[list[str]]]:
+    """(families, [method, "touch / near" recall per family]) for the rows with ``physics_by_family``."""
+    fams = sorted({f for m in results["rows"].values() for f in m.get("physics_by_family") or {}})
+    rows = []
+    for name, m in results["rows"].items():
+        if by := m.get("physics_by_family"):
+            rows.append([name] + [" / ".join(_fmt((by.get(f) or {}).get(k), "mpjve") for k in
+                                             ("contact_recall_touch", "contact_recall_near")) for f in fams])
+    return fams, rows
+
+
+def _layout(headers: list[str], cols: list[list[str]]) -> str:
     widths = [max(len(headers[i]), *(len(r[i]) for r in cols)) for i in range(len(headers))]
 
     def fmt(r: list[str]) -> str:
@@ -117,4 +130,7 @@ def text_table(results: Mapping) -> str:
         if any(m.get("physics", {}).get("contact_recall_near") is not None for m in results["rows"].values()):
             out += "\n\nContact fidelity (share of planned frames recalled, of touch frames planned; +-0.15 s)\n"
             out += _text(results, FIDELITY_COLUMNS, "physics")
+            fams, rows = fidelity_family_rows(results)
+            if fams:
+                out += "\n\nContact recall by interaction family (touch / near)\n" + _layout(["Method", *fams], rows)
     return out
