@@ -88,8 +88,8 @@ def run_metrics(scene: SimScene, series: FrameSeries) -> dict[str, float]:
         out[f"sim: {p} tracking error mean [mm]"] = float(e.mean())
     out["sim: person-person penetration max [mm]"] = float(series.person_penetration_mm.max(initial=0.0))
     out["sim: ground penetration max [mm]"] = float(series.ground_penetration_mm.max(initial=0.0))
-    c = scene.contacts  # MuJoCo contacts only: a near contact (no force) has a negative depth
-    out["sim: frames with person contact"] = float(len(np.unique(c.frame[(c.part2 != "ground") & (c.depth >= 0)])))
+    c = scene.contacts  # MuJoCo contacts only, not the near ones (contact_near)
+    out["sim: frames with person contact"] = float(len(np.unique(c.frame[(c.part2 != "ground") & ~c.near])))
     out["sim: unstable frame"] = float(scene.unstable_frame)
     out.update(headline_metrics(scene.stats))
     return out

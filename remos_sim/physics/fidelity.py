@@ -19,9 +19,9 @@ Each at two levels: ``near`` (a near or a MuJoCo contact: within the near margin
 from joint positions (:func:`kinematic_touches`: capsule surface distances, ``touch`` an overlap,
 ``near`` within the margin, recorded by the same rule as the tracker's).
 
-Capsule groups: ``<side>_hand`` is the side's hand and finger capsules plus its wrist capsule (the
-forearm; :data:`remos_sim.synth.scene.CONTACT_PARTS`, on any skeleton), other parts are
-``CONTACT_PARTS`` groups (the capsules the skeleton has), and any other name is one capsule.
+Capsule groups: the parts of :data:`remos_sim.capsules.CONTACT_PARTS` (the capsules the skeleton has,
+:func:`~remos_sim.capsules.contact_part_indices`: ``<side>_hand`` is the side's palm, finger and wrist
+capsules, or its hand capsule on a skeleton without fingers), and any other name is one capsule.
 Pure numpy; counts pool over clips with :func:`pool`.
 """
 
@@ -33,11 +33,10 @@ from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from remos_sim.capsules import body_capsules
+from remos_sim.capsules import CONTACT_PARTS, body_capsules, contact_part_indices
 from remos_sim.errors import InputError
 from remos_sim.physics.contacts import HAND_PARTS, ContactRecord
 from remos_sim.skeleton import Skeleton
-from remos_sim.synth.scene import CONTACT_PARTS
 
 PERSONS = ("actor", "reactor")
 SIDES = ("left", "right")
@@ -136,11 +135,8 @@ def _side_capsules(side: str, names: Sequence[str], kinds: Sequence[str], *, wri
 def part_capsules(part: str, skeleton: Skeleton) -> set[str]:
     """The capsule names (:func:`~remos_sim.capsules.body_capsules`) of contact part `part` (module doc)."""
     caps = body_capsules(skeleton)
-    for side in SIDES:
-        if part == f"{side}_hand":
-            return _side_capsules(side, caps.names, caps.part, wrist=True)
     if part in CONTACT_PARTS:
-        return {n for n in CONTACT_PARTS[part] if n in caps.names}
+        return {caps.names[i] for i in contact_part_indices(caps, part)}
     if part in caps.names:
         return {part}
     raise InputError(f"unknown contact part {part!r}: expected one of {', '.join(CONTACT_PARTS)} or a capsule name")
