@@ -211,9 +211,11 @@ def test_eval_cli_writes_table2_json(trained, tmp_path, cli):
 
 
 def test_eval_physics_rows_with_and_without_contact_guidance(trained, tmp_path, cli):
-    from remos_sim.eval.table import PHYSICS_COLUMNS
+    from remos_sim.eval.table import FIDELITY_COLUMNS, PHYSICS_COLUMNS
 
     data, ckpt, _ = trained
+    code, _, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--no-features", "--physics-hands")
+    assert code == 2 and err.startswith("error:") and "--physics" in err
     out = tmp_path / "phys.json"
     code, stdout, err = cli("eval", "--checkpoint", ckpt, "--data", data, "--no-features", "--samples", "1",
                             "--steps", "3", "--max-clips", "1", "--guidance", "none", "contact", "--contact-no-sim",
@@ -224,6 +226,11 @@ def test_eval_physics_rows_with_and_without_contact_guidance(trained, tmp_path, 
     for name, row in rows.items():
         for k, _ in PHYSICS_COLUMNS:
             assert np.isfinite(row["physics"][k]), (name, k)
+        # the contact fidelity against the contacts the tracked GT reactor makes (these clips plan none):
+        # a key each, None (JSON null) where no clip defines it
+        for k, _ in FIDELITY_COLUMNS:
+            v = row["physics"][k]
+            assert v is None or 0.0 <= v <= 1.0, (name, k, v)
     assert rows["ReMoS (contact guidance)"]["guidance"] == "contact"
     assert "Physical plausibility" in stdout and "Inter-person pen." in stdout
     # the guidance changed the samples (the same seed otherwise gives the same reaction)
@@ -328,3 +335,22 @@ def test_shipped_checkpoint_and_features_load_and_agree():
     assert (models / "remos-synth" / "MODEL_CARD.md").is_file()
     assert (models / "features-synth" / "MODEL_CARD.md").is_file()
     assert (models / "remos-synth" / "model.safetensors").stat().st_size < 20e6  # small enough for git
+
+
+def test_physics_rows_leave_undefined_values_out_and_split_by_family():
+    """A clip that plans no contact (NaN recall) is left out of the recall means, overall and per family;
+    a family where no clip defines it gets None (JSON null), and the text table shows the recalls."""
+    from remos_sim.eval.evaluate import physics_rows
+
+    clips = [make_clip(k, 10, fam) for k, fam in enumerate(("slow", "fast", "slow"))]
+    recall = {id(clips[0]): 0.5, id(clips[1]): float("nan"), id(clips[2]): 1.0}
+
+    def physics(clip, reactor):
+        return {"residual_force_N": 2.0, "contact_recall_touch": recall[id(clip)],
+                "contact_recall_near": recall[id(clip)]}
+
+    row, by_family = physics_rows(clips, [c.reactor[None] for c in clips], physics)
+    assert row == {"residual_force_N": 2.0, "contact_recall_touch": 0.75, "contact_recall_near": 0.75}
+    assert by_family["slow"]["contact_recall_touch"] == 0.75 and by_family["fast"]["contact_recall_touch"] is None
+    text = text_table({"rows": {"m": {"physics": row, "physics_by_family": by_family}}})
+    assert "Contact fidelity" in text and "0.75 / 0.75" in text and "- / -" in text
