@@ -6,9 +6,10 @@
 
   python bench/bench_contact_guidance.py compare --checkpoint models/remos-synth --data DATA_DIR \
       [--split test] [--clips 8] [--cmu ../shared/data/cmu_pairs] [--steps 25] [--out bench/results]
-      [--modes none spatial contact all]
-      For every test clip (and the real CMU actor), samples the reactor four ways (guidance none,
-      spatial, contact, all; --modes picks), tracks each result in MuJoCo and reports: inter-person
+      [--modes none spatial contact all contact-nosim all-nosim all-noplan all-planned] [--touch predicted]
+      For every test clip (and the real CMU actor), samples the reactor each way --modes names (guidance
+      none, spatial, contact, all; -nosim: contact guidance without the simulation; -noplan: without a
+      touch plan; -planned: the clip's planned contacts as the plan, an oracle), tracks each result in MuJoCo and reports: inter-person
       penetration, ground penetration, floating, skating [mm], residual force [N] and torque [N m],
       tracking error [mm], MPJPE [mm] (against the clip's reactor), the contact fidelity
       (physics.fidelity: recall and precision of MuJoCo ("touch") and near contacts against the clip's
@@ -38,7 +39,10 @@ from remos_sim.guidance import GuidanceContext  # noqa: E402
 from remos_sim.guidance.contact import ContactGuidance, ContactGuidanceConfig  # noqa: E402
 from remos_sim.skeleton import SMPLH22, SMPLH52  # noqa: E402
 
-MODES = ("none", "spatial", "contact", "all")
+# A guidance choice, optionally with how contact guidance runs: -nosim (no simulation in the loop, capsule
+# statistics only), -noplan (no touch plan: the hand pull and push follow the estimate's own Eq. 4 mask),
+# -planned (the clip's planned contacts as the plan: an oracle). Default plan: --touch (predicted).
+MODES = ("none", "spatial", "contact", "all", "contact-nosim", "all-nosim", "all-noplan", "all-planned")
 
 
 # kernels ------------------------------------------------------------------------------------------
@@ -100,8 +104,11 @@ def bench_kernels(args) -> None:
 # compare ------------------------------------------------------------------------------------------
 
 
-def _terms(mode: str, model, args):
+def _terms(mode: str, model, args, clip):
     from remos_sim.guidance import guidance_terms
+    from remos_sim.sampling import touch_plan
+
+    kind, _, variant = mode.partition("-")
 
     weights = {}
     for item in (args.contact_weights or "").split(","):
@@ -109,8 +116,11 @@ def _terms(mode: str, model, args):
             k, v = item.split("=")
             weights[k.strip()] = float(v)
     contact = ContactGuidanceConfig.from_weights(weights, start_t=args.start_t, sim_at=tuple(args.sim_at),
-                                                 smooth=args.smooth)
-    return guidance_terms(mode, mask_threshold=model.config.mask_threshold, gamma=args.gamma, contact=contact)
+                                                 smooth=args.smooth, simulate=variant != "nosim")
+    source = {"noplan": "none", "planned": "planned"}.get(variant, args.touch)
+    plan = touch_plan(clip, source) if kind in ("contact", "all") else None
+    return guidance_terms(kind, mask_threshold=model.config.mask_threshold, gamma=args.gamma, contact=contact,
+                          plan=plan)
 
 
 def _metrics(actor, reactor, ref, skeleton, fps, soles_from=None, planned=None, hands=False):
@@ -204,7 +214,7 @@ def bench_compare(args) -> None:
                 rows["reference"].append({**m, "seconds": 0.0})
                 fid["reference"].append((family, f))
             for mode in modes:
-                terms = _terms(mode, model, args)
+                terms = _terms(mode, model, args, clip)
                 t0 = time.perf_counter()
                 samples = synthesize_clip(clip, model, cfg, guidance=terms, seed=args.seed)
                 dt = time.perf_counter() - t0
@@ -335,6 +345,8 @@ def main() -> None:
     c.add_argument("--contact-weights", default=None, help="NAME=W,... (see ContactGuidanceConfig)")
     c.add_argument("--no-cmu", dest="cmu", action="store_const", const=None)
     c.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES), help="guidance rows (default: all)")
+    c.add_argument("--touch", choices=("predicted", "planned", "none"), default="predicted",
+                   help="the touch plan of contact seeking where a mode names none (default: predicted)")
     c.add_argument("--track-hands", action="store_true",
                    help="track on humanoids with fingers (a grasp needs them; default: the body humanoids)")
     args = p.parse_args()

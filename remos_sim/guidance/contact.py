@@ -504,8 +504,8 @@ class ContactGuidance:
                     continue
                 pair_w[b, n, ia, ib] += max(float(force), 0.0) / cfg.force_scale
                 pair_w[b, n, ia, ib] += max(float(depth), 0.0) / cfg.depth_scale
-                if ib in side_of:
-                    hand[b, n, side_of[ib]] = True
+                if ib in side_of:  # near contacts count: on the body humanoid one capsule stands for the
+                    hand[b, n, side_of[ib]] = True  # hand, and its fingers would close a 1 cm gap
         np.minimum(pair_w, cfg.max_pair_boost, out=pair_w)  # an unstable contact's force is no weight
         dev = reactor_w.device
         return ContactFeedback(
