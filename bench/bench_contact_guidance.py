@@ -171,7 +171,7 @@ def bench_compare(args) -> None:
                 hits = [q for q in paths if Path(q).name.startswith(fam + "_")]
                 if not hits:
                     raise SystemExit(f"no clip of family {fam!r} in {args.data}/{args.split}")
-                picked.append(hits[0])
+                picked += spread(hits, args.per_family)
             paths = picked
         else:
             paths = spread(paths, args.clips)
@@ -339,7 +339,8 @@ def main() -> None:
     c.add_argument("--sim-at", type=int, nargs="*", default=list(ContactGuidanceConfig().sim_at))
     c.add_argument("--smooth", type=float, default=ContactGuidanceConfig().smooth)
     c.add_argument("--out", default=str(REPO / "bench" / "results"))
-    c.add_argument("--families", default=None, help="comma list: the first test clip of each family")
+    c.add_argument("--families", default=None, help="comma list: --per-family test clips of each family")
+    c.add_argument("--per-family", type=int, default=1, help="clips of each of --families, spread over them")
     c.add_argument("--samples", type=int, default=1)
     c.add_argument("--threads", type=int, default=1, help="torch threads")
     c.add_argument("--contact-weights", default=None, help="NAME=W,... (see ContactGuidanceConfig)")
