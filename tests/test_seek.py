@@ -179,3 +179,17 @@ def test_a_pair_out_of_reach_is_not_pulled(handshake):
     pw = g.plan_window(0, handshake.num_frames, "cpu")
     x = g._descend(reactor, lambda z: g.energy_parts(z, actor, sk, plan=pw))
     torch.testing.assert_close(x, reactor, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("kind,steps,expect", [("ddim", 10, (111, 55)), ("ddim", 20, (105, 53)),
+                                               ("ddim", 25, (104, 42)), ("ddim", 50, (112, 51)),
+                                               ("ddpm", 500, (120, 60))])
+def test_the_simulation_runs_where_the_network_still_corrects(kind, steps, expect):
+    """With the default sim_at, the steps at which the estimate is simulated (the first step t <= each) for
+    each sampler, each followed by at least one more denoising step (README, `sample`)."""
+    from remos_sim.diffusion import NoiseSchedule, SamplerConfig, timesteps
+
+    ts = timesteps(NoiseSchedule(), SamplerConfig(kind=kind, steps=steps))
+    at = tuple(next(t for t in ts if t <= s) for s in ContactGuidanceConfig().sim_at)
+    assert at == expect
+    assert all(any(t < a for t in ts) for a in at)

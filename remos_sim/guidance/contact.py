@@ -9,9 +9,15 @@ result, with the state carried across windows); chained sampling tracks each win
   - inter-person penetration: ``1/2 sum w_ij max(0, r_i + r_j - d_ij)^2`` over actor x reactor
     capsule pairs, ``w_ij = 1 + min(max_pair_boost, force_ij / force_scale + depth_ij / depth_scale)``
     where the simulation found the pair in contact (else 1);
-  - hand contact consistency: a reactor hand that the interaction mask (Eq. 4) says interacts but the
-    simulation shows not touching is pulled onto the actor, ``1/2 max(0, d_hand)^2``; a hand that
-    touches where the mask expects none is pushed off to `push_margin`;
+  - contact seeking, where a touch plan is given (:mod:`remos_sim.guidance.seek`: which reactor part
+    touches which actor part at each frame, from the touch predictor): the pair is pulled together
+    with Gauss-Newton steps, its own overlap is allowed, and a pair the simulation found apart is pulled
+    twice as hard; from ``seek_start_t`` (300 of 500), earlier than the other terms, so the network
+    has steps left to make the reach its own;
+  - hand contact consistency: without a plan, a reactor hand that the interaction mask (Eq. 4) of the
+    estimate says interacts but the simulation shows not touching is pulled onto the actor,
+    ``1/2 max(0, d_hand)^2``; a hand that touches where the plan (or mask) expects none is pushed off
+    to `push_margin`;
   - ground: ``1/2 sum_c max(0, -bottom_c)^2`` and floating ``1/2 max(0, lowest - 5 mm)^2`` per frame,
     over the geometry MuJoCo collides with the floor (the 8 corners of each box sole, posed from the
     ankle and toe with the actor's sole model held fixed, and the ground-colliding capsules; not the
@@ -182,8 +188,8 @@ class ContactGuidanceConfig:
             if not np.isfinite(v) or v < 0:
                 raise InputError(f"contact guidance: {name} must be a finite number >= 0, got {v}")
         if any(int(s) != s or s < 0 for s in self.sim_at) or self.start_t < 0 or self.seek_start_t < 0:
-            raise InputError(f"contact guidance: start_t and sim_at must be steps >= 0, got {self.start_t}, "
-                             f"{self.sim_at}")
+            raise InputError(f"contact guidance: start_t, seek_start_t and sim_at must be steps >= 0, got "
+                             f"{self.start_t}, {self.seek_start_t}, {self.sim_at}")
         object.__setattr__(self, "sim_at", tuple(sorted({int(s) for s in self.sim_at}, reverse=True)))
         if not (np.isfinite(self.smooth) and self.smooth >= 0):
             raise InputError(f"contact guidance: smooth must be a finite number >= 0, got {self.smooth}")
