@@ -19,12 +19,20 @@ from remos_sim.errors import InputError
 from remos_sim.fileio import check_output, write_text_atomic
 from remos_sim.motion.clip import PairClip, save_pair
 from remos_sim.skeleton import SMPLH52
-from remos_sim.synth.checks import contact_distance, penetration_outside_contacts
+from remos_sim.synth.checks import (
+    G,
+    contact_distance,
+    pelvis_acceleration,
+    penetration_outside_contacts,
+    planted_twist,
+)
 from remos_sim.synth.families import FAMILY_MODULES, family_module
 from remos_sim.synth.families._common import new_ctx
 from remos_sim.synth.scene import close_hands
+from remos_sim.synth.staging import SETUPS
 
 FAMILIES: tuple[str, ...] = FAMILY_MODULES
+V4_FAMILIES: tuple[str, ...] = FAMILY_MODULES[:7]  # the families of the v4 setup (data/synth_v4)
 SPLIT_SEEDS = {"train": (0, 1_000_000), "val": (1_000_000, 2_000_000), "test": (2_000_000, 3_000_000)}
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.1, "test": 0.1}
 _MAX_ATTEMPTS = 6
@@ -41,21 +49,32 @@ class SynthConfig:
       fps: frame rate [1/s].
       check_penetration: redraw a clip (from the next attempt of its seed) whose persons overlap
         deeper than 8 mm outside its planned contacts.
+      setup: ``real`` (both persons walk in from 1-4 m apart facing anywhere, interact, and stay,
+        step back or walk off: :mod:`remos_sim.synth.staging`) or ``v4`` (the generator that made
+        data/synth_v4 and the shipped model's data, bit for bit: persons placed at the meeting).
     """
 
     seconds: float = 4.0
     fps: float = 20.0
     check_penetration: bool = True
+    setup: str = "real"
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.fps) and 5.0 <= self.fps <= 240.0):
             raise InputError(f"fps must be between 5 and 240, got {self.fps}")
         if not (np.isfinite(self.seconds) and 0.0 < self.seconds <= 120.0):
             raise InputError(f"seconds must be in (0, 120], got {self.seconds}")
+        if self.setup not in SETUPS:
+            raise InputError(f"setup must be one of {', '.join(SETUPS)}; got {self.setup!r}")
 
     @property
     def n_frames(self) -> int:
         return int(round(self.seconds * self.fps))
+
+    @property
+    def families(self) -> tuple[str, ...]:
+        """The families a data set of this setup draws from by default."""
+        return V4_FAMILIES if self.setup == "v4" else FAMILIES
 
 
 def check_families(families: Sequence[str]) -> tuple[str, ...]:
@@ -90,13 +109,18 @@ def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -
     best = None
     for attempt in range(_MAX_ATTEMPTS):
         rng = np.random.default_rng([int(seed), fam_idx, attempt])
-        ctx = new_ctx(rng, config.fps, config.n_frames)
+        staged = config.setup == "real" and getattr(mod, "STAGED", False)
+        staging_rng = np.random.default_rng([int(seed), fam_idx, attempt, 1]) if staged else None
+        ctx = new_ctx(rng, config.fps, config.n_frames, staging_rng=staging_rng,
+                      core_min=getattr(mod, "CORE_SECONDS", 2.2), core_lead=getattr(mod, "CORE_LEAD", 0.5))
         scene = mod.build(ctx)
         close_hands(scene)
         depth = 0.0
         if config.check_penetration:
             records = [c.record() for c in scene.contacts]
             depth = float(penetration_outside_contacts(scene.actor.joints, scene.reactor.joints, records).max())
+        if staged and not _feasible(scene, config.fps):
+            depth += 1.0  # a staged walk the feet or the floor cannot carry: redraw it
         if best is None or depth < best[0]:
             best = (depth, attempt, ctx, scene)
         if depth <= _MAX_DEPTH:
@@ -111,7 +135,7 @@ def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -
         "attempt": attempt,
         "fps": config.fps,
         "contacts": [c.record() for c in scene.contacts],
-        "params": {**ctx.params, family: scene.params},
+        "params": {**ctx.params, family: scene.params, **({"setup": ctx.staged} if ctx.staged else {})},
         "max_penetration_outside_contacts_m": round(depth, 5),
     }
     clip = PairClip(
@@ -122,7 +146,25 @@ def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -
         body_only=False,
         meta=meta,
     )
-    return clip.with_record("synth", family=family, seed=int(seed), seconds=config.seconds, fps=config.fps)
+    return clip.with_record(
+        "synth", family=family, seed=int(seed), seconds=config.seconds, fps=config.fps, setup=config.setup
+    )
+
+
+def _feasible(scene, fps: float) -> bool:
+    """Whether both persons' pelvis accelerations and hip turns stay within what a humanoid can do
+    (the limits tests/test_synth.py holds every clip to, with a margin)."""
+    for c in scene.contacts:
+        d = contact_distance(scene.actor.joints, scene.reactor.joints, c.record())
+        if c.end > c.start and d[c.start : c.end].max() > 0.8 * TOUCH:
+            return False  # a hand that cannot reach its planned part (a partner still too far)
+    for x in (scene.actor.joints, scene.reactor.joints):
+        horiz, vert = pelvis_acceleration(x, fps)
+        if horiz.max() > 0.9 * G or -vert.min() > 0.9 * G or vert.max() > 2.5 * G:
+            return False
+        if planted_twist(x) > np.radians(80.0) or x[:, 0, 2].min() < 0.72 * x[:, 0, 2].max():
+            return False
+    return True
 
 
 def _snap(c, actor: np.ndarray, reactor: np.ndarray):
@@ -184,7 +226,7 @@ def generate_dataset(
     n_clips: int,
     *,
     config: SynthConfig = SynthConfig(),
-    families: Sequence[str] = FAMILIES,
+    families: Sequence[str] | None = None,
     seed: int = 0,
     split: str = "all",
     workers: int = 1,
@@ -196,14 +238,14 @@ def generate_dataset(
 
     `workers` > 1 generates in that many processes (each clip still depends only on its seed).
     `progress` wraps the iterator of finished clips (a progress bar). Returns the ``dataset.json``
-    content.
+    content. `families` defaults to the setup's (:attr:`SynthConfig.families`).
 
     Raises:
       InputError: bad counts, families, split, or seconds too short for a family.
       OutputExistsError: a clip file or dataset.json exists and `overwrite` is false (checked
         before anything is written).
     """
-    fams = check_families(families)
+    fams = check_families(config.families if families is None else families)
     for f in fams:
         if config.seconds < min_seconds(f):
             raise InputError(f"family {f!r} needs clips of at least {min_seconds(f)} s, got {config.seconds} s")
@@ -237,6 +279,7 @@ def generate_dataset(
         "body_only": False,
         "fps": config.fps,
         "seconds": config.seconds,
+        "setup": config.setup,
         "frames": config.n_frames,
         "families": list(fams),
         "clips": {sp: sum(c.values()) for sp, c in counts.items()},

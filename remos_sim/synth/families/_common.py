@@ -10,6 +10,10 @@ from remos_sim.synth.body import Body, sample_body
 from remos_sim.synth.gait import GaitStyle
 from remos_sim.synth.geometry import smoothstep
 from remos_sim.synth.person import Person
+from remos_sim.synth.staging import Staging, draw_staging, stage
+
+REAL_ARM_SWING = (0.10, 0.30)  # [m per 0.3 m of foot offset] the real setup's arm swing
+REAL_SWING_S = (0.28, 0.36)  # [s] the real setup's swing time of one foot
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -72,26 +76,67 @@ class Ctx:
     actor_style: Style
     reactor_style: Style
     params: dict
+    staging: Staging | None = None  # the real setup's approach and leave (None: the v4 setup)
+    staged: dict | None = None  # the staging's meta record, once :meth:`stage` has run
+
+    @property
+    def real(self) -> bool:
+        """Whether the clip is staged (persons walk in and leave) around the family's core."""
+        return self.staging is not None
 
     @property
     def t(self) -> np.ndarray:
-        return np.arange(self.n_frames) / self.fps
+        """(N,) the core's clock [s]: clip time minus the core's start (the clip's time in v4)."""
+        t = np.arange(self.n_frames) / self.fps
+        return t if self.staging is None else t - self.staging.t0
 
     @property
     def seconds(self) -> float:
-        return self.n_frames / self.fps
+        """How long the core lasts [s] (the whole clip in v4)."""
+        return self.n_frames / self.fps if self.staging is None else self.staging.core_seconds
 
     def frame(self, t: float) -> int:
-        """The first frame at or after time `t` [s], clipped to the clip."""
-        return int(np.clip(np.ceil(t * self.fps - 1e-9), 0, self.n_frames))
+        """The first frame at or after core time `t` [s], clipped to the clip."""
+        t0 = 0.0 if self.staging is None else self.staging.t0
+        return int(np.clip(np.ceil((t + t0) * self.fps - 1e-9), 0, self.n_frames))
+
+    def stage(self) -> None:
+        """Adds the staging's approach, leave and idle motion to both persons' plans (once; a no-op
+        in v4). Families call it after setting the core's paths and headings, before the trunks."""
+        if self.staging is not None and self.staged is None:
+            self.staged = stage(self.staging, self.actor, self.reactor, self.fps)
 
 
-def new_ctx(rng: np.random.Generator, fps: float, n_frames: int) -> Ctx:
+def _real_style(rng: np.random.Generator, s: Style, body: Body, speed: float) -> Style:
+    swing = float(rng.uniform(*REAL_SWING_S))
+    period = float(np.clip(rng.uniform(0.55, 0.7) * body.leg / speed, swing + 0.05, swing + 0.3))
+    gait = dataclasses.replace(s.gait, swing_s=swing, double_support_s=period - swing)
+    return dataclasses.replace(s, arm_swing=float(rng.uniform(*REAL_ARM_SWING)), gait=gait)
+
+
+def new_ctx(
+    rng: np.random.Generator, fps: float, n_frames: int, *, staging_rng: np.random.Generator | None = None,
+    core_min: float = 2.2,
+    core_lead: float = 0.5,
+) -> Ctx:
+    """The clip's persons, styles and (with `staging_rng`, the real setup) its staging, drawn from it.
+
+    The family's stream `rng` gives the same bodies and styles in either setup; the real setup then
+    redraws the arm swing (real walkers swing their arms more, bench/bench_realism.py).
+    """
     bodies = [sample_body(rng) for _ in range(2)]
     styles = [sample_style(rng, b) for b in bodies]
+    staging = None
+    if staging_rng is not None:
+        staging = draw_staging(staging_rng, n_frames / fps, core_min, core_lead)
+        # Walkers of the real setup swing their arms more and step quicker (a brisk walk's stride
+        # would outgrow the leg at the v4 swing times and the pelvis would dip to reach the foot).
+        # A person's step period follows its walking speed (a step of 55-70 % of the leg length).
+        styles = [_real_style(staging_rng, s, b, max(a.speed, lv.speed))
+                  for s, b, a, lv in zip(styles, bodies, staging.approach, staging.leave, strict=True)]
     people = [Person(b, n_frames, fps, s.gait, arm_swing=s.arm_swing) for b, s in zip(bodies, styles, strict=True)]
     params = {who: {**b.params(), **s.params()} for who, b, s in zip(("actor", "reactor"), bodies, styles, strict=True)}
-    return Ctx(rng, fps, n_frames, people[0], people[1], styles[0], styles[1], params)
+    return Ctx(rng, fps, n_frames, people[0], people[1], styles[0], styles[1], params, staging)
 
 
 def frame_axes(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:

@@ -22,6 +22,8 @@ from remos_sim.synth.scene import Contact, Scene
 
 NAME = "dance"
 MIN_SECONDS = 3.0
+STAGED = True  # the real setup walks both persons in and out (staging.py)
+CORE_SECONDS = 2.6  # the least time [s] the staged interaction takes
 
 
 def build(ctx: Ctx) -> Scene:
@@ -80,11 +82,14 @@ def build(ctx: Ctx) -> Scene:
     sway = 0.04 * np.sin(np.pi * t / beat)
     A.side_lean[:] = 0.5 * sway
     B.side_lean[:] = -0.5 * np.sin(np.pi * (t - lag) / beat) * 0.04
+    ctx.stage()
     A.build_trunk()
     B.build_trunk()
     relaxed(ctx)
     t_grip = float(rng.uniform(0.0, 0.25))
     w_hold = ramp(t, t_grip - 0.3, 0.3) if t_grip > 0.3 else np.ones_like(t)
+    if ctx.real:  # staged: take the hand on arriving, let it go before leaving
+        w_hold = np.minimum(ramp(t, t_grip, 0.4), 1 - ramp(t, T - 0.6, 0.4))
     # Joined hands at waist height between them. For the turn the lead raises them; at the top the
     # follower lets go, spins under the lead's raised hand, and takes it again after the turn.
     ka, kb = 0, 1

@@ -23,6 +23,9 @@ from remos_sim.synth.scene import Contact, Scene
 
 NAME = "handshake"
 MIN_SECONDS = 3.0
+STAGED = True  # the real setup walks both persons in and out (staging.py)
+CORE_SECONDS = 2.2  # the least time [s] the staged interaction takes
+CORE_LEAD = 1.3  # [s] hands are offered in the last steps: the shake may start before the arrival
 PALM_R = 0.03  # capsules.py palm radius [m]
 
 
@@ -45,9 +48,11 @@ def build(ctx: Ctx) -> Scene:
     # A short clip shortens the approach, never speeds it up past the drawn walking speed (a walk
     # squeezed into the clip outran the feet: the pelvis sank to a kneel to reach the planted foot).
     walk = min(walk, speed * 0.38 * T / 1.875)
+    if ctx.real:
+        walk = 0.0  # the staging walks both persons in
     dur_walk = move_duration(walk, 1.875 * walk / speed)
     t_arrive = t_walk + dur_walk
-    b_step = float(rng.uniform(0.0, 0.25)) * (walk / 1.4)  # the reactor meets a long approach halfway
+    b_step = float(rng.uniform(0.0, 0.25)) * (walk / 1.4)  # (0 when staged: walk is 0)  # the reactor meets a long approach halfway
     xa = -0.5 * d_meet - walk + (walk - b_step) * ease(t, t_walk, dur_walk)
     xb = np.full_like(t, 0.5 * d_meet) - b_step * ease(t, t_walk + sb.lag + 0.2, 0.8)
     side_off = float(rng.uniform(-0.08, 0.08))
@@ -68,6 +73,7 @@ def build(ctx: Ctx) -> Scene:
     rel_b = rel_a + 0.5 * sb.lag
     w_a = np.minimum(ramp(t, t_raise_a, dur_a), 1 - ramp(t, t_release, rel_a))
     w_b = np.minimum(ramp(t, t_raise_b, dur_b), 1 - ramp(t, t_release + 0.05, rel_b))
+    ctx.stage()
     A.build_trunk()
     B.build_trunk()
     relaxed(ctx)

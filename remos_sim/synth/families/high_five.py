@@ -24,6 +24,8 @@ from remos_sim.synth.scene import Scene
 
 NAME = "high_five"
 MIN_SECONDS = 2.5
+STAGED = True  # the real setup walks both persons in and out (staging.py)
+CORE_SECONDS = 2.2  # the least time [s] the staged interaction takes
 PALM_R = 0.03
 
 
@@ -45,6 +47,8 @@ def build(ctx: Ctx) -> Scene:
     # A short clip shortens the walk rather than speeding it up; a short walk takes long enough for
     # its acceleration to stay within what friction gives (move_duration).
     walk = min(walk, speed * 0.3 * T / 1.875)
+    if ctx.real:
+        walk = 0.0  # the staging walks both persons in
     dur_walk = move_duration(walk, 1.875 * walk / speed) if walk > 0 else 0.0
     xa = -0.5 * d_meet - walk + walk * ease(t, t_walk, max(dur_walk, 1e-3))
     xb = np.full_like(t, 0.5 * d_meet)
@@ -66,6 +70,7 @@ def build(ctx: Ctx) -> Scene:
     w_b = np.minimum(ramp(t, t_b_up - dur_b, dur_b), 1 - ramp(t, t_hit + hold, back_b))
     # The reactor leans back a little on the hit, more for a faster swing.
     B.lean[:] = -0.08 * speed * ramp(t, t_hit, 0.1) * (1 - ramp(t, t_hit + hold, 0.6))
+    ctx.stage()
     A.build_trunk()
     B.build_trunk()
     relaxed(ctx)

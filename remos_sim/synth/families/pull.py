@@ -22,6 +22,8 @@ from remos_sim.synth.scene import Scene
 
 NAME = "pull"
 MIN_SECONDS = 3.0
+STAGED = True  # the real setup walks both persons in and out (staging.py)
+CORE_SECONDS = 2.6  # the least time [s] the staged interaction takes
 
 
 def build(ctx: Ctx) -> Scene:
@@ -52,6 +54,7 @@ def build(ctx: Ctx) -> Scene:
     drawn = ramp(t, t_pull + 0.5 * sb.lag, 0.3) * (1 - ramp(t, t_pull + dur + sb.lag, 0.5))
     B.lean[:] = 0.25 * strength * drawn
     B.head_pitch[:] = 0.1 * drawn
+    ctx.stage()
     A.build_trunk()
     B.build_trunk()
     relaxed(ctx)

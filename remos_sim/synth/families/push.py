@@ -23,6 +23,8 @@ from remos_sim.synth.scene import Contact, Scene
 
 NAME = "push"
 MIN_SECONDS = 2.5
+STAGED = True  # the real setup walks both persons in and out (staging.py)
+CORE_SECONDS = 2.2  # the least time [s] the staged interaction takes
 PALM_R = 0.03
 
 
@@ -60,6 +62,7 @@ def build(ctx: Ctx) -> Scene:
     B.head_pitch[:] = -0.25 * strength * jolt
     B.crouch[:] = 0.05 * strength * jolt
     A.lean[:] = (0.06 + 0.2 * strength) * ramp(t, t_step, 0.4) * (1 - ramp(t, t_contact + dur_c, 0.6))
+    ctx.stage()
     A.build_trunk()
     B.build_trunk()
     relaxed(ctx)

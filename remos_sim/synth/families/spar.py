@@ -25,6 +25,8 @@ from remos_sim.synth.scene import Contact, Scene
 
 NAME = "spar"
 MIN_SECONDS = 2.0
+STAGED = True  # the real setup walks both persons in and out (staging.py)
+CORE_SECONDS = 2.2  # the least time [s] the staged interaction takes
 FIST_R = 0.045  # a fist as a sphere round the knuckles [m]
 
 
@@ -101,6 +103,7 @@ def build(ctx: Ctx) -> Scene:
             B.side_lean[:] += -SIGN[p["hand"]] * 0.4 * p["w_dodge"] * (1.0 if p["head"] else 0.3)
             B.lean[:] += (0.15 if p["head"] else -0.1) * p["w_dodge"]
     # Where each punch aims: the reactor's head or chest as it stood before it moved.
+    ctx.stage()
     B.build_trunk()
     aim = {"head": B.joints[:, 15].copy(), "body": B.chest(0.3).copy()}
     A.build_trunk()

@@ -1,0 +1,161 @@
+"""Gait and approach measures of a two-person clip, to hold generated clips against real capture.
+
+Every measure works on joint positions alone (world frame, z up, [m]) of a skeleton that names
+``pelvis``, ``left_hip``/``right_hip``, ``left_ankle``/``right_ankle`` and ``left_wrist``/
+``right_wrist`` (``smplh52``, ``smplh22``), so a converted BVH pair and a generated clip are measured
+by the same code. Walking frames are those whose smoothed pelvis speed is over :data:`WALKING`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+WALKING = 0.5  # [m/s] smoothed pelvis speed above which a frame counts as walking
+STANCE = 0.25  # [m/s] an ankle slower than this (horizontally) stands on the ground
+LEAVE_MODES = ("stay", "step_back", "turn_away")
+HAND_REACH = 0.5  # [m] the two persons' nearest wrists must come this close for their hands to meet
+HAND_MEET = 0.03  # [m] the hands meet while the nearest wrists are within this of their closest
+
+
+
+def _smooth(x: np.ndarray, fps: float, seconds: float) -> np.ndarray:
+    """(N, ...) moving average over about `seconds` [s] (edges padded with the end values)."""
+    k = max(1, int(round(seconds * fps)) | 1)
+    pad = [(k // 2, k // 2)] + [(0, 0)] * (x.ndim - 1)
+    xp = np.pad(x, pad, mode="edge")
+    c = np.cumsum(np.concatenate([np.zeros((1,) + x.shape[1:]), xp]), 0)
+    return (c[k:] - c[:-k]) / k
+
+
+def pelvis_speed(joints: np.ndarray, fps: float, names) -> np.ndarray:
+    """(N,) horizontal pelvis speed [m/s] of joints (N, J, 3), smoothed over 0.25 s."""
+    p = joints[:, names.index("pelvis"), :2]
+    v = np.gradient(p, axis=0) * fps
+    return np.linalg.norm(_smooth(v, fps, 0.25), axis=-1)
+
+
+def foot_strikes(joints: np.ndarray, fps: float, names) -> list[tuple[int, int]]:
+    """(frame, foot) of each landing: an ankle's horizontal speed falling below :data:`STANCE`
+    after it swung (above twice that), in time order."""
+    out = []
+    for k, side in enumerate(("left", "right")):
+        a = joints[:, names.index(f"{side}_ankle"), :2]
+        v = np.linalg.norm(np.gradient(a, axis=0) * fps, axis=-1)
+        swinging = False
+        for i, s in enumerate(v):
+            if s > 2 * STANCE:
+                swinging = True
+            elif swinging and s < STANCE:
+                out.append((i, k))
+                swinging = False
+    return sorted(out)
+
+
+@dataclasses.dataclass(frozen=True)
+class PersonGait:
+    """Gait of one person while walking (NaN where the person never walks).
+
+    Attributes:
+      speed: peak smoothed pelvis speed [m/s]; step_length: median ankle-to-ankle distance at a
+      landing of alternate feet [m]; cadence: steps per minute (median interval between alternate
+      landings); pelvis_bob: 5-95 % range of the pelvis height [m] after removing its 1 s trend,
+      over walking frames; arm_swing: 5-95 % range [m] of a wrist's forward offset from the pelvis
+      (heading frame) over walking frames, the smaller of the two wrists (the other may be reaching).
+    """
+
+    speed: float
+    step_length: float
+    cadence: float
+    pelvis_bob: float
+    arm_swing: float
+
+
+def person_gait(joints: np.ndarray, fps: float, names) -> PersonGait:
+    x = np.asarray(joints, np.float64)
+    v = pelvis_speed(x, fps, names)
+    walking = v > WALKING
+    nan = float("nan")
+    if walking.sum() < max(3, int(0.3 * fps)):
+        return PersonGait(float(v.max()), nan, nan, nan, nan)
+    # Landings while walking or within 0.4 s of it (the slowing steps into a meeting count too).
+    near = np.convolve(walking.astype(float), np.ones(2 * int(0.4 * fps) + 1), mode="same") > 0
+    strikes = [(i, k) for i, k in foot_strikes(x, fps, names) if near[min(i, len(v) - 1)]]
+    steps, gaps = [], []
+    for (i0, k0), (i1, k1) in zip(strikes[:-1], strikes[1:], strict=True):
+        if k0 != k1 and (i1 - i0) / fps < 1.2:
+            gaps.append((i1 - i0) / fps)
+            la, ra = x[i1, names.index("left_ankle"), :2], x[i1, names.index("right_ankle"), :2]
+            steps.append(float(np.linalg.norm(la - ra)))
+    pz = x[:, names.index("pelvis"), 2]
+    bob = pz - _smooth(pz, fps, 1.0)
+    hips = x[:, names.index("left_hip")] - x[:, names.index("right_hip")]
+    fwd = np.stack([-hips[:, 1], hips[:, 0]], -1)  # z x (left - right): the person's forward
+    fwd /= np.maximum(np.linalg.norm(fwd, axis=-1, keepdims=True), 1e-9)
+    swing = []
+    for side in ("left", "right"):
+        rel = x[:, names.index(f"{side}_wrist"), :2] - x[:, names.index("pelvis"), :2]
+        f = np.sum(rel * fwd, -1)[walking]
+        swing.append(float(np.percentile(f, 95) - np.percentile(f, 5)))
+    return PersonGait(
+        speed=float(v.max()),
+        step_length=float(np.median(steps)) if steps else nan,
+        cadence=float(60.0 / np.median(gaps)) if gaps else nan,
+        pelvis_bob=float(np.percentile(bob[walking], 95) - np.percentile(bob[walking], 5)),
+        arm_swing=min(swing),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Meeting:
+    """How two persons meet and part.
+
+    Attributes:
+      start_gap: pelvis-to-pelvis distance at the first frame [m]; meet_gap: its minimum [m];
+      approach: (2,) pelvis path length [m] of each person up to arrival; arrival_s: the first time
+      [s] the gap is within 5 cm of its minimum; contact_s: the first time [s] the nearest wrists of
+      the two are within :data:`HAND_MEET` of their closest approach (which must be under
+      :data:`HAND_REACH`; NaN if it is not): the same for a capture without fingers (whose wrists
+      stay a hand's length apart) and for a generated grasp; release_s: the last such time [s];
+      leave: (2,) how each leaves after the release: "stay", "step_back" (moves off > 0.1 m) or
+      "turn_away" (also turns its hips more than 90 degrees from facing the partner).
+    """
+
+    start_gap: float
+    meet_gap: float
+    approach: tuple[float, float]
+    arrival_s: float
+    contact_s: float
+    release_s: float
+    leave: tuple[str, str]
+
+    @property
+    def arrival_to_contact_s(self) -> float:
+        return self.contact_s - self.arrival_s
+
+
+def meeting(actor: np.ndarray, reactor: np.ndarray, fps: float, names) -> Meeting:
+    xs = [np.asarray(actor, np.float64), np.asarray(reactor, np.float64)]
+    pel = [x[:, names.index("pelvis"), :2] for x in xs]
+    gap = np.linalg.norm(_smooth(pel[1] - pel[0], fps, 0.25), axis=-1)
+    i_arr = int(np.flatnonzero(gap <= gap.min() + 0.05)[0])
+    approach = tuple(float(np.linalg.norm(np.diff(_smooth(p, fps, 0.25)[: i_arr + 1], axis=0), axis=-1).sum())
+                     for p in pel)
+    w = [names.index("left_wrist"), names.index("right_wrist")]
+    d = np.linalg.norm(xs[0][:, w, None] - xs[1][:, None, w], axis=-1).reshape(len(gap), -1).min(1)
+    touch = np.flatnonzero(d <= d.min() + HAND_MEET) if d.min() < HAND_REACH else np.zeros(0, int)
+    nan = float("nan")
+    contact_s = touch[0] / fps if len(touch) else nan
+    i_rel = int(touch[-1]) if len(touch) else i_arr
+    leave = []
+    for p, (x, o) in enumerate(((xs[0], xs[1]), (xs[1], xs[0]))):
+        me, other = pel[p], pel[1 - p]
+        moved = float(np.linalg.norm(me[-1] - me[i_rel]))
+        hips = x[-1, names.index("left_hip")] - x[-1, names.index("right_hip")]
+        fwd = np.array([-hips[1], hips[0]])
+        to_other = other[-1] - me[-1]
+        cos = float(fwd @ to_other / max(np.linalg.norm(fwd) * np.linalg.norm(to_other), 1e-9))
+        leave.append("turn_away" if cos < 0.0 and moved > 0.1 else "step_back" if moved > 0.1 else "stay")
+    return Meeting(float(gap[0]), float(gap.min()), approach, i_arr / fps, contact_s,
+                   i_rel / fps if len(touch) else nan, (leave[0], leave[1]))
