@@ -18,17 +18,21 @@ import numpy as np
 from remos_sim.errors import InputError
 from remos_sim.fileio import check_output, write_text_atomic
 from remos_sim.motion.clip import PairClip, save_pair
+from remos_sim.capsules import body_capsules
 from remos_sim.skeleton import SMPLH52
 from remos_sim.synth.checks import (
     G,
     contact_distance,
+    surface_distance,
     pelvis_acceleration,
     penetration_outside_contacts,
     planted_twist,
 )
 from remos_sim.synth.families import FAMILY_MODULES, family_module
 from remos_sim.synth.families._common import new_ctx
-from remos_sim.synth.scene import close_hands
+from remos_sim.synth.person import SIDES
+from remos_sim.synth.geometry import segment_distance
+from remos_sim.synth.scene import HAND_CAPSULES, capsule_segments, close_hands, part_capsules
 from remos_sim.synth.staging import SETUPS
 
 FAMILIES: tuple[str, ...] = FAMILY_MODULES
@@ -36,6 +40,7 @@ V4_FAMILIES: tuple[str, ...] = FAMILY_MODULES[:7]  # the families of the v4 setu
 SPLIT_SEEDS = {"train": (0, 1_000_000), "val": (1_000_000, 2_000_000), "test": (2_000_000, 3_000_000)}
 SPLIT_FRACTIONS = {"train": 0.8, "val": 0.1, "test": 0.1}
 _MAX_ATTEMPTS = 6
+_MAX_ATTEMPTS_STAGED = 10  # staged draws also redraw what tests/test_synth.py would fail
 TOUCH = 0.02  # a hand this near [m] the part it plans to touch counts as touching it
 _MAX_DEPTH = 0.008  # a draw whose persons overlap deeper than this [m] outside planned contacts is redrawn
 
@@ -107,9 +112,9 @@ def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
     fam_idx = FAMILIES.index(family)
     best = None
-    for attempt in range(_MAX_ATTEMPTS):
+    staged = config.setup == "real" and getattr(mod, "STAGED", False)
+    for attempt in range(_MAX_ATTEMPTS_STAGED if staged else _MAX_ATTEMPTS):
         rng = np.random.default_rng([int(seed), fam_idx, attempt])
-        staged = config.setup == "real" and getattr(mod, "STAGED", False)
         staging_rng = np.random.default_rng([int(seed), fam_idx, attempt, 1]) if staged else None
         ctx = new_ctx(rng, config.fps, config.n_frames, staging_rng=staging_rng,
                       core_min=getattr(mod, "CORE_SECONDS", 2.2), core_lead=getattr(mod, "CORE_LEAD", 0.5))
@@ -119,7 +124,7 @@ def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -
         if config.check_penetration:
             records = [c.record() for c in scene.contacts]
             depth = float(penetration_outside_contacts(scene.actor.joints, scene.reactor.joints, records).max())
-        if staged and not _feasible(scene, config.fps):
+        if staged and not _feasible(scene, config.fps, getattr(mod, "HAND_CLEARANCE", TOUCH)):
             depth += 1.0  # a staged walk the feet or the floor cannot carry: redraw it
         if best is None or depth < best[0]:
             best = (depth, attempt, ctx, scene)
@@ -151,13 +156,24 @@ def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -
     )
 
 
-def _feasible(scene, fps: float) -> bool:
-    """Whether both persons' pelvis accelerations and hip turns stay within what a humanoid can do
-    (the limits tests/test_synth.py holds every clip to, with a margin)."""
+def _feasible(scene, fps: float, clearance: float) -> bool:
+    """Whether a staged draw keeps what tests/test_synth.py holds every clip to: hands on their planned
+    parts during contacts, at least `clearance` [m] off the partner outside them (3 frames on either
+    side), pelvis accelerations and hip turns a humanoid can do (with a margin)."""
+    actor, reactor = scene.actor.joints, scene.reactor.joints
+    near = np.zeros((actor.shape[0], 2, 2), dtype=bool)
     for c in scene.contacts:
-        d = contact_distance(scene.actor.joints, scene.reactor.joints, c.record())
+        d = contact_distance(actor, reactor, c.record())
         if c.end > c.start and d[c.start : c.end].max() > 0.8 * TOUCH:
             return False  # a hand that cannot reach its planned part (a partner still too far)
+        for who, hand in ((c.who, c.hand), ("reactor" if c.who == "actor" else "actor", c.part)):
+            if hand.endswith("_hand"):
+                near[max(0, c.start - 4) : c.end + 4, ("actor", "reactor").index(who), SIDES.index(hand[:-5])] = True
+    # Only frames where a wrist comes within a hand's length of the partner can fail (the full
+    # capsule check is the slow part of a draw).
+    frames = np.flatnonzero(_wrist_to_partner(actor, reactor) < 0.25)
+    if len(frames) and not _hands_clear(actor, reactor, [c.record() for c in scene.contacts], near, frames, clearance):
+        return False
     for x in (scene.actor.joints, scene.reactor.joints):
         horiz, vert = pelvis_acceleration(x, fps)
         if horiz.max() > 0.9 * G or -vert.min() > 0.9 * G or vert.max() > 2.5 * G:
@@ -165,6 +181,41 @@ def _feasible(scene, fps: float) -> bool:
         if planted_twist(x) > np.radians(80.0) or x[:, 0, 2].min() < 0.72 * x[:, 0, 2].max():
             return False
     return True
+
+
+def _hands_clear(actor, reactor, contacts, near, frames, clearance: float) -> bool:
+    """Whether on `frames` every hand (palm and fingers) keeps `clearance` [m] off the partner where
+    `near` (N, 2, 2) is false, and overlaps nothing but its planned part by more than 1 cm where true."""
+    caps = body_capsules(SMPLH52)
+    every = np.arange(len(caps))
+    for p, (x, y) in enumerate(((actor, reactor), (reactor, actor))):
+        for k, side in enumerate(SIDES):
+            h = np.asarray([caps.names.index(n) for n in HAND_CAPSULES[side]])
+            d = surface_distance(x[frames], y[frames], h, every).min(1)  # (F, C) per partner capsule
+            free = ~near[frames, p, k]
+            if free.any() and d[free].min() <= clearance:
+                return False
+            for c in contacts:
+                if c["hand"] == f"{('actor', 'reactor')[p]}:{side}_hand":
+                    on = (frames >= c["start"] - 3) & (frames < c["end"] + 3)
+                    d[np.ix_(on, part_capsules(c["other"].split(":")[1]))] = np.inf
+                if c["other"] == f"{('actor', 'reactor')[p]}:{side}_hand":  # the partner's hand holds this one
+                    on = (frames >= c["start"] - 3) & (frames < c["end"] + 3)
+                    d[np.ix_(on, [caps.names.index(n) for n in HAND_CAPSULES[c["hand"].split(":")[1][:-5]]])] = np.inf
+            if (~free).any() and d[~free].min() < -0.01:
+                return False
+    return True
+
+
+def _wrist_to_partner(actor: np.ndarray, reactor: np.ndarray) -> np.ndarray:
+    """(N,) the least distance [m] from a wrist of either person to the other's capsule surfaces."""
+    out = np.full(actor.shape[0], np.inf)
+    for x, y in ((actor, reactor), (reactor, actor)):
+        a, b, r = capsule_segments(y)
+        w = x[:, list(SMPLH52.wrists)]  # (N, 2, 3)
+        d = segment_distance(w[:, :, None], w[:, :, None], a[:, None], b[:, None]) - r
+        out = np.minimum(out, d.reshape(len(d), -1).min(1))
+    return out
 
 
 def _snap(c, actor: np.ndarray, reactor: np.ndarray):

@@ -29,7 +29,7 @@ START_GAP = (1.0, 4.0)  # [m] pelvis to pelvis at the first frame
 MAX_WALK = 2.5  # [m] the farthest one person walks to the meeting
 WALK_SPEED = (0.8, 1.35)  # [m/s] peak walking speed
 LEAVES = ("stay", "step_back", "turn_away")
-_D_MEET = 0.8  # [m] a typical meeting distance, to time the approach before the core is known
+_D_MEET = 0.45  # [m] the closest meeting distance: the walks, timed before the core is known, only shrink
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -126,8 +126,17 @@ def draw_staging(rng: np.random.Generator, seconds: float, core_min: float, lead
         for a in approaches:
             a["start_s"] *= k
             avail = max((a["arrive_s"] - a["start_s"]) * k - 0.5 * (a["ramp_up_s"] + a["ramp_down_s"]), 0.0)
-            a["walk_m"] = min(a["walk_m"], a["speed"] * avail / (1.0 + a["pause"]))
+            a["walk_m"] = min(a["walk_m"], a["speed"] * avail)
+            a["pause"] = 0.0
             a["arrive_s"] = a["start_s"] + _walk_seconds(a)
+        # Still at least the least start gap: walk faster (never past the fastest walk) where needed.
+        short = (START_GAP[0] - _D_MEET) / max(sum(a["walk_m"] for a in approaches), 1e-6)
+        if short > 1.0:
+            for a in approaches:
+                if a["walk_m"] > 0:
+                    a["speed"] = min(a["speed"] * short, WALK_SPEED[1])
+                    a["walk_m"] *= short
+                    a["arrive_s"] = a["start_s"] + _walk_seconds(a)
         t0 = min(budget, max(a["arrive_s"] for a in approaches) - 0.2)
     t0 = max(t0, 0.0)
     gap = _D_MEET + sum(a["walk_m"] for a in approaches)  # what the time allows
@@ -239,18 +248,21 @@ def stage(st: Staging, actor: Person, reactor: Person, fps: float) -> dict:
     rec = st.params()
     persons = (actor, reactor)
     plans = []
-    # The walks, drawn for a typical meeting distance, stretched to the gap drawn for this one (a
-    # walk speeds up by at most a fifth for it, and never past the fastest walking speed).
+    # The walks, drawn for the closest meeting distance, fitted to this one's (shortened, or where
+    # the clip was too short for the gap, speeded up by at most a fifth, never past the fastest walk).
     d_core = float(np.linalg.norm(actor.root_xy[i0] - reactor.root_xy[i0]))
     walked = sum(a.walk_m for a in st.approach)
     k_walk = 1.0
     if walked > 0:
-        k_walk = float(np.clip((st.start_gap_m - d_core) / walked, 0.5, 1.2))
+        k_walk = float(np.clip((max(st.start_gap_m, START_GAP[0] + 0.05) - d_core) / walked, 0.2, 1.2))
         k_walk = min(k_walk, WALK_SPEED[1] / max(a.speed for a in st.approach))
     for k, (p, q) in enumerate((persons, persons[::-1])):
-        away = p.root_xy[i0] - q.root_xy[i0]
+        # Each walks in along its heading at the core's start (toward the partner, face to face), and
+        # from its own side where the two stand side by side.
+        face = float(p.heading[i0])
+        side = p.root_xy[i0] - q.root_xy[i0]
+        away = -_dir(face) + side / max(np.linalg.norm(side), 1e-9)
         away = away / max(np.linalg.norm(away), 1e-9)
-        face = float(np.arctan2(-away[1], -away[0]))
         a = st.approach[k]
         a = dataclasses.replace(a, walk_m=a.walk_m * k_walk, speed=a.speed * k_walk)
         plans.append(_approach(p, a, face, away, i0, t))

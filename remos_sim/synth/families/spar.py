@@ -27,6 +27,7 @@ NAME = "spar"
 MIN_SECONDS = 2.0
 STAGED = True  # the real setup walks both persons in and out (staging.py)
 CORE_SECONDS = 2.2  # the least time [s] the staged interaction takes
+HAND_CLEARANCE = 0.0  # [m] outside contacts a fist may graze the guard it lands beside
 FIST_R = 0.045  # a fist as a sphere round the knuckles [m]
 
 
