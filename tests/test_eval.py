@@ -168,6 +168,18 @@ def test_extractor_round_trip_and_corrupt_file(tmp_path):
         load_extractor(tmp_path / "fx")
 
 
+def test_extractor_accuracy_leaves_out_families_it_was_not_trained_on():
+    # The shipped extractor knows the generator's seven v4 families; clips of families added later
+    # (or with no family) must not break the accuracy over the known ones.
+    from remos_sim.eval.features import accuracy
+
+    clips = [make_clip(i, frames=40, family=("slow", "fast")[i % 2]) for i in range(4)]
+    net, _ = train_extractor(clips, "body", steps=5, batch=4, window=20)
+    acc = accuracy(net, clips, net.cfg.classes)
+    assert accuracy(net, [*clips, make_clip(9, frames=40, family="handover")], net.cfg.classes) == acc
+    assert accuracy(net, [make_clip(9, frames=40, family="handover")], net.cfg.classes) == 0.0
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     """A tiny checkpoint (2 steps) and a tiny extractor on a tiny data set."""

@@ -11,7 +11,7 @@ import pytest
 from remos_sim.capsules import body_capsules
 from remos_sim.motion.clip import load_pair
 from remos_sim.skeleton import SMPLH52
-from remos_sim.synth import FAMILIES, SynthConfig, checks, generate_clip, split_plan
+from remos_sim.synth import FAMILIES, V4_FAMILIES, SynthConfig, checks, generate_clip, realism, split_plan
 from remos_sim.synth.body import sample_body
 from remos_sim.synth.fingers import contact_curl, finger_joints, finger_segments
 from remos_sim.synth.geometry import segment_distance
@@ -27,8 +27,11 @@ def clips():
     return {(f, s): generate_clip(f, s) for f in FAMILIES for s in SEEDS}
 
 
-def test_seven_families_registered():
-    assert set(FAMILIES) == {"handshake", "high_five", "push", "dance", "spar", "pull", "shadow_walk"}
+def test_families_registered_v4_first():
+    old = ("handshake", "high_five", "push", "dance", "spar", "pull", "shadow_walk")
+    assert V4_FAMILIES == old and FAMILIES[:7] == old  # append only: a family's index seeds its clips
+    assert set(FAMILIES[7:]) == {"shoulder_touch", "handover", "hold_hands_walk"}
+    assert SynthConfig().families == FAMILIES and SynthConfig(setup="v4").families == old
 
 
 def test_clip_layout_and_meta(clips):
@@ -258,6 +261,8 @@ def test_cli_writes_dataset(cli, tmp_path):
         (("--clips", "0"), "positive"),
         (("--seconds", "1.0", "--families", "handshake"), "at least"),
         (("--fps", "0"), "fps"),
+        (("--setup", "v5"), "--setup"),
+        (("--setup", "v4", "--families", "handover"), "not in the v4 setup"),
     ],
 )
 def test_cli_bad_arguments(cli, tmp_path, args, words):
@@ -265,6 +270,18 @@ def test_cli_bad_arguments(cli, tmp_path, args, words):
     code, _, err = cli("synth", "-o", out, "--quiet", *args)
     assert code == 2 and err.startswith("error:") and words in err and "Traceback" not in err
     assert not out.exists() or not any(out.rglob("*.npz"))
+
+
+def test_cli_setup_v4_writes_the_v4_clips(cli, tmp_path):
+    out = tmp_path / "v4"
+    code, _, err = cli("synth", "-o", out, "--clips", "3", "--setup", "v4", "--split", "test", "--workers", "1",
+                       "--quiet")
+    assert code == 0, err
+    index = json.loads((out / "dataset.json").read_text())
+    assert index["setup"] == "v4" and index["families"] == list(V4_FAMILIES)
+    first = load_pair(out / "test" / index["files"]["test"][0])
+    want = generate_clip("handshake", 2_000_000, SynthConfig(setup="v4"))
+    assert np.array_equal(first.actor, want.actor) and np.array_equal(first.reactor, want.reactor)
 
 
 def test_cli_preview(cli, tmp_path):
@@ -294,7 +311,7 @@ def test_reaction_follows_the_action():
     the actor) sends the reactor further back; the offered or raised hand decides the reactor's hand."""
     lunge, stagger = [], []
     for s in range(12):
-        c = generate_clip("push", s)
+        c = generate_clip("push", s, SynthConfig(setup="v4"))  # no walk in or out around the push
         a, r = c.actor[:, 0, :2], c.reactor[:, 0, :2]
         lunge.append(np.linalg.norm(a[-1] - a[0]))
         stagger.append(np.linalg.norm(r[-1] - r[0]))
@@ -347,7 +364,8 @@ MAX_TWIST_DEG = 90.0  # hips against a planted foot: beyond this no hip and knee
 
 
 def test_motion_is_physically_feasible(clips):
-    todo = {**clips, **{(f, s): generate_clip(f, s) for f, s in FORMERLY_INFEASIBLE}}
+    v4 = SynthConfig(setup="v4")
+    todo = {**clips, **{(f, s): generate_clip(f, s, v4) for f, s in FORMERLY_INFEASIBLE}}
     for (fam, seed), c in todo.items():
         for who, x in (("actor", c.actor), ("reactor", c.reactor)):
             horiz, vert = checks.pelvis_acceleration(x, c.fps)
@@ -362,7 +380,7 @@ def test_motion_is_physically_feasible(clips):
 def test_feasibility_measures_catch_infeasible_motion():
     # A 0.18 m sideways shift in 0.1 s (two frames, smoothstep) is 0.5 * 0.18 m * 400 / s^2 = 3.7 g at
     # 20 fps; a 180-degree hip turn over fixed feet is pi; dropping the pelvis 0.1 m in one frame is a spike.
-    c = generate_clip("handshake", 0)
+    c = generate_clip("handshake", 0, SynthConfig(setup="v4"))
     x = c.actor.astype(np.float64).copy()
     n = np.arange(len(x)) / c.fps
     u = np.clip((n - 1.0) / 0.1, 0, 1)
@@ -377,3 +395,219 @@ def test_feasibility_measures_catch_infeasible_motion():
     dropped = x.copy()
     dropped[40:, 0, 2] -= 0.1
     assert -checks.pelvis_acceleration(dropped, c.fps)[1].min() > 3 * checks.G
+
+
+# sha256 (first 16 hex digits) of actor + reactor float32 bytes of 4 s clips made by the generator
+# before the real setup existed (main at 9b80799, the generator of data/synth_v4 and models/remos-synth).
+V4_HASHES = {
+    "handshake:0": "d6e1534a89e7eee9",
+    "handshake:2000003": "dace14465765b7e6",
+    "high_five:0": "c936c4e642cb8852",
+    "high_five:2000003": "7ab17ec5c512dbae",
+    "push:0": "e5e8ccd19d73f5cf",
+    "push:2000003": "7604a7f460cddfe6",
+    "dance:0": "b97c77648e3f4219",
+    "dance:2000003": "013c850608f13826",
+    "spar:0": "86cecfe73fe7a2f5",
+    "spar:2000003": "dc78877dce019a25",
+    "pull:0": "28385c4796daed28",
+    "pull:2000003": "de56ea0f49d65c00",
+    "shadow_walk:0": "3a593325b907e39b",
+    "shadow_walk:2000003": "40f0d4c1b4d12e06",
+}
+
+
+def test_v4_setup_reproduces_the_shipped_generator_bit_for_bit():
+    import hashlib
+
+    for key, want in V4_HASHES.items():
+        fam, seed = key.split(":")
+        c = generate_clip(fam, int(seed), SynthConfig(seconds=4.0, setup="v4"))
+        got = hashlib.sha256(np.ascontiguousarray(c.actor).tobytes() + np.ascontiguousarray(c.reactor).tobytes())
+        assert got.hexdigest()[:16] == want, key
+        assert "setup" not in c.meta["params"] and c.meta["history"][-1]["setup"] == "v4"
+    # A v4 data set draws the seven old families in turn, as data/synth_v4 did.
+    assert [f for _, f, _ in split_plan(9, SynthConfig(setup="v4").families)][:8] == [*V4_FAMILIES, "handshake"]
+
+
+STAGED = [f for f in FAMILIES if f != "shadow_walk"]
+
+
+def _setup(c) -> dict:
+    return c.meta["params"]["setup"]
+
+
+def test_real_setup_is_recorded_and_both_persons_walk(clips):
+    """In the real setup both persons' pelvis paths move: each walks in, stays or leaves; the walker
+    (or walkers) cover the start gap; across clips the reactor walks in as often as the actor does."""
+    walked = {"actor": 0, "reactor": 0}
+    for (fam, _), c in clips.items():
+        if fam == "shadow_walk":
+            assert "setup" not in c.meta["params"]
+            continue
+        st = _setup(c)
+        assert st["setup"] == "real" and st["walkers"] in ("both", "actor", "reactor")
+        for k, who in enumerate(("actor", "reactor")):
+            x = (c.actor, c.reactor)[k][:, 0, :2].astype(np.float64)
+            i1 = int(round(st[who]["arrive_s"] * c.fps))  # the core may begin in its last steps
+            path_in = np.linalg.norm(np.diff(x[: i1 + 1], axis=0), axis=-1).sum()
+            if st[who]["walk_m"] > 0.2:
+                assert path_in > 0.5 * st[who]["walk_m"], (fam, who, path_in, st[who])
+                walked[who] += 1
+            assert st[who]["leave"] in ("stay", "step_back", "turn_away")
+        gap = np.linalg.norm(c.actor[0, 0, :2] - c.reactor[0, 0, :2])
+        assert gap == pytest.approx(st["start_gap_m"], abs=1e-3)
+    assert walked["actor"] >= 5 and walked["reactor"] >= 5, walked
+
+
+def test_real_setup_spans_start_gaps_headings_arrivals_and_leaves():
+    from remos_sim.synth.staging import START_GAP, draw_staging
+
+    rng = np.random.default_rng(0)
+    draws = [draw_staging(rng, 8.0, 2.2) for _ in range(300)]
+    gaps = np.array([d.start_gap_m for d in draws])
+    assert gaps.min() >= 0.999 * START_GAP[0] and gaps.min() < 1.2 and gaps.max() > 3.6 and gaps.max() <= START_GAP[1]
+    heads = np.array([a.heading_rad for d in draws for a in d.approach])
+    assert heads.min() < -2.5 and heads.max() > 2.5  # the one who waits may start facing away
+    walking = np.array([a.heading_rad for d in draws for a in d.approach if a.walk_m > 0])
+    assert walking.min() < -1.5 and walking.max() > 1.5  # walkers start off their line and turn
+    first = [int(d.approach[0].arrive_s > d.approach[1].arrive_s) for d in draws if d.walkers == "both"]
+    assert 0.2 < np.mean(first) < 0.8  # either may arrive first
+    assert {lv.mode for d in draws for lv in d.leave} == {"stay", "step_back", "turn_away"}
+    assert max(max(a.walk_m for a in d.approach) for d in draws) > 2.0
+    # In the clips themselves (8 s), the start gap and the start headings off the partner span too.
+    cs = [generate_clip(f, s, SynthConfig(seconds=8.0)) for f in ("handshake", "handover") for s in range(4)]
+    got = np.array([_setup(c)["start_gap_m"] for c in cs])
+    assert got.min() >= 0.95 and got.max() > 2.5, got
+    off = np.array([_setup(c)[w]["start_heading_off_partner_rad"] for c in cs for w in ("actor", "reactor")])
+    assert np.abs(off).max() > 1.5 and off.min() < -0.5 and off.max() > 0.5, off
+
+
+def test_real_setup_deterministic_per_seed_and_core_shared_with_v4():
+    for fam in ("shoulder_touch", "handover", "hold_hands_walk"):
+        a, b = generate_clip(fam, 3), generate_clip(fam, 3)
+        assert np.array_equal(a.actor, b.actor) and np.array_equal(a.reactor, b.reactor)
+        assert a.meta["params"] == b.meta["params"] and a.meta["contacts"] == b.meta["contacts"]
+    # The staging draws from its own stream: the bodies are those v4 draws for the seed.
+    r, v = generate_clip("push", 5), generate_clip("push", 5, SynthConfig(setup="v4"))
+    if r.meta["attempt"] == v.meta["attempt"] == 0:
+        assert r.meta["params"]["actor"]["height_m"] == v.meta["params"]["actor"]["height_m"]
+
+
+def test_long_scenes_fill_the_clip():
+    """8 s scenes: an approach, the interaction, and a leave, each person's own."""
+    c = generate_clip("handshake", 1, SynthConfig(seconds=8.0))
+    assert c.num_frames == 160
+    st = _setup(c)
+    assert st["core_start_s"] > 0.5 and st["core_start_s"] + st["core_seconds"] < 8.0
+    assert any(st[w]["leave"] != "stay" for w in ("actor", "reactor"))
+    end = max(ct["end"] for ct in c.meta["contacts"]) / c.fps
+    assert end < 8.0 - 0.5
+
+
+def _lateral(c, who: str) -> np.ndarray:
+    """(N,) the neck's sideways offset from the pelvis [m] of `who`, + toward its left."""
+    x = getattr(c, who).astype(np.float64)
+    hips = x[:, SMPLH52.index("left_hip"), :2] - x[:, SMPLH52.index("right_hip"), :2]
+    left = hips / np.linalg.norm(hips, axis=-1, keepdims=True)
+    return np.sum((x[:, SMPLH52.index("neck"), :2] - x[:, 0, :2]) * left, -1)
+
+
+def test_shoulder_touch_not_trivial():
+    """The hand lands on the shoulder across from it (face to face, the same side of the world), and the
+    reactor's trunk gives toward the touched side a lag after the touch."""
+    for s in range(5):
+        c = generate_clip("shoulder_touch", s)
+        p = c.meta["params"]["shoulder_touch"]
+        ct = c.meta["contacts"][0]
+        assert ct["hand"] == f"actor:{p['hand']}_hand" and ct["other"] == f"reactor:{p['shoulder']}_shoulder"
+        assert p["hand"] != p["shoulder"]
+        lat = _lateral(c, "reactor")
+        first = min(x["start"] for x in c.meta["contacts"])
+        last = max(x["end"] for x in c.meta["contacts"])
+        give = lat[last - 4 : last].mean() - lat[first : first + 2].mean()
+        assert give * (1.0 if p["shoulder"] == "left" else -1.0) > 0.002, (s, give)
+
+
+def test_handover_not_trivial():
+    """The reactor reaches only after the actor holds out its hand, with the hand on the same side of
+    the world, and keeps its hand closed (it holds the object) after the actor lets go."""
+    for s in range(5):
+        c = generate_clip("handover", s)
+        cts = c.meta["contacts"]
+        giver = next(x for x in cts if x["hand"].startswith("actor"))
+        ka = ("left", "right").index(giver["hand"].split(":")[1].split("_")[0])
+        kb = ("left", "right").index(giver["other"].split(":")[1].split("_")[0])
+        assert ka != kb
+        za = c.actor[:, SMPLH52.wrists[ka], 2]
+        zb = c.reactor[:, SMPLH52.wrists[kb], 2]
+        rise = lambda z: int(np.flatnonzero(z > z[:giver["start"]].min() + 0.05)[0])  # noqa: E731
+        assert rise(zb) > rise(za), (s, rise(za), rise(zb))
+        w = SMPLH52.wrists[kb]
+        fingers = np.flatnonzero(SMPLH52.hand_wrist == w) + len(SMPLH52.body_indices)
+        spread = lambda x, f: float(np.linalg.norm(x[f, fingers] - x[f, [w]], axis=-1).mean())  # noqa: E731
+        end = giver["end"]
+        last = min(c.num_frames - 1, end + 15)
+        open_ = spread(c.reactor, max(0, giver["start"] - 12))
+        assert spread(c.reactor, last) < open_ - 0.005, s
+
+
+def test_hold_hands_walk_not_trivial():
+    """Side by side, hand in hand: the reactor starts walking after the actor, walks as far, and the
+    two stay side by side while holding."""
+    lead, ratio = [], []
+    for s in range(5):
+        c = generate_clip("hold_hands_walk", s, SynthConfig(seconds=6.0))
+        p = c.meta["params"]["hold_hands_walk"]
+        ct = c.meta["contacts"][0]
+        a = c.actor[:, 0, :2].astype(np.float64)
+        b = c.reactor[:, 0, :2].astype(np.float64)
+        seg = slice(ct["start"], ct["end"])
+        gap = np.linalg.norm(a[seg] - b[seg], axis=-1)
+        assert 0.4 < gap.min() and gap.max() < 1.0, (s, gap.min(), gap.max())
+        va = np.linalg.norm(np.diff(a[seg], axis=0), axis=-1).cumsum()
+        vb = np.linalg.norm(np.diff(b[seg], axis=0), axis=-1).cumsum()
+        if p["walk_m"] > 0.3:
+            go = lambda v: int(np.flatnonzero(v > 0.1)[0])  # noqa: E731
+            lead.append(go(vb) - go(va))
+            ratio.append(vb[-1] / va[-1])
+    assert len(lead) >= 3 and np.mean(lead) > 0 and min(lead) >= 0, lead
+    assert 0.6 < min(ratio) and max(ratio) < 1.5, ratio  # within the hold (the lag cuts either walk)
+
+
+def test_realism_measures_on_the_cmu_pair(shared_data):
+    """The CMU pair's README: root gap about 1.98 m -> 0.74 m; both walk (about 1 m/s)."""
+    from remos_sim.motion.convert import ConvertConfig, convert_bvh
+
+    d = shared_data / "cmu_pairs"
+    c = convert_bvh(d / "18_01.bvh", d / "19_01.bvh", config=ConvertConfig(fps=20.0))
+    names = c.skeleton.joint_names
+    m = realism.meeting(c.actor, c.reactor, c.fps, names)
+    assert m.start_gap == pytest.approx(1.98, abs=0.1) and m.meet_gap == pytest.approx(0.74, abs=0.03)
+    for x in (c.actor, c.reactor):
+        g = realism.person_gait(x, c.fps, names)
+        assert 0.8 < g.speed < 1.4 and 0.0 < g.pelvis_bob < 0.05 and 0.05 < g.arm_swing < 0.5
+    assert m.leave[1] == "turn_away"  # subject B turns and walks off
+
+
+def test_realism_gait_of_a_planned_walk():
+    """A walker's measured cadence and step length match its planned footsteps (the gait planner's
+    landings: a foot's stance flag turning on) within 20 %."""
+    names = SMPLH52.joint_names
+    checked = 0
+    for s in range(8):
+        c = generate_clip("shadow_walk", s, SynthConfig(setup="v4", seconds=6.0))
+        x = c.actor.astype(np.float64)
+        g = realism.person_gait(x, c.fps, names)
+        if not np.isfinite(g.cadence):
+            continue  # a slow shadow walk: no frames over the walking speed
+        strikes = realism.foot_strikes(x, c.fps, names)
+        assert all(k0 != k1 for (_, k0), (_, k1) in zip(strikes[:-1], strikes[1:], strict=True))
+        # Planned landings: the ankle back at its stance height after a swing.
+        z = x[:, list(SMPLH52.ankles), 2]
+        planted = z < z.min(0) + 1e-3
+        lands = sorted(int(i) + 1 for k in range(2) for i in np.flatnonzero(~planted[:-1, k] & planted[1:, k]))
+        gaps = np.diff(lands) / c.fps
+        assert g.cadence == pytest.approx(60.0 / np.median(gaps[gaps < 1.2]), rel=0.2), s
+        checked += 1
+    assert checked >= 2

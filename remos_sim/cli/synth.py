@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 
 from remos_sim.cli._common import add_overwrite, add_quiet, add_seed, args_record, progress
+from remos_sim.synth.families import FAMILY_MODULES
 
 HELP = "generate a synthetic two-person interaction data set (smplh52 with fingers)"
 
-_FAMILIES = ("handshake", "high_five", "push", "dance", "spar", "pull", "shadow_walk")
+_FAMILIES = FAMILY_MODULES
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,7 +24,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         nargs="+",
         default=None,
         metavar="FAMILY",
-        help=f"interaction families to draw from, in turn (default all: {' '.join(_FAMILIES)})",
+        help=f"interaction families to draw from, in turn (default all: {' '.join(_FAMILIES)}; "
+        f"with --setup v4 the first seven)",
+    )
+    p.add_argument(
+        "--setup",
+        default="real",
+        choices=("real", "v4"),
+        help="real: both persons walk in from 1-4 m apart, interact, and stay, step back or walk off "
+        "(default); v4: the generator of data/synth_v4 and models/remos-synth, bit for bit",
     )
     p.add_argument(
         "--split",
@@ -46,13 +55,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from remos_sim.errors import InputError
     from remos_sim.motion.clip import provenance
-    from remos_sim.synth import FAMILIES, SynthConfig, generate_clip, generate_dataset
+    from remos_sim.synth import SynthConfig, generate_clip, generate_dataset
     from remos_sim.synth.preview import draw_preview
 
     if args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
-    families = tuple(args.families) if args.families else FAMILIES
-    config = SynthConfig(seconds=args.seconds, fps=args.fps)
+    config = SynthConfig(seconds=args.seconds, fps=args.fps, setup=args.setup)
+    families = tuple(args.families) if args.families else config.families
     index = generate_dataset(
         args.output,
         args.clips,

@@ -178,11 +178,16 @@ def train_extractor(clips: Sequence[PairClip], part: str, *, steps: int = 600, b
 
 
 def accuracy(net: FeatureNet, clips: Sequence[PairClip], classes: Sequence[str]) -> float:
-    """Family classification accuracy over the windows of `clips` (labels must be among `classes`)."""
+    """Family classification accuracy over the windows of `clips` whose family is among `classes`
+    (clips of other families, e.g. ones added to the generator after the extractor was trained, are
+    left out; 0 where none is left)."""
     skel = clips[0].skeleton
     hits, total = 0, 0
     for c in clips:
-        lab = classes.index(str(c.meta.get("family")))
+        fam = clip_family(c)
+        if fam not in classes:
+            continue
+        lab = list(classes).index(fam)
         x = reactor_features_input(c.actor, c.reactor, skel, net.cfg.part)
         w = min(net.cfg.window, x.shape[0])
         xs = np.stack([x[s : s + w] for s in range(0, x.shape[0] - w + 1, max(1, w // 2))])

@@ -1,6 +1,8 @@
 """The procedural two-person interaction generator (``smplh52`` with articulated fingers).
 
-``generate_clip(family, seed, config)`` makes one :class:`~remos_sim.motion.clip.PairClip`;
+``generate_clip(family, seed, config)`` makes one :class:`~remos_sim.motion.clip.PairClip`
+(``config.setup`` ``real``: both persons walk in, interact and part, :mod:`~remos_sim.synth.staging`;
+``v4``: the generator of data/synth_v4, bit for bit);
 ``generate_dataset(out_dir, n_clips, ...)`` writes train/val/test splits from disjoint seed
 ranges. Each clip's ``meta_json`` holds its family, seed, per-person parameters and the planned
 contacts (docs/formats.md, "synthetic clips' meta_json").
@@ -10,6 +12,7 @@ from remos_sim.synth.generate import (
     FAMILIES,
     SPLIT_FRACTIONS,
     SPLIT_SEEDS,
+    V4_FAMILIES,
     SynthConfig,
     check_families,
     generate_clip,
@@ -22,6 +25,7 @@ __all__ = [
     "FAMILIES",
     "SPLIT_FRACTIONS",
     "SPLIT_SEEDS",
+    "V4_FAMILIES",
     "SynthConfig",
     "check_families",
     "generate_clip",

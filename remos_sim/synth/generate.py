@@ -166,6 +166,8 @@ def _feasible(scene, fps: float, clearance: float) -> bool:
         d = contact_distance(actor, reactor, c.record())
         if c.end > c.start and d[c.start : c.end].max() > 0.8 * TOUCH:
             return False  # a hand that cannot reach its planned part (a partner still too far)
+        if c.kind == "grasp" and c.end > c.start and _fingers_resting(scene, c) < 3:
+            return False
         for who, hand in ((c.who, c.hand), ("reactor" if c.who == "actor" else "actor", c.part)):
             if hand.endswith("_hand"):
                 near[max(0, c.start - 4) : c.end + 4, ("actor", "reactor").index(who), SIDES.index(hand[:-5])] = True
@@ -205,6 +207,22 @@ def _hands_clear(actor, reactor, contacts, near, frames, clearance: float) -> bo
             if (~free).any() and d[~free].min() < -0.01:
                 return False
     return True
+
+
+def _fingers_resting(scene, c) -> int:
+    """How many fingers of a grasping hand rest on the partner's part (within -5..6 mm) at the middle
+    of the contact."""
+    x, y = (scene.actor.joints, scene.reactor.joints) if c.who == "actor" else (scene.reactor.joints, scene.actor.joints)
+    mid = (c.start + c.end) // 2
+    side = c.hand.split("_")[0]
+    names = body_capsules(SMPLH52).names
+    part = part_capsules(c.part)
+    n = 0
+    for f in ("index", "middle", "pinky", "ring", "thumb"):
+        idx = np.asarray([names.index(f"{side}_{f}{k}") for k in ("2", "3", "_tip")])
+        d = surface_distance(x[mid : mid + 1], y[mid : mid + 1], idx, part).min()
+        n += int(-0.005 < d < 0.006)
+    return n
 
 
 def _wrist_to_partner(actor: np.ndarray, reactor: np.ndarray) -> np.ndarray:
@@ -297,6 +315,9 @@ def generate_dataset(
         before anything is written).
     """
     fams = check_families(config.families if families is None else families)
+    if config.setup == "v4" and set(fams) - set(V4_FAMILIES):
+        raise InputError(f"families {sorted(set(fams) - set(V4_FAMILIES))} are not in the v4 setup "
+                         f"(its families: {', '.join(V4_FAMILIES)})")
     for f in fams:
         if config.seconds < min_seconds(f):
             raise InputError(f"family {f!r} needs clips of at least {min_seconds(f)} s, got {config.seconds} s")

@@ -277,6 +277,9 @@ def stage(st: Staging, actor: Person, reactor: Person, fps: float) -> dict:
         standing = np.maximum(standing, smoothstep((t - a.arrive_s) / 0.4))
         if lv.mode == "turn_away":
             standing = np.minimum(standing, 1 - smoothstep((t - lv.start_s) / 0.3))
+        # ... before and after the interaction, not during it.
+        standing = standing * np.maximum(1 - smoothstep((t - st.t0 + 0.3) / 0.3),
+                                         smoothstep((t - st.t0 - st.core_seconds) / 0.3))
         ph = st.idle_phase[k]
         left = _dir(p.heading + np.pi / 2)
         shift = 0.015 * np.sin(2 * np.pi * 0.3 * t + ph) * standing

@@ -5,6 +5,8 @@ reactor draws its still closed hand back to its chest and holds it there."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from remos_sim.synth.families._common import (
@@ -75,7 +77,9 @@ def build(ctx: Ctx) -> Scene:
     A.build_arms()
     B.build_arms()
     start, end = hold_interval(np.minimum(w_a, w_b))
-    contacts = hand_to_hand(ka, kb, start, end, "grasp", 0.35, 0.85)
+    # The giver's open palm under the object, the taker's fingers closed over it (and the giver's hand).
+    give, take = hand_to_hand(ka, kb, start, end, "grasp", 0.35, 0.85)
+    contacts = [dataclasses.replace(give, kind="palm"), take]
     close = {("actor", ka): np.minimum(ramp(t, t_take - 0.15, 0.15), 1 - ramp(t, t_let - 0.05, 0.1)),
              ("reactor", kb): np.minimum(ramp(t, t_take - 0.1, 0.15), 1 - ramp(t, t_let + 0.1, 0.1))}
     return Scene(

@@ -69,8 +69,7 @@ def build(ctx: Ctx) -> Scene:
     t_let = min(t_go + lag + dur + rng.uniform(0.2, 0.6), T - 0.5)
     w_a = np.minimum(ramp(t, t_hold - 0.45 / sa.tempo, 0.45 / sa.tempo), 1 - ramp(t, t_let, 0.35))
     w_b = np.minimum(ramp(t, t_hold - 0.35 / sb.tempo, 0.35 / sb.tempo), 1 - ramp(t, t_let, 0.3))
-    # Joined hands low between them: the actor's palm faces back, the reactor's forward, fingers down
-    # and across toward the partner.
+    # Joined hands low between them: the actor's palm faces back, the reactor's forward.
     up = np.array([0.0, 0.0, 1.0])
     M = 0.5 * (A.shoulder(ka) + B.shoulder(kb))
     M[:, 2] = np.minimum(A.shoulder(ka)[:, 2] - 0.72 * A.body.arm, B.shoulder(kb)[:, 2] - 0.72 * B.body.arm)
@@ -81,8 +80,10 @@ def build(ctx: Ctx) -> Scene:
     lat[:, :2] = B.root_xy - A.root_xy
     lat = normalize(lat - np.sum(lat * fwd, -1, keepdims=True) * fwd)
     n_a = -fwd  # the actor's palm normal, toward the reactor's palm behind it
-    e1_a = normalize(lat - 0.7 * up)  # across enough that the two forearms (thicker than palms) stay apart
-    e1_b = normalize(-lat - 0.7 * up)
+    # As in a handshake the hands lie along each other, fingers across toward the partner (round the
+    # back of its hand): the forearms, thicker than the palms, stay apart.
+    e1_a = normalize(lat - 0.3 * up)
+    e1_b = -e1_a
     g = PALM_R - 0.001
     la, lb = np.linalg.norm(A.body.finger_base[1]), np.linalg.norm(B.body.finger_base[1])
     # The apart ramp lets go by moving the hands apart along the palms' normal.

@@ -23,9 +23,9 @@ from remos_sim.synth.person import IDX, SIGN
 from remos_sim.synth.scene import Contact, Scene
 
 NAME = "shoulder_touch"
-MIN_SECONDS = 2.5
+MIN_SECONDS = 3.0
 STAGED = True  # the real setup walks both persons in and out (staging.py)
-CORE_SECONDS = 2.2  # the least time [s] the staged interaction takes
+CORE_SECONDS = 3.0  # the least time [s] the staged interaction takes
 
 
 def build(ctx: Ctx) -> Scene:
@@ -43,20 +43,20 @@ def build(ctx: Ctx) -> Scene:
     A.root_xy[:] = to_world(origin, yaw, np.stack([xa, np.full_like(t, side)], -1))
     B.root_xy[:] = to_world(origin, yaw, np.stack([xb, np.zeros_like(t)], -1))
     face_each_other(A, B)
-    t_reach = float(rng.uniform(0.1, 0.4) * T)
+    t_reach = float(rng.uniform(0.05, 0.2) * T)
     dur = float(rng.uniform(0.5, 0.8) / sa.tempo)
-    hold = float(rng.uniform(0.6, 1.4))
+    hold = float(rng.uniform(0.8, 1.5))
     t_off = min(t_reach + dur + hold, T - 0.7)
     back = float(rng.uniform(0.4, 0.6) / sa.tempo)
     w_a = np.minimum(ramp(t, t_reach, dur), 1 - ramp(t, t_off, back))
     # The reactor's answer: head toward the touched shoulder, a small lean in, a lag after the touch.
-    t_feel = t_reach + dur + sb.lag
-    answer = ramp(t, t_feel, 0.5 / sb.tempo) * (1 - ramp(t, t_off - 0.2, 0.5))
+    t_feel = t_reach + dur + 0.5 * sb.lag
+    answer = ramp(t, t_feel, 0.4 / sb.tempo) * (1 - ramp(t, t_off, 0.5))
     turn = float(rng.uniform(0.1, 0.3))
     B.head_yaw[:] = -SIGN[kb] * turn * answer  # + yaw turns toward the left
     B.head_pitch[:] = float(rng.uniform(0.05, 0.2)) * answer
     B.lean[:] = 0.06 * answer
-    B.side_lean[:] = SIGN[kb] * 0.05 * answer  # the trunk gives a little under the hand (+ leans right)
+    B.side_lean[:] = -SIGN[kb] * 0.05 * answer  # the touched shoulder gives under the hand (+ leans right)
     ctx.stage()
     A.build_trunk()
     B.build_trunk()
