@@ -79,7 +79,8 @@ def main() -> None:
     for who, mode in zip("AB", cmu_pair["leave"], strict=True):
         rows.append(f"| leaves | {who} | {mode} | " + ", ".join(f"{k} {v:.0%}" for k, v in share.items())
                     + f" | {len(leaves)} | {'yes' if share[mode] >= 0.05 else 'NO'} |")
-    head = ["| measure | CMU person | CMU value | synthetic 5-95 % | synthetic n | inside |", "|---|---|---|---|---|---|"]
+    head = ["| measure | CMU person | CMU value | synthetic 5-95 % | synthetic n | inside |",
+            "|---|---|---|---|---|---|"]
     text = "\n".join(
         [f"# Realism: CMU 18_01/19_01 against {args.clips} synthetic handshakes ({args.setup} setup, "
          f"{args.seconds:g} s, 20 fps)", "", *head, *rows, "",

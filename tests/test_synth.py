@@ -541,15 +541,16 @@ def test_handover_not_trivial():
         assert ka != kb
         za = c.actor[:, SMPLH52.wrists[ka], 2]
         zb = c.reactor[:, SMPLH52.wrists[kb], 2]
-        rise = lambda z: int(np.flatnonzero(z > z[:giver["start"]].min() + 0.05)[0])  # noqa: E731
-        assert rise(zb) > rise(za), (s, rise(za), rise(zb))
+        s0 = giver["start"]
+        rise_a = int(np.flatnonzero(za > za[:s0].min() + 0.05)[0])
+        rise_b = int(np.flatnonzero(zb > zb[:s0].min() + 0.05)[0])
+        assert rise_b > rise_a, (s, rise_a, rise_b)
+        # Fingertips nearer the wrist (a closed hand) after the release than before the reach.
         w = SMPLH52.wrists[kb]
         fingers = np.flatnonzero(SMPLH52.hand_wrist == w) + len(SMPLH52.body_indices)
-        spread = lambda x, f: float(np.linalg.norm(x[f, fingers] - x[f, [w]], axis=-1).mean())  # noqa: E731
-        end = giver["end"]
-        last = min(c.num_frames - 1, end + 15)
-        open_ = spread(c.reactor, max(0, giver["start"] - 12))
-        assert spread(c.reactor, last) < open_ - 0.005, s
+        reach = np.linalg.norm(c.reactor[:, fingers] - c.reactor[:, [w]], axis=-1).mean(1)
+        last = min(c.num_frames - 1, giver["end"] + 15)
+        assert reach[last] < reach[max(0, s0 - 12)] - 0.005, s
 
 
 def test_hold_hands_walk_not_trivial():

@@ -15,23 +15,23 @@ from pathlib import Path
 
 import numpy as np
 
+from remos_sim.capsules import body_capsules
 from remos_sim.errors import InputError
 from remos_sim.fileio import check_output, write_text_atomic
 from remos_sim.motion.clip import PairClip, save_pair
-from remos_sim.capsules import body_capsules
 from remos_sim.skeleton import SMPLH52
 from remos_sim.synth.checks import (
     G,
     contact_distance,
-    surface_distance,
     pelvis_acceleration,
     penetration_outside_contacts,
     planted_twist,
+    surface_distance,
 )
 from remos_sim.synth.families import FAMILY_MODULES, family_module
 from remos_sim.synth.families._common import new_ctx
-from remos_sim.synth.person import SIDES
 from remos_sim.synth.geometry import segment_distance
+from remos_sim.synth.person import SIDES
 from remos_sim.synth.scene import HAND_CAPSULES, capsule_segments, close_hands, part_capsules
 from remos_sim.synth.staging import SETUPS
 
@@ -212,7 +212,9 @@ def _hands_clear(actor, reactor, contacts, near, frames, clearance: float) -> bo
 def _fingers_resting(scene, c) -> int:
     """How many fingers of a grasping hand rest on the partner's part (within -5..6 mm) at the middle
     of the contact."""
-    x, y = (scene.actor.joints, scene.reactor.joints) if c.who == "actor" else (scene.reactor.joints, scene.actor.joints)
+    x, y = scene.actor.joints, scene.reactor.joints
+    if c.who == "reactor":
+        x, y = y, x
     mid = (c.start + c.end) // 2
     side = c.hand.split("_")[0]
     names = body_capsules(SMPLH52).names

@@ -149,7 +149,7 @@ def meeting(actor: np.ndarray, reactor: np.ndarray, fps: float, names) -> Meetin
     contact_s = touch[0] / fps if len(touch) else nan
     i_rel = int(touch[-1]) if len(touch) else i_arr
     leave = []
-    for p, (x, o) in enumerate(((xs[0], xs[1]), (xs[1], xs[0]))):
+    for p, x in enumerate(xs):
         me, other = pel[p], pel[1 - p]
         moved = float(np.linalg.norm(me[-1] - me[i_rel]))
         hips = x[-1, names.index("left_hip")] - x[-1, names.index("right_hip")]

@@ -292,7 +292,7 @@ def stage(st: Staging, actor: Person, reactor: Person, fps: float) -> dict:
     gap0 = float(np.linalg.norm(actor.root_xy[0] - reactor.root_xy[0]))
     rec["start_gap_m"] = round(gap0, 4)
     rec["start_gap_drawn_m"] = round(st.start_gap_m, 4)
-    for k, (who, p, q) in enumerate(zip(("actor", "reactor"), persons, persons[::-1], strict=True)):
+    for who, p, q in zip(("actor", "reactor"), persons, persons[::-1], strict=True):
         d = q.root_xy[0] - p.root_xy[0]
         rec[who]["start_heading_off_partner_rad"] = round(float(wrap_angle(p.heading[0] - np.arctan2(d[1], d[0]))), 4)
     return rec

@@ -52,7 +52,8 @@ def build(ctx: Ctx) -> Scene:
         walk = 0.0  # the staging walks both persons in
     dur_walk = move_duration(walk, 1.875 * walk / speed)
     t_arrive = t_walk + dur_walk
-    b_step = float(rng.uniform(0.0, 0.25)) * (walk / 1.4)  # (0 when staged: walk is 0)  # the reactor meets a long approach halfway
+    # The reactor meets a long approach halfway (not at all when staged: walk is 0).
+    b_step = float(rng.uniform(0.0, 0.25)) * (walk / 1.4)
     xa = -0.5 * d_meet - walk + (walk - b_step) * ease(t, t_walk, dur_walk)
     xb = np.full_like(t, 0.5 * d_meet) - b_step * ease(t, t_walk + sb.lag + 0.2, 0.8)
     side_off = float(rng.uniform(-0.08, 0.08))
