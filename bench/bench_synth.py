@@ -6,8 +6,9 @@ for 1 and for 2 worker processes side by side. Also prints the acceptance measur
 the feasibility ones included (peak pelvis accelerations over 3-frame windows [g], the largest hip
 turn against a planted foot [deg]).
 
-    python bench/bench_synth.py                 # 1000 clips, 4 s, workers 2 (the target)
+    python bench/bench_synth.py                 # 1000 clips, 4 s, workers 2 (the target), real setup
     python bench/bench_synth.py --clips 200 --workers 1 2
+    python bench/bench_synth.py --clips 200 --seconds 8 --workers 1 --setup real   # the long scenes' rate
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 
 from remos_sim.motion.clip import load_pair
 from remos_sim.skeleton import SMPLH52
-from remos_sim.synth import FAMILIES, SynthConfig, checks, generate_dataset
+from remos_sim.synth import SynthConfig, checks, generate_dataset
 
 TARGET_S_PER_1000 = 120.0
 
@@ -66,13 +67,15 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=4.0)
     ap.add_argument("--workers", type=int, nargs="+", default=[2])
     ap.add_argument("--measure", type=int, default=70, help="clips to run the acceptance measures on")
+    ap.add_argument("--setup", default="real", choices=("real", "v4"), help="the generator's setup (default real)")
     args = ap.parse_args()
     print(f"cpus: {os.cpu_count()}  load average: {os.getloadavg()}")
     rows = []
     for w in args.workers:
         with tempfile.TemporaryDirectory() as d:
             t0, c0 = time.perf_counter(), os.times()
-            index = generate_dataset(d, args.clips, config=SynthConfig(seconds=args.seconds), workers=w)
+            cfg = SynthConfig(seconds=args.seconds, setup=args.setup)
+            index = generate_dataset(d, args.clips, config=cfg, workers=w)
             dt, c1 = time.perf_counter() - t0, os.times()
             cpu = sum(getattr(c1, k) - getattr(c0, k) for k in ("user", "system", "children_user", "children_system"))
             paths = [Path(d) / sp / f for sp, fs in index["files"].items() for f in fs][: args.measure]
@@ -87,7 +90,8 @@ def main() -> None:
         ms = json.dumps({k: round(v, 5) for k, v in m.items()})
         print(f"{w:>7} {dt:8.1f} {cpu:8.1f} {rate:8.1f} {ratio:13.2f}  {ms}")
     print(
-        f"families: {', '.join(FAMILIES)}; target: {args.clips} x {args.seconds} s clips < "
+        f"setup {args.setup}, families: {', '.join(SynthConfig(setup=args.setup).families)}; target: "
+        f"{args.clips} x {args.seconds} s clips < "
         f"{TARGET_S_PER_1000 * args.clips / 1000:.0f} s (ratio > 1 meets it)"
     )
 

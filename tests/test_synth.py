@@ -520,7 +520,7 @@ def test_shoulder_touch_not_trivial():
         c = generate_clip("shoulder_touch", s)
         p = c.meta["params"]["shoulder_touch"]
         ct = c.meta["contacts"][0]
-        assert ct["hand"] == f"actor:{p['hand']}_hand" and ct["other"] == f"reactor:{p['shoulder']}_shoulder"
+        assert ct["hand"] == f"actor:{p['hand']}_hand" and ct["other"] == f"reactor:{p['shoulder']}_upper_arm"
         assert p["hand"] != p["shoulder"]
         lat = _lateral(c, "reactor")
         first = min(x["start"] for x in c.meta["contacts"])
@@ -555,10 +555,10 @@ def test_handover_not_trivial():
 
 def test_hold_hands_walk_not_trivial():
     """Side by side, hand in hand: the reactor starts walking after the actor, walks as far, and the
-    two stay side by side while holding."""
+    two stay side by side while holding (the core alone: no staged walk in or out to tell apart)."""
     lead, ratio = [], []
     for s in range(5):
-        c = generate_clip("hold_hands_walk", s, SynthConfig(seconds=6.0))
+        c = generate_clip("hold_hands_walk", s, SynthConfig(seconds=6.0, setup="v4"))  # no walk in or out
         p = c.meta["params"]["hold_hands_walk"]
         ct = c.meta["contacts"][0]
         a = c.actor[:, 0, :2].astype(np.float64)
@@ -573,7 +573,7 @@ def test_hold_hands_walk_not_trivial():
             lead.append(go(vb) - go(va))
             ratio.append(vb[-1] / va[-1])
     assert len(lead) >= 3 and np.mean(lead) > 0 and min(lead) >= 0, lead
-    assert 0.6 < min(ratio) and max(ratio) < 1.5, ratio  # within the hold (the lag cuts either walk)
+    assert 0.8 < min(ratio) and max(ratio) < 1.25, ratio
 
 
 def test_realism_measures_on_the_cmu_pair(shared_data):

@@ -163,18 +163,15 @@ def _feasible(scene, fps: float, clearance: float) -> bool:
     actor, reactor = scene.actor.joints, scene.reactor.joints
     near = np.zeros((actor.shape[0], 2, 2), dtype=bool)
     for c in scene.contacts:
-        d = contact_distance(actor, reactor, c.record())
-        if c.end > c.start and d[c.start : c.end].max() > 0.8 * TOUCH:
+        d = contact_distance(actor[c.start : c.end], reactor[c.start : c.end], c.record())
+        if c.end > c.start and d.max() > 0.8 * TOUCH:
             return False  # a hand that cannot reach its planned part (a partner still too far)
         if c.kind == "grasp" and c.end > c.start and _fingers_resting(scene, c) < 3:
             return False
         for who, hand in ((c.who, c.hand), ("reactor" if c.who == "actor" else "actor", c.part)):
             if hand.endswith("_hand"):
                 near[max(0, c.start - 4) : c.end + 4, ("actor", "reactor").index(who), SIDES.index(hand[:-5])] = True
-    # Only frames where a wrist comes within a hand's length of the partner can fail (the full
-    # capsule check is the slow part of a draw).
-    frames = np.flatnonzero(_wrist_to_partner(actor, reactor) < 0.25)
-    if len(frames) and not _hands_clear(actor, reactor, [c.record() for c in scene.contacts], near, frames, clearance):
+    if not _hands_clear(actor, reactor, [c.record() for c in scene.contacts], near, clearance):
         return False
     for x in (scene.actor.joints, scene.reactor.joints):
         horiz, vert = pelvis_acceleration(x, fps)
@@ -185,25 +182,39 @@ def _feasible(scene, fps: float, clearance: float) -> bool:
     return True
 
 
-def _hands_clear(actor, reactor, contacts, near, frames, clearance: float) -> bool:
-    """Whether on `frames` every hand (palm and fingers) keeps `clearance` [m] off the partner where
-    `near` (N, 2, 2) is false, and overlaps nothing but its planned part by more than 1 cm where true."""
+def _hands_clear(actor, reactor, contacts, near, clearance: float) -> bool:
+    """Whether every hand (palm and fingers) keeps `clearance` [m] off the partner where `near`
+    (N, 2, 2) is false, and overlaps nothing but its planned part by more than 1 cm where true.
+
+    Only frames and partner capsules within a hand's length (0.25 m) of the wrist are measured (the
+    full capsule check is the slow part of a draw).
+    """
     caps = body_capsules(SMPLH52)
-    every = np.arange(len(caps))
     for p, (x, y) in enumerate(((actor, reactor), (reactor, actor))):
+        a, b, r = capsule_segments(y)
         for k, side in enumerate(SIDES):
+            w = x[:, SMPLH52.wrists[k]]
+            wd = segment_distance(w[:, None], w[:, None], a, b) - r  # (N, C) wrist to each capsule [m]
+            frames = np.flatnonzero(wd.min(1) < 0.25)
+            if len(frames) == 0:
+                continue
+            cand = np.flatnonzero((wd[frames] < 0.25).any(0))
             h = np.asarray([caps.names.index(n) for n in HAND_CAPSULES[side]])
-            d = surface_distance(x[frames], y[frames], h, every).min(1)  # (F, C) per partner capsule
+            d = surface_distance(x[frames], y[frames], h, cand).min(1)  # (F, |cand|)
             free = ~near[frames, p, k]
             if free.any() and d[free].min() <= clearance:
                 return False
+            me = f"{('actor', 'reactor')[p]}:{side}_hand"
             for c in contacts:
-                if c["hand"] == f"{('actor', 'reactor')[p]}:{side}_hand":
-                    on = (frames >= c["start"] - 3) & (frames < c["end"] + 3)
-                    d[np.ix_(on, part_capsules(c["other"].split(":")[1]))] = np.inf
-                if c["other"] == f"{('actor', 'reactor')[p]}:{side}_hand":  # the partner's hand holds this one
-                    on = (frames >= c["start"] - 3) & (frames < c["end"] + 3)
-                    d[np.ix_(on, [caps.names.index(n) for n in HAND_CAPSULES[c["hand"].split(":")[1][:-5]]])] = np.inf
+                if me not in (c["hand"], c["other"]):
+                    continue
+                # What this hand may touch: the planned part, or the partner's hand that holds it.
+                if c["hand"] == me:
+                    ok = part_capsules(c["other"].split(":")[1])
+                else:
+                    ok = [caps.names.index(n) for n in HAND_CAPSULES[c["hand"].split(":")[1].split("_")[0]]]
+                on = (frames >= c["start"] - 3) & (frames < c["end"] + 3)
+                d[np.ix_(on, np.isin(cand, ok))] = np.inf
             if (~free).any() and d[~free].min() < -0.01:
                 return False
     return True
@@ -225,17 +236,6 @@ def _fingers_resting(scene, c) -> int:
         d = surface_distance(x[mid : mid + 1], y[mid : mid + 1], idx, part).min()
         n += int(-0.005 < d < 0.006)
     return n
-
-
-def _wrist_to_partner(actor: np.ndarray, reactor: np.ndarray) -> np.ndarray:
-    """(N,) the least distance [m] from a wrist of either person to the other's capsule surfaces."""
-    out = np.full(actor.shape[0], np.inf)
-    for x, y in ((actor, reactor), (reactor, actor)):
-        a, b, r = capsule_segments(y)
-        w = x[:, list(SMPLH52.wrists)]  # (N, 2, 3)
-        d = segment_distance(w[:, :, None], w[:, :, None], a[:, None], b[:, None]) - r
-        out = np.minimum(out, d.reshape(len(d), -1).min(1))
-    return out
 
 
 def _snap(c, actor: np.ndarray, reactor: np.ndarray):

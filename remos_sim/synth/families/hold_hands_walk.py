@@ -41,7 +41,8 @@ def build(ctx: Ctx) -> Scene:
     t_go = t_hold + float(rng.uniform(0.5, 0.8))
     speed = float(rng.uniform(0.6, 1.1) * sa.tempo)
     lag = 0.5 * sb.lag
-    dist = float(min(speed * rng.uniform(1.0, 2.2), speed * max(T - t_go - 1.2 - lag, 0.3) / 1.4))
+    # Both walks end inside the hold (its release comes at least 0.2 s after and by 0.5 s before the end).
+    dist = float(min(speed * rng.uniform(1.0, 2.2), speed * max(T - 0.8 - t_go - lag, 0.2) / 1.875))
     dur = 1.875 * dist / speed
     curve = float(rng.uniform(-0.3, 0.3))  # a gentle turn of the way over the walk [rad]
     y_a = 0.5 * gap * (1.0 if right else -1.0)  # + y: the actor's left; the reactor on -y when right
@@ -90,6 +91,10 @@ def build(ctx: Ctx) -> Scene:
     apart = 0.1 * ramp(t, t_let, 0.25)[:, None]
     pa = M - (g + apart) * n_a
     pb = M + (g + apart) * n_a
+    # Reaching in, the actor's hand comes from in front and the reactor's from behind (reach() blends
+    # the target by w, so 4 (1 - w) on it is a bump of 4 w (1 - w)): the two never pass through each other.
+    pa = pa + 4 * (1 - w_a)[:, None] * 0.06 * fwd
+    pb = pb - 4 * (1 - w_b)[:, None] * 0.06 * fwd
     A.reach(ka, pa - 0.5 * la * e1_a, w_a, palm_w=n_a, hand_dir_w=e1_a, pole_w=A.local([-1.0, 0.0, -0.3]))
     B.reach(kb, pb - 0.5 * lb * e1_b, w_b, palm_w=-n_a, hand_dir_w=e1_b, pole_w=B.local([-1.0, 0.0, -0.3]))
     for p, k, w in ((A, ka, w_a), (B, kb, w_b)):

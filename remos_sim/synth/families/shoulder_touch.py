@@ -1,5 +1,5 @@
 """Hand on the shoulder (comfort): the actor lays a hand on top of the reactor's shoulder (the one
-across from it, face to face), rests it there, pats it a few times or gives it a squeeze, and takes it
+across from it, face to face), rests it there (patting it a few times, or not), and takes it
 back. The reactor answers a lag later: its head nods and turns a little toward the actor's arm (away
 from the hand, which rests near its neck) and its trunk gives under the hand, toward the touched side."""
 
@@ -12,7 +12,7 @@ from remos_sim.synth.families._common import (
     Ctx,
     face_each_other,
     frame_axes,
-    hold_intervals,
+    hold_interval,
     ramp,
     relaxed,
     to_world,
@@ -79,10 +79,11 @@ def build(ctx: Ctx) -> Scene:
         t_pat = t_reach + dur + 0.15
         pat = 0.5 * (1 - np.cos(2 * np.pi * f * (t - t_pat))) * ((t >= t_pat) & (t < t_pat + pats / f))
     la = np.linalg.norm(A.body.finger_base[1])
-    center = touch_offset(top + 0.15 * up, np.broadcast_to(up, top.shape), B, f"{('left', 'right')[kb]}_shoulder",
+    center = touch_offset(top + 0.15 * up, np.broadcast_to(up, top.shape), B, f"{('left', 'right')[kb]}_upper_arm",
                           radius=PALM_R, gap=-0.002, axis=e1, half_length=0.5 * la)
-    # A pat lifts the hand off and puts it back: the contact is the resting frames only.
-    lift = 0.04 * pat
+    # A pat lifts the heel of the hand a little and puts it back, never off by more than the 2 cm a
+    # contact allows.
+    lift = 0.012 * pat
     # On the way there and back the hand arcs over the shoulder (up and toward the actor): the straight
     # blend from hanging to resting would pass through it. reach() blends target_w by w_a, so the
     # arc's bump 4 w (1 - w) comes from adding 4 (1 - w) to the target.
@@ -93,14 +94,14 @@ def build(ctx: Ctx) -> Scene:
     A.spread[:, ka] = 0.15 - 0.1 * w_a
     A.build_arms()
     B.build_arms()
-    resting = np.minimum(w_a, 1.0 - (lift > 0.002))
-    contacts = [Contact(who="actor", hand=f"{('left', 'right')[ka]}_hand", part=f"{('left', 'right')[kb]}_shoulder",
-                        start=start, end=end, kind="palm", curl=0.45) for start, end in hold_intervals(resting)]
+    start, end = hold_interval(w_a)
+    contacts = [Contact(who="actor", hand=f"{('left', 'right')[ka]}_hand", part=f"{('left', 'right')[kb]}_upper_arm",
+                        start=start, end=end, kind="palm", curl=0.45)]
     return Scene(
         actor=A,
         reactor=B,
         contacts=contacts,
-        close={("actor", ka): resting},
+        close={("actor", ka): w_a},
         params={"hand": ("left", "right")[ka], "shoulder": ("left", "right")[kb], "pats": pats,
                 "hold_s": round(hold, 4), "head_turn_rad": round(turn, 4)},
     )
