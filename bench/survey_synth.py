@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from remos_sim.synth.families import FAMILY_MODULES
+
 
 def _capsules(person_part: str) -> set[str]:
     from remos_sim.synth import scene
@@ -152,7 +154,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dir", type=Path, default=Path("data/synth_final/test"))
     ap.add_argument("--per-family", type=int, default=3)
-    ap.add_argument("--families", default="handshake,high_five,push,dance,spar,pull,shadow_walk")
+    ap.add_argument("--families", default=",".join(FAMILY_MODULES), help="comma-separated (default: every family)")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
     ap.add_argument("--feasibility", action="store_true", help="only the input red flags, every clip of --dir")
     args = ap.parse_args()
