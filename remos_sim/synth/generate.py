@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from remos_sim.capsules import body_capsules
+from remos_sim.capsules import HAND_CAPSULES, body_capsules
 from remos_sim.errors import InputError
 from remos_sim.fileio import check_output, write_text_atomic
 from remos_sim.motion.clip import PairClip, save_pair
@@ -32,7 +32,7 @@ from remos_sim.synth.families import FAMILY_MODULES, family_module
 from remos_sim.synth.families._common import new_ctx
 from remos_sim.synth.geometry import segment_distance
 from remos_sim.synth.person import SIDES
-from remos_sim.synth.scene import HAND_CAPSULES, capsule_segments, close_hands, part_capsules
+from remos_sim.synth.scene import capsule_segments, close_hands, part_capsules
 from remos_sim.synth.staging import SETUPS
 
 FAMILIES: tuple[str, ...] = FAMILY_MODULES
