@@ -31,7 +31,7 @@ ZERO = {f"w_{k}": 0.0 for k in WEIGHT_NAMES}
 
 @pytest.fixture(scope="module")
 def handshake():
-    return generate_clip("handshake", 12345, SynthConfig(seconds=4))
+    return generate_clip("handshake", 12345, SynthConfig(seconds=4, setup="v4"))  # the clip these were tuned on
 
 
 def _group_gap(actor_w, reactor_w, skeleton, plan: TouchPlan, k: int = 0) -> np.ndarray:
