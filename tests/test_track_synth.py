@@ -57,7 +57,7 @@ def tracked():
     out = {}
     for family, seeds in (("handshake", (0, 1)), ("high_five", (0, 1, 2, 3))):
         for seed in seeds:
-            clip = synth.generate_clip(family, seed)
+            clip = synth.generate_clip(family, seed, synth.SynthConfig(setup="v4"))  # the clips these were set on
             assert clip.meta["contacts"], f"{family} {seed} plans no contact"
             out[family, seed] = clip, track(clip, cfg)
     return out
