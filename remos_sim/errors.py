@@ -28,3 +28,14 @@ class CheckpointError(RemosError):
 
 class SimulationError(RemosError):
     """A simulation that cannot be set up or run (an unstable run is reported, not raised)."""
+
+
+def did_you_mean(name: str, choices) -> str:
+    """`` (did you mean 'x'?)`` where `name` is close to one of `choices` (difflib), else ``""``:
+    for error messages about a misspelt name."""
+    import difflib
+
+    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=3, cutoff=0.6)
+    if not close:
+        return ""
+    return " (did you mean " + " or ".join(repr(c) for c in close) + "?)"

@@ -73,10 +73,15 @@ def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, 
     extras = dict(actor.extras)
     if actor.reactor is not None:
         extras["reactor_reference"] = actor.reactor.astype(np.float32)
+    from remos_sim.nn.checkpoint import resolve
+    from remos_sim.provenance import checkpoint_digest, package_versions
+
+    ckpt = resolve(scene.resolve(s.checkpoint) if s.checkpoint else SHIPPED_CHECKPOINT)
     return actor.replace(reactor=samples[0], reactor_samples=samples, extras=extras).with_record(
-        "sample", stage=label, checkpoint=str(scene.sample.checkpoint or SHIPPED_CHECKPOINT), seed=s.seed,
+        "sample", stage=label, checkpoint=str(ckpt), checkpoint_sha256=checkpoint_digest(ckpt), seed=s.seed,
         sampler=s.sampler, steps=steps, samples=s.samples, guidance=guidance, gamma=s.gamma,
-        touch=s.touch if plan is not None else "none", touch_pairs=list(plan.pairs) if plan is not None else [])
+        touch=s.touch if plan is not None else "none", touch_pairs=list(plan.pairs) if plan is not None else [],
+        versions=package_versions())
 
 
 def _track(clip: PairClip, scene: Scene, sim_path: Path, stats_path: Path) -> dict:
@@ -90,25 +95,19 @@ def _track(clip: PairClip, scene: Scene, sim_path: Path, stats_path: Path) -> di
     return stats
 
 
-def _headline(stats: dict, sim: PairClip) -> dict[str, Any]:
-    """The figures a reader looks at first, from a run's STATS.json and SIM.npz."""
-    kin, simu, trk = stats["kinematic"], stats["simulated"], stats["tracking"]
-    out: dict[str, Any] = {
-        "inter_person_penetration_mm": {"kinematic": kin["inter_person_penetration_mm"]["mean"],
-                                        "simulated": simu["inter_person_penetration_mm"]["mean"]},
-        "reactor": {
-            "tracking_error_mm": trk["reactor"]["tracking_error_mm"]["mean"],
-            "residual_force_share_of_weight": trk["reactor"]["residual_force_share_of_weight"]["mean"],
-            "foot_skating_mm": kin["reactor"]["foot_skating_mm"]["mean"],
-            "tracked_share": trk["reactor"]["tracked_share"],
-            "fall_frame": trk["reactor"]["fall_frame"],
-        },
-    }
-    ref = sim.extras.get("reactor_reference")
-    if ref is not None and sim.reactor_samples is not None:
-        err = np.linalg.norm(sim.reactor_samples - ref[None], axis=-1)  # (S, N, J) [m]
-        out["mpjpe_mm_vs_reference"] = float(1000 * err.mean())
-    return out
+def run_summary_json(out: Path) -> dict[str, Any]:
+    """summary.json's runs: each run over all its samples (per-sample values, mean and sd of the headline
+    metrics, flags, provenance) and the difference of the means, guided - unguided."""
+    from remos_sim.export.report import summarize_runs
+    from remos_sim.export.summary import compare
+
+    summaries = summarize_runs(out)
+    res: dict[str, Any] = {"runs": {k: s.as_json() for k, s in summaries.items()}}
+    if {"unguided", "guided"} <= set(summaries):
+        diff, notes = compare(summaries["unguided"], summaries["guided"])
+        res["guided_minus_unguided"] = diff
+        res["notes"] = notes
+    return res
 
 
 def run_scene(scene: Scene, out_dir: str | os.PathLike, *, overwrite: bool = False,
@@ -200,8 +199,10 @@ def run_scene(scene: Scene, out_dir: str | os.PathLike, *, overwrite: bool = Fal
             from remos_sim.export.render import render_preview
             from remos_sim.export.simdata import load_sim
 
-            render_preview(load_sim(final / "SIM.npz"), out / "preview.mp4", sheet=out / "preview.png",
-                           overwrite=True)
+            sim = load_sim(final / "SIM.npz")
+            render_preview(sim, out / "preview.mp4", sheet=out / "preview.png", overwrite=True,
+                           title=f"{scene.name}: the {final.name} run, sample 0 of {scene.sample.samples} "
+                                 f"({sim.num_frames} frames at {sim.fps:g} fps)")
 
         try:
             stage("render", [out / "preview.mp4", out / "preview.png"], render)
@@ -220,14 +221,12 @@ def run_scene(scene: Scene, out_dir: str | os.PathLike, *, overwrite: bool = Fal
 
         stage("report", [out / "report.md"], report)
 
-    summary = {
-        "scene": scene.name,
-        "runs": {label: _headline(json.loads((out / label / "STATS.json").read_text()),
-                                  load_pair(out / label / "SIM.npz")) for label, _, _ in runs},
+    summary = {"scene": scene.name, **run_summary_json(out)}
+    summary.update({
         "stages": stages,
         "seconds": timing,
         "files": sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()),
-    }
+    })
     write_text_atomic(out / "summary.json", json.dumps(summary, indent=2), overwrite=True)
     log(f"wrote {out / 'summary.json'}")
     return RunResult(out_dir=out, stages=stages, summary=summary)

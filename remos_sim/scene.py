@@ -27,8 +27,11 @@ import typing
 from pathlib import Path
 from typing import Any
 
-from remos_sim.errors import InputError
+from remos_sim.errors import InputError, did_you_mean
 from remos_sim.motion.units import UNIT_CHOICES, UP_AXES
+
+# Where named scenes live: package data (an installed wheel), then the repository's scenes/ (a checkout).
+SCENE_DIRS = (Path(__file__).parent / "scenes", Path(__file__).resolve().parent.parent / "scenes")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -212,6 +215,29 @@ def _check_bvh_keys(scene: Scene, table: dict, path: str) -> None:
     if a.end_frame is not None and a.end_frame <= (a.first_frame or 0):
         raise InputError(f"{path}: actor.end_frame must be above actor.first_frame ({a.first_frame or 0}), "
                          f"got {a.end_frame}")
+
+
+def scene_names() -> list[str]:
+    """The names of the scenes that ship with the package (``remos-sim run NAME``)."""
+    return sorted({p.stem for d in SCENE_DIRS if d.is_dir() for p in d.glob("*.toml")})
+
+
+def find_scene(name_or_path: str | os.PathLike) -> Path:
+    """A scene file: `name_or_path` itself where it is a file, else the shipped scene of that name.
+
+    Raises:
+      InputError: neither a file nor a shipped scene (the message lists the names, the closest first).
+    """
+    p = Path(name_or_path)
+    if p.is_file():
+        return p
+    if p.suffix.lower() in ("", ".toml") and len(p.parts) <= 2:  # `dance`, `dance.toml`, `scenes/dance.toml`
+        for d in SCENE_DIRS:
+            if (d / f"{p.stem}.toml").is_file():
+                return d / f"{p.stem}.toml"
+    names = scene_names()
+    raise InputError(f"{p}: no such scene file, nor a shipped scene of that name{did_you_mean(p.stem, names)}; "
+                     f"shipped scenes: {', '.join(names) or 'none'}")
 
 
 def load_scene(path: str | os.PathLike) -> Scene:

@@ -20,7 +20,7 @@ from functools import cached_property
 
 import numpy as np
 
-from remos_sim.errors import SkeletonError
+from remos_sim.errors import SkeletonError, did_you_mean
 
 # [m] the ankle joint's height above the sole where the motion cannot tell it (a foot without a toe
 # joint): the humanoid builder's default (``HumanoidConfig.ankle_height``), and the height ``convert``
@@ -134,7 +134,8 @@ class Skeleton:
             return self.joint_names.index(name)
         except ValueError:
             raise SkeletonError(
-                f"skeleton {self.name!r} has no joint {name!r}; joints are: {', '.join(self.joint_names)}"
+                f"skeleton {self.name!r} has no joint {name!r}{did_you_mean(name, self.joint_names)}; joints are: "
+                f"{', '.join(self.joint_names)}"
             ) from None
 
     def check_matches(self, names: Sequence[str], parents: Sequence[int]) -> None:

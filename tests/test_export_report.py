@@ -67,12 +67,12 @@ def test_report_figures_hold_the_run_data(run_dir, tmp_path):
     np.testing.assert_allclose(lines["guided: actor"].get_ydata(), ref, rtol=1e-6)
     np.testing.assert_allclose(lines["guided: person-person"].get_ydata(), deepest, rtol=1e-5)
     np.testing.assert_allclose(lines["unguided: reactor"].get_xdata(), np.arange(24) / 24.0)
-    # The metrics table: STATS.json numbers as given, the SIM summaries, a column per run.
+    # The tables: STATS.json numbers as given (labelled in words), the SIM summaries, a column per run.
     text = rep.path.read_text()
     assert "| metric | unguided | guided |" in text
-    assert "| tracking.actor.tracking_error_mm.mean | - | 12.5 |" in text
-    assert "| contacts.person_contact_share | - | 0.4 |" in text and "a|b" not in text
-    assert rep.metrics["guided"]["sim: actor tracking error mean [mm]"] == pytest.approx(ref.mean())
+    assert "| simulated: actor tracking error, mean [mm] | - | 12.5 | - | 12.5 |" in text
+    assert "| contacts: person contact [share] | - | 0.400 | - | 0.400 |" in text and "a|b" not in text
+    assert rep.metrics["guided"]["simulated: actor tracking error, mean [mm]"] == pytest.approx(ref.mean())
     for p in rep.figures.values():
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and os.path.relpath(p, tmp_path) in text
 
@@ -81,7 +81,7 @@ def test_cli_report_html_and_errors(cli, run_dir, tmp_path):
     code, out, err = cli("report", run_dir, "-o", tmp_path / "r.html")
     assert code == 0, err
     html = (tmp_path / "r.html").read_text()
-    assert html.startswith("<!doctype html>") and "<th>guided</th>" in html and "series.png" in html
+    assert html.startswith("<!doctype html>") and "<th>guided</th>" in html and 'src="data:image/png;base64,' in html
     code, _, err = cli("report", run_dir, "-o", tmp_path / "r.html")
     assert code == 2 and "--overwrite" in err
     code, _, err = cli("report", tmp_path / "nothing")

@@ -52,8 +52,15 @@ def _check_run(out: Path) -> dict:
     for f in ("actor.npz", "unguided/SIM.npz", "unguided/STATS.json", "guided/SIM.npz", "scene.usda", "report.md"):
         assert (out / f).is_file(), f
     assert set(summary["runs"]) == {"unguided", "guided"}
-    for run in summary["runs"].values():
-        assert run["reactor"]["tracking_error_mm"] >= 0.0
+    for label, run in summary["runs"].items():
+        stats = json.loads((out / label / "STATS.json").read_text())
+        err = run["headline"]["reactor_tracking_error_mm"]
+        # every sample, as track measured it, and their mean
+        want = [s["tracking"]["reactor"]["tracking_error_mm"]["mean"] for s in stats["samples"]]
+        assert err["per_sample"] == pytest.approx(want) and len(want) == run["samples"]
+        assert err["mean"] == pytest.approx(sum(want) / len(want)) and err["kind"] == "simulated"
+        assert run["provenance"]["checkpoint_sha256"] and run["provenance"]["versions"]["mujoco"]
+    assert set(summary["guided_minus_unguided"]) <= set(summary["runs"]["guided"]["headline"])
     return summary
 
 
@@ -65,7 +72,7 @@ seed = 2000001
 seconds = 3.0
 [sample]
 checkpoint = "{CHECKPOINT}"
-samples = 1
+samples = 3
 steps = 5
 [guided]
 steps = 5
@@ -76,7 +83,13 @@ render = false
     code, stdout, err = cli("run", scene, "-o", out)
     assert code == 0, err
     summary = _check_run(out)
-    assert "mpjpe_mm_vs_reference" in summary["runs"]["unguided"]  # a synthetic actor has a reference
+    mpjpe = summary["runs"]["unguided"]["headline"]["mpjpe_mm_vs_reference"]  # a synthetic actor has a reference
+    assert len(mpjpe["per_sample"]) == 3 and mpjpe["kind"] == "kinematic"
+    report = (out / "report.md").read_text()  # the report holds every sample and the mean
+    err = summary["runs"]["guided"]["headline"]["reactor_tracking_error_mm"]
+    from remos_sim.export.report import _fmt
+
+    assert ", ".join(_fmt(v) for v in err["per_sample"]) in report and _fmt(err["mean"]) in report
     # a second run reuses every stage and leaves the files as they were
     before = (out / "guided" / "SIM.npz").read_bytes()
     code, stdout, err = cli("run", scene, "-o", out)
@@ -105,7 +118,7 @@ render = false
     code, _, err = cli("run", scene, "-o", tmp_path / "cmu")
     assert code == 0, err
     summary = _check_run(tmp_path / "cmu")
-    assert "mpjpe_mm_vs_reference" not in summary["runs"]["guided"]  # the actor file has no reactor
+    assert "mpjpe_mm_vs_reference" not in summary["runs"]["guided"]["headline"]  # the actor file has no reactor
 
 
 def test_cmu_scene_takes_its_files_from_remos_cmu_dir(tmp_path, cli, monkeypatch):

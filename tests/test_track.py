@@ -171,7 +171,7 @@ def test_bad_input_is_one_error_line(tmp_path, cli):
     (tmp_path / "exists.npz").write_bytes(b"x")
     code, _, err = cli("track", src, "-o", tmp_path / "exists.npz")
     assert code == 2 and "already exists" in err
-    code, _, err = cli("track", src, "-o", tmp_path / "s.npz", "--samples")
+    code, _, err = cli("track", src, "-o", tmp_path / "s.npz", "--all-samples")
     assert code == 2 and "reactor_samples" in err and not (tmp_path / "s.npz").exists()
     code, _, err = cli("track", src, "-o", tmp_path / "s.npz", "--timestep", "-1")
     assert code == 2 and err.startswith("error:") and not (tmp_path / "s.npz").exists()

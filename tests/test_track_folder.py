@@ -113,7 +113,7 @@ def test_a_broken_file_in_the_folder_is_one_error_line_and_no_output(pair_dir, t
 def test_flags_that_do_not_fit_the_input_are_one_error_line(pair_dir, tmp_path, cli):
     cases = [
         (pair_dir, "--stats", tmp_path / "s.json"),  # a folder writes one stats file per input
-        (pair_dir, "--samples"),
+        (pair_dir, "--all-samples"),
         (pair_dir / "a.npz", "--ray"),  # --ray needs a folder
         (pair_dir, "--address", "auto"),  # --address needs --ray
         (pair_dir / "a.npz", "--device", "cpu"),  # --device needs --backend mjwarp

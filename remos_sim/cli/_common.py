@@ -15,11 +15,44 @@ def add_overwrite(p: argparse.ArgumentParser) -> None:
 
 
 def add_quiet(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary lines")
+
+
+_DEVICE_KINDS = ("cpu", "cuda", "mps")
+
+
+def device(text: str) -> str:
+    """An argparse type: a torch / Warp device (``cpu``, ``cuda``, ``cuda:N``, ``mps``) that this machine has,
+    checked when the arguments are parsed, before any work."""
+    kind, _, index = text.partition(":")
+    if kind not in _DEVICE_KINDS or (index and not index.isdigit()) or (index and kind != "cuda"):
+        from remos_sim.errors import did_you_mean
+
+        hint = " (did you mean 'cuda'?)" if kind in ("gpu", "nvidia") else did_you_mean(kind, _DEVICE_KINDS)
+        raise argparse.ArgumentTypeError(f"unknown device {text!r}{hint}; expected cpu, cuda, cuda:N or mps")
+    if kind == "cpu":
+        return text
+    try:
+        import torch
+    except ImportError:
+        raise argparse.ArgumentTypeError(f"device {text!r} needs torch, which is not installed; use cpu") from None
+    if kind == "mps":
+        if not torch.backends.mps.is_available():
+            raise argparse.ArgumentTypeError("device 'mps' is not available on this machine; use cpu")
+        return text
+    n = torch.cuda.device_count() if torch.cuda.is_available() else 0
+    if n == 0:
+        raise argparse.ArgumentTypeError(f"device {text!r}: this machine has no CUDA GPU that torch can use; "
+                                         "use cpu (leave --device out)")
+    if index and int(index) >= n:
+        raise argparse.ArgumentTypeError(f"device {text!r}: this machine has {n} CUDA GPU(s), cuda:0 to "
+                                         f"cuda:{n - 1}")
+    return text
 
 
 def add_seed(p: argparse.ArgumentParser, default: int = 0) -> None:
-    p.add_argument("--seed", type=int, default=default, help=f"random seed (default {default})")
+    p.add_argument("--seed", type=int, default=default,
+                   help=f"random seed; the same seed gives the same output (default {default})")
 
 
 def positive_int(text: str) -> int:
@@ -68,6 +101,8 @@ def _steps(text: str) -> tuple[int, ...]:
 GUIDANCE_HELP = ("Eq. 11 guidance: the paper's spatial guidance at every step, contact feedback from MuJoCo at "
                  "late steps, all (both) or none")
 
+
+DDIM_STEPS = 20  # the default of every verb and of scene files (remos_sim.scene.SampleSpec.steps)
 
 GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")  # remos_sim.guidance's (not imported here: no torch)
 WINDOW_MODES = ("fuse", "chain")  # remos_sim.sampling's, the first its default (not imported here: no torch)

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from remos_sim.cli._common import (
+    DDIM_STEPS,
     WINDOW_MODES,
     add_guidance_arguments,
     add_overwrite,
@@ -32,8 +33,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="evaluate these pair files (or folders of them) with reactor_samples instead of sampling; "
                         "the ground truth is the same-named clip in --data/--split, else the file's reactor_reference")
     p.add_argument("--samples", type=positive_int, default=5, help="reactors per actor (default 5)")
-    p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim")
-    p.add_argument("--steps", type=positive_int, default=25, help="DDIM steps (default 25)")
+    p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim",
+                   help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")
+    p.add_argument("--steps", type=positive_int, default=DDIM_STEPS, help=f"DDIM steps (default {DDIM_STEPS})")
     p.add_argument("--windows", choices=WINDOW_MODES, default=WINDOW_MODES[0],
                    help=f"how the windows of a clip are joined (see remos-sim sample; default {WINDOW_MODES[0]})")
     add_guidance_arguments(p, several=True)
@@ -178,4 +180,6 @@ def run(args: argparse.Namespace) -> int:
     print(text_table(results))
     if args.output is not None:
         write_text_atomic(args.output, json.dumps(results, indent=2) + "\n", overwrite=args.overwrite)
+        if not args.quiet:
+            print(f"wrote {args.output}")
     return 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from remos_sim.cli._common import add_overwrite
+from remos_sim.cli._common import add_overwrite, add_quiet
 
 HELP = "write the canonical humanoid MJCF files (smplh52, smplh22, the default pair scene)"
 
@@ -12,6 +12,7 @@ HELP = "write the canonical humanoid MJCF files (smplh52, smplh22, the default p
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", default="mjcf", help="folder to write into (default mjcf/)")
     add_overwrite(p)
+    add_quiet(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -23,5 +24,6 @@ def run(args: argparse.Namespace) -> int:
     for name in DEFAULT_FILES:
         check_output(Path(args.output) / name, overwrite=args.overwrite)
     for path in write_default_mjcf(args.output, overwrite=args.overwrite):
-        print(path)
+        if not args.quiet:
+            print(f"wrote {path}")
     return 0

@@ -1,4 +1,4 @@
-"""``remos-sim run SCENE.toml -o OUT_DIR``: the whole pipeline of one scene."""
+"""``remos-sim run SCENE -o OUT_DIR``: the whole pipeline of one scene (a file, or a shipped scene's name)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ HELP = "run a scene: sample the reaction, track it, resample with contact feedba
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scene", metavar="SCENE.toml", help="scene file (see scenes/)")
+    p.add_argument("scene", metavar="SCENE", help="a scene file (SCENE.toml) or the name of a shipped scene: "
+                   "handshake, dance, spar, push, cmu_handshake")
     p.add_argument("-o", "--output", required=True, metavar="OUT_DIR",
                    help="run folder; stages already done there are reused")
     add_overwrite(p)
@@ -19,8 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from remos_sim.pipeline import run_scene
-    from remos_sim.scene import load_scene
+    from remos_sim.scene import find_scene, load_scene
 
-    run_scene(load_scene(args.scene), args.output, overwrite=args.overwrite,
+    run_scene(load_scene(find_scene(args.scene)), args.output, overwrite=args.overwrite,
               log=(lambda s: None) if args.quiet else (lambda s: print(s, flush=True)))
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from remos_sim.cli._common import (
+    DDIM_STEPS,
     WINDOW_MODES,
     add_guidance_arguments,
     add_overwrite,
@@ -12,6 +13,7 @@ from remos_sim.cli._common import (
     add_seed,
     args_record,
     contact_config,
+    device,
     nonneg_float,
     positive_int,
 )
@@ -47,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="model directory (default: the shipped models/remos-synth)")
     p.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddim",
                    help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")
-    p.add_argument("--steps", type=positive_int, default=25, help="DDIM steps (default 25)")
+    p.add_argument("--steps", type=positive_int, default=DDIM_STEPS, help=f"DDIM steps (default {DDIM_STEPS})")
     p.add_argument("--eta", type=nonneg_float, default=0.0, help="DDIM noise, 0 deterministic (default 0)")
     p.add_argument("--samples", type=positive_int, default=1, help="reactions per actor S (default 1)")
     add_guidance_arguments(p)
@@ -62,7 +64,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--keyframes", type=_frames, default=None, metavar="FRAMES",
                    help="in-betweening (Eq. D.2): keep the input's reactor at these frames (0-based)")
     p.add_argument("--swap", action="store_true", help="swap roles: the input's reactor acts, the actor is resampled")
-    p.add_argument("--device", default="cpu", help="torch device (default cpu)")
+    p.add_argument("--device", type=device, default="cpu",
+                   help="torch device: cpu, cuda, cuda:N or mps, checked before any work (default cpu)")
     add_seed(p)
     add_overwrite(p)
     add_quiet(p)
@@ -79,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
     from remos_sim.motion.augment import swap_roles
     from remos_sim.motion.clip import load_pair, save_pair
     from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT, load_model, resolve
+    from remos_sim.provenance import checkpoint_digest, package_versions
     from remos_sim.sampling import Edit, SampleConfig, fit_to_model, synthesize_clip
 
     check_output(args.output, overwrite=args.overwrite)
@@ -134,6 +138,8 @@ def run(args: argparse.Namespace) -> int:
     out = clip.replace(reactor=samples[0], reactor_samples=samples, extras=extras).with_record(
         "sample",
         checkpoint=str(ckpt),
+        checkpoint_sha256=checkpoint_digest(ckpt),
+        versions=package_versions(),
         checkpoint_meta={k: meta[k] for k in ("steps", "run", "data") if k in meta},
         seed=args.seed,
         sampler=args.sampler,

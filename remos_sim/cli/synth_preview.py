@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from remos_sim.cli._common import add_overwrite, add_seed
+from remos_sim.cli._common import add_overwrite, add_quiet, add_seed
 
 NAME = "synth-preview"
 HELP = "draw a few frames of generated clips of each family as stick figures into a PNG"
@@ -19,6 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fps", type=float, default=20.0, help="frame rate (default 20)")
     add_seed(p)
     add_overwrite(p)
+    add_quiet(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,5 +35,6 @@ def run(args: argparse.Namespace) -> int:
     config = SynthConfig(seconds=args.seconds, fps=args.fps)
     clips = [generate_clip(f, args.seed + i, config) for f in families for i in range(args.per_family)]
     draw_preview(clips, args.output, frames_per_clip=args.frames, overwrite=args.overwrite)
-    print(f"wrote {args.output} ({len(clips)} clips)")
+    if not args.quiet:
+        print(f"wrote {args.output} ({len(clips)} clips)")
     return 0

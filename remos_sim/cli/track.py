@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from remos_sim.cli._common import add_overwrite, add_quiet, args_record
+from remos_sim.cli._common import add_overwrite, add_quiet, args_record, device
 
 HELP = "retarget both persons onto MuJoCo humanoids, track them with PD control, record contacts"
 
@@ -22,8 +22,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "them (then -o is a folder: OUT_DIR/<name>.npz and OUT_DIR/<name>.stats.json per file)")
     p.add_argument("-o", "--output", required=True, help="SIM.npz to write (the input's keys plus the SIM keys), "
                    "or the output folder where INPUT is a folder")
-    p.add_argument("--stats", help="STATS.json to write: plausibility, tracking, contacts, stability (one file)")
-    p.add_argument("--samples", action="store_true", help="track every reactor sample of the file")
+    p.add_argument("--stats", metavar="STATS.json",
+                   help="stats file to write: plausibility, tracking, contacts, stability (one file; default: none)")
+    p.add_argument("--all-samples", dest="samples", action="store_true",
+                   help="track every reactor sample of the file (each gets its full entry in STATS.json's samples)")
     p.add_argument("--no-residual", action="store_true",
                    help="no residual pelvis wrench: pure PD tracking, falls are detected and reported")
     p.add_argument("--timestep", type=float, default=1.0 / 240.0, help="physics step [s] (default 1/240)")
@@ -32,12 +34,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--damping-ratio", type=float, default=0.08,
                    help="joint PD damping kv = ratio * kp [s] (default 0.08)")
     p.add_argument("--no-inverse-dynamics", action="store_true", help="plain PD, no contact-aware feed-forward")
-    p.add_argument("--workers", "--threads", dest="workers", type=int, default=2,
-                   help="worker processes for --samples (default 2; --threads is the old name)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes for --all-samples (default 2)")
     p.add_argument("--backend", choices=("mujoco", "mjwarp"), default="mujoco",
                    help="simulator: mujoco (MuJoCo C, default) or mjwarp (MuJoCo Warp: all clips or samples as the "
                    "worlds of one batch, on a GPU where there is one; plain PD + residual, no inverse dynamics)")
-    p.add_argument("--device", help="Warp device for --backend mjwarp (e.g. cuda:0, cpu; default: a GPU if any)")
+    p.add_argument("--device", type=device, default=None,
+                   help="Warp device for --backend mjwarp (cuda:N or cpu, checked before any work; default: a GPU "
+                        "if any)")
     p.add_argument("--ray", action="store_true", help="with a folder input: one Ray task per file")
     p.add_argument("--address", help="with --ray: the Ray cluster to join (auto, HOST:6379, ray://HOST:10001); "
                    "default: start a local instance")
@@ -50,6 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _check_flags(args: argparse.Namespace, folder: bool) -> None:
+    from pathlib import Path
+
     from remos_sim.errors import InputError
 
     if args.workers < 1:
@@ -59,11 +64,14 @@ def _check_flags(args: argparse.Namespace, folder: bool) -> None:
     if args.device is not None and args.backend != "mjwarp":
         raise InputError("--device chooses the Warp device of --backend mjwarp; add --backend mjwarp or leave it out")
     if folder:
-        wrong = [f for f, on in (("--stats", args.stats), ("--samples", args.samples), ("--bvh-dir", args.bvh_dir))
-                 if on]
+        wrong = [f for f, on in (("--stats", args.stats), ("--all-samples", args.samples),
+                                 ("--bvh-dir", args.bvh_dir)) if on]
         if wrong:
             raise InputError(f"{args.input} is a folder: {', '.join(wrong)} apply to a single file (a folder run "
                              "writes OUT_DIR/<name>.npz and OUT_DIR/<name>.stats.json per file)")
+        if Path(args.output).suffix.lower() == ".npz":
+            raise InputError(f"{args.input} is a folder, so -o names the output folder, but {args.output} looks "
+                             "like a file; give a folder (e.g. -o sims/)")
     elif args.ray:
         raise InputError(f"--ray tracks a folder of pair files; {args.input} is not a folder")
 
@@ -118,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"{who}: tracking error {t['tracking_error_mm']['mean']:.1f} mm, residual force "
                   f"{t['residual_force_n']['mean']:.0f} N ({100 * t['residual_force_share_of_weight']['mean']:.1f} % "
                   f"of weight), tracked {100 * t['tracked_share']:.0f} % of frames, fall frame {t['fall_frame']}")
+        print(f"wrote {args.output}" + (f" and {args.stats}" if args.stats else "")
+              + (f" and {args.bvh_dir}/" if args.bvh_dir else ""))
         if not stats["stability"]["stable"]:
             print(f"warning: the simulation went unstable at frame {stats['stability']['unstable_frame']}; "
                   "stopped there")

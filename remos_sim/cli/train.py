@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from remos_sim.cli._common import add_quiet, add_seed
+from remos_sim.cli._common import add_quiet, add_seed, device
 
 HELP = "train the body and hand stages on a data set folder (re-run the same command to resume)"
 
@@ -20,13 +20,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-steps", type=int, default=None, help="total optimizer steps of the run")
     p.add_argument("--time-limit", default=None, help="stop (with a checkpoint) after this long: 3600, 90m, 1.5h")
     p.add_argument("--ablation", choices=_ABLATIONS, default="none", help="train an ablated variant (Sec. 5.2)")
-    p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--batch-size", type=int, default=32, help="windows per optimizer step (default 32)")
     p.add_argument("--lr", type=float, default=1e-3, help="Adam's base learning rate (default 1e-3)")
     p.add_argument("--window", type=int, default=20, help="frames per training window (default 20)")
     p.add_argument("--stride", type=int, default=5, help="frames between window starts (default 5)")
-    p.add_argument("--d-model", type=int, default=64)
-    p.add_argument("--layers", type=int, default=2)
-    p.add_argument("--heads", type=int, default=4)
+    p.add_argument("--d-model", type=int, default=64, help="width of the denoisers' attention blocks (default 64)")
+    p.add_argument("--layers", type=int, default=2, help="attention blocks per denoiser (default 2)")
+    p.add_argument("--heads", type=int, default=4, help="attention heads per block (default 4)")
     p.add_argument("--checkpoint-every", type=int, default=200, help="steps between checkpoints (default 200)")
     p.add_argument("--keep", type=int, default=3, help="checkpoints kept, the newest (default 3)")
     p.add_argument("--foot-after-epoch", type=float, default=1.0, help="epoch from which L_foot counts (default 1)")
@@ -43,10 +43,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(the actor's trajectory stays visible; not in the paper)")
     p.add_argument("--init-from", metavar="CHECKPOINT", default=None,
                    help="start a new run from this checkpoint's weights (fine-tuning; same network sizes)")
-    p.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda (default cpu)")
+    p.add_argument("--device", type=device, default="cpu",
+                   help="torch device: cpu, cuda, cuda:N or mps, checked before any work (default cpu)")
     p.add_argument("--nproc", type=int, default=1,
                    help="data-parallel processes on this machine (gloo on the CPU, NCCL on GPUs); the batch is split")
-    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch CPU threads per process (default: torch's choice)")
     add_seed(p)
     add_quiet(p)
 

@@ -325,5 +325,5 @@ def track_folder_command(in_dir: str | Path, out_dir: str | Path, *, config=None
         for j, s in zip(jobs, res, strict=True):
             t = s["tracking"]
             err = ", ".join(f"{who} {v['tracking_error_mm']['mean']:.1f} mm" for who, v in t.items())
-            print(f"{j.output}: tracking error {err}; stable {s['stability']['stable']}")
+            print(f"wrote {j.output}: tracking error {err}; stable {s['stability']['stable']}")
     return 0

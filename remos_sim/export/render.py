@@ -2,8 +2,11 @@
 
 MuJoCo renders through EGL (Debian's ``libegl1`` with Mesa's ``libgl1-mesa-dri``: llvmpipe, no GPU
 needed). The actor is red, the reactor blue (the paper's colours); the kinematic target can follow as
-a translucent ghost (``ghost=True``); each recorded contact is a yellow (person-person) or green (ground) sphere with
-an arrow along its normal, length = force * scale, and the bodies in contact light up. The MP4 is
+a translucent ghost (``ghost=True``); each recorded contact is a yellow (person-person, MuJoCo's), white (a near
+hand contact: within 1 cm, no force) or green (ground) sphere with an arrow along its normal, length = force * scale,
+and the bodies in a person-person contact light up. The contact sheet has a title (which run, which sample),
+a legend, and each tile counts person-person, near and ground contacts apart. The camera looks across the
+line between the persons, so the gap between them shows. The MP4 is
 encoded by the ffmpeg binary that the ``imageio-ffmpeg`` wheel ships.
 """
 
@@ -25,7 +28,10 @@ from remos_sim.export.simdata import SimScene, body_poses
 from remos_sim.fileio import atomic_path, check_output
 
 _RGBA = {"actor": (0.80, 0.12, 0.10, 1.0), "reactor": (0.10, 0.30, 0.85, 1.0)}
-_CONTACT_RGBA = {"person": (1.0, 0.85, 0.0, 1.0), "ground": (0.1, 0.85, 0.3, 1.0)}
+_CONTACT_RGBA = {"person": (1.0, 0.85, 0.0, 1.0), "near": (1.0, 1.0, 1.0, 1.0), "ground": (0.1, 0.85, 0.3, 1.0)}
+_LEGEND = (("actor", _RGBA["actor"]), ("reactor", _RGBA["reactor"]),
+           ("person-person contact (MuJoCo), body lit", _CONTACT_RGBA["person"]),
+           ("near hand contact (< 1 cm, no force)", _CONTACT_RGBA["near"]), ("ground contact", _CONTACT_RGBA["ground"]))
 _HIGHLIGHT = np.array([1.0, 0.85, 0.0])  # bodies in contact blend towards this
 
 
@@ -124,8 +130,21 @@ def _geom_rgba(model: Any, scene: SimScene) -> np.ndarray:
     return rgba
 
 
+def contact_kinds(scene: SimScene) -> np.ndarray:
+    """(C,) ``person``, ``near`` or ``ground`` for each contact: near contacts are the file's ``contact_near``
+    where it has one, else those of negative depth (older files)."""
+    c = scene.contacts
+    ground = (c.part1 == "ground") | (c.part2 == "ground")
+    near = scene.clip.extras.get("contact_near")
+    if near is not None and np.shape(near) == (len(c),):
+        near = np.asarray(near, bool)[np.argsort(np.asarray(scene.clip.extras["contact_frame"]), kind="stable")]
+    else:
+        near = c.depth < 0
+    return np.where(ground, "ground", np.where(near, "near", "person"))
+
+
 def _contact_bodies(model: Any, scene: SimScene) -> list[set[int]]:
-    """For each frame, the ids of bodies in a recorded contact (``actor:<part>`` names resolved)."""
+    """For each frame, the ids of bodies in a person-person contact (``actor:<part>`` names resolved)."""
     import mujoco
 
     ids: dict[str, int] = {}
@@ -139,8 +158,9 @@ def _contact_bodies(model: Any, scene: SimScene) -> list[set[int]]:
             ids[part] = b
     out: list[set[int]] = [set() for _ in range(scene.num_frames)]
     c = scene.contacts
-    for f, a, b in zip(c.frame.tolist(), c.part1.tolist(), c.part2.tolist(), strict=True):
-        if 0 <= f < scene.num_frames:
+    kinds = contact_kinds(scene)
+    for f, a, b, k in zip(c.frame.tolist(), c.part1.tolist(), c.part2.tolist(), kinds.tolist(), strict=True):
+        if 0 <= f < scene.num_frames and k == "person":
             out[f].update(ids[p] for p in (a, b) if p in ids)
     return out
 
@@ -156,7 +176,12 @@ def _camera_track(scene: SimScene, elevation: float) -> tuple[np.ndarray, float,
     look = np.stack([np.convolve(pad[:, i], np.ones(k) / k, mode="valid") for i in range(3)], axis=1)
     pts = xpos[:, person != ""]
     spread = float(np.linalg.norm(pts - look[:, None], axis=-1).max())
-    across = (centres[:, 1] - centres[:, 0]).mean(0)
+    # The line between the persons: the main horizontal direction of actor -> reactor over the clip (an SVD,
+    # so that persons who circle each other still give the direction they mostly hold). The camera looks
+    # along its normal: both persons side by side in the image, the gap between them visible.
+    d = (centres[:, 1] - centres[:, 0])[:, :2]
+    d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-6)
+    across = np.linalg.svd(d, full_matrices=False)[2][0] if len(d) else np.array([1.0, 0.0])
     azimuth = float(np.degrees(np.arctan2(across[1], across[0]))) + 90.0
     return look, max(2.0, 2.6 * spread), azimuth
 
@@ -211,7 +236,7 @@ def render_frames(scene: SimScene, *, config: RenderConfig = RenderConfig(),
         rgba = _geom_rgba(model, scene)
         in_contact = _contact_bodies(model, scene)
         ghost = config.ghost and scene.target_qpos is not None
-        ground = (c.part1 == "ground") | (c.part2 == "ground")
+        kinds = contact_kinds(scene)
         rect = mujoco.MjrRect(0, 0, W, H)
         img = np.empty((H, W, 3), np.uint8)
         for i in range(scene.num_frames) if frames is None else frames:
@@ -239,15 +264,17 @@ def render_frames(scene: SimScene, *, config: RenderConfig = RenderConfig(),
                     else:
                         g.rgba[3] = 0.0
             for j in range(off[i], off[i + 1]):
-                col = _CONTACT_RGBA["ground" if ground[j] else "person"]
+                col = _CONTACT_RGBA[str(kinds[j])]
                 _add_marker(scn, mujoco.mjtGeom.mjGEOM_SPHERE, col, pos=c.pos_w[j], size=(0.025, 0, 0))
                 tip = c.pos_w[j] - c.normal_w[j] * (c.force[j] * config.force_scale)  # the force on part1
                 if c.force[j] > 0:
                     _add_marker(scn, mujoco.mjtGeom.mjGEOM_ARROW, col, p0=c.pos_w[j], p1=tip, width=0.012)
             mujoco.mjr_render(rect, scn, con)
-            n_c = int(off[i + 1] - off[i])
+            k_i = kinds[off[i]:off[i + 1]]
             mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPLEFT, rect,
-                               f"t = {i / scene.fps:6.2f} s  frame {i}", f"contacts {n_c}", con)
+                               f"t = {i / scene.fps:5.2f} s  frame {i}\ncontacts: person "
+                               f"{int((k_i == 'person').sum())}, near {int((k_i == 'near').sum())}, ground "
+                               f"{int((k_i == 'ground').sum())}", "", con)
             mujoco.mjr_readPixels(img, None, rect, con)
             yield i, img[::-1].copy()
     finally:
@@ -273,16 +300,35 @@ def contact_sheet(images: list[np.ndarray], columns: int) -> np.ndarray:
     return sheet
 
 
+def sheet_figure(tiles: list[np.ndarray], columns: int, title: str) -> Any:
+    """The contact sheet: the tiles (see :func:`contact_sheet`) under `title`, with the colour legend."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    img = contact_sheet(tiles, columns)
+    H, W = img.shape[:2]
+    dpi = 100
+    fig = Figure(figsize=(W / dpi, H / dpi + 0.9), dpi=dpi)
+    ax = fig.add_axes((0, 0, 1, H / (H + 0.9 * dpi)))
+    ax.imshow(img, interpolation="nearest")
+    ax.set_axis_off()
+    fig.suptitle(title, x=0.01, y=0.985, ha="left", va="top", fontsize=14)
+    fig.legend(handles=[Patch(facecolor=c[:3], edgecolor="black", label=n) for n, c in _LEGEND], loc="lower left",
+               bbox_to_anchor=(0.005, H / (H + 0.9 * dpi)), ncol=len(_LEGEND), fontsize=11, frameon=False)
+    return fig
+
+
 def render_preview(scene: SimScene, video: str | os.PathLike | None, *, sheet: str | os.PathLike | None = None,
-                   config: RenderConfig = RenderConfig(), overwrite: bool = False,
+                   config: RenderConfig = RenderConfig(), overwrite: bool = False, title: str | None = None,
                    progress: Callable[[Iterable], Iterable] | None = None) -> RenderResult:
     """Renders `scene` to an MP4 at the clip's rate and/or a PNG contact sheet, both written atomically.
+
+    `title` heads the contact sheet (default: the SIM file, sample 0: the sample its contacts are of).
 
     Raises:
       RenderUnavailableError: without EGL. OutputExistsError: an output exists and not `overwrite`.
     """
     import imageio_ffmpeg
-    import matplotlib.image
 
     if video is None and sheet is None:
         raise InputError("nothing to render: give a video path, a sheet path or both")
@@ -318,7 +364,9 @@ def render_preview(scene: SimScene, video: str | os.PathLike | None, *, sheet: s
                 writer.close()
         seconds = time.perf_counter() - t0
         if sheet is not None:
+            fig = sheet_figure(tiles, config.sheet_columns, title or f"{scene.path}: sample 0 (reactor), "
+                                                                     f"{scene.num_frames} frames at {scene.fps:g} fps")
             with atomic_path(sheet, overwrite=overwrite) as tmp_sheet:
-                matplotlib.image.imsave(tmp_sheet, contact_sheet(tiles, config.sheet_columns))
+                fig.savefig(tmp_sheet, format="png")
     return RenderResult(Path(video) if video is not None else None, Path(sheet) if sheet is not None else None,
                         n, seconds)

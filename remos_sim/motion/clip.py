@@ -136,8 +136,15 @@ def load_pair(path: str | os.PathLike) -> PairClip:
       InputError: for a missing or malformed file; the message names the key and what was expected.
     """
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder; expected a motion file (.npz)")
     if not path.is_file():
         raise InputError(f"{path}: no such file")
+    with open(path, "rb") as f:
+        head = f.read(16)
+    if head.lstrip().upper().startswith(b"HIERARCHY") or path.suffix.lower() == ".bvh":
+        raise InputError(f"{path}: is a BVH file; convert it to a motion file first: "
+                         f"remos-sim convert {path} [REACTOR.bvh] -o {path.stem}.npz")
     try:
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
@@ -145,7 +152,9 @@ def load_pair(path: str | os.PathLike) -> PairClip:
         raise InputError(f"{path}: not a readable .npz motion file ({e})") from None
     missing = [k for k in REQUIRED_KEYS if k not in data]
     if missing:
-        raise InputError(f"{path}: missing keys {missing}; a motion file needs {list(REQUIRED_KEYS)}")
+        hint = (f"; joint positions from another tool are imported with: remos-sim import joints {path} -o DIR"
+                if "joint_names" not in data or "skeleton" not in data else "")
+        raise InputError(f"{path}: missing keys {missing}; a motion file needs {list(REQUIRED_KEYS)}{hint}")
     for key in ("actor", "reactor", "reactor_samples", *_JOINT_KEYS):
         # integer joint positions are metres truncated (or another unit): a pose nobody meant, tracked without a word
         if key in data and data[key].dtype.kind != "f":

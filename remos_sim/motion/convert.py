@@ -49,7 +49,15 @@ from remos_sim.motion.bvh import (
     resample_local,
 )
 from remos_sim.motion.clip import PairClip
-from remos_sim.motion.units import UNIT_CHOICES, UP_AXES, guess_units, unit_scale, up_to_z, vertical_extent
+from remos_sim.motion.units import (
+    UNIT_CHOICES,
+    UP_AXES,
+    check_height,
+    guess_units,
+    unit_scale,
+    up_to_z,
+    vertical_extent,
+)
 from remos_sim.skeleton import ANKLE_HEIGHT, CMU31, CMU31_TO_SMPLH22, SMPLH22, Skeleton, joint_map
 
 SKELETON_CHOICES = ("smplh52", "smplh22", "cmu31", "source")
@@ -156,6 +164,7 @@ class _Person:
 def _person(motion: BvhMotion, *, config: ConvertConfig, skip: int, what: str) -> _Person:
     height = standing_height(motion, up=config.up, start=skip)
     units = guess_units(height, what=what) if config.units == "auto" else config.units
+    check_height(height, units, what=what)
     scale = unit_scale(units)
     quat = local_rotations(motion)[skip : config.end_frame]
     trans = local_translations(motion)[skip : config.end_frame]

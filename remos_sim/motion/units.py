@@ -38,6 +38,28 @@ def unit_scale(units: str) -> float:
         raise InputError(f"unknown units {units!r}; expected one of {', '.join(UNIT_SCALES)}") from None
 
 
+# Standing heights [m] an explicit --units must give; outside them the units are surely wrong.
+CHECKED_HEIGHT_M = (1.0, 2.3)
+
+
+def check_height(height: float, units: str, *, what: str = "the person") -> None:
+    """Refuses explicit `units` that make a standing height of `height` file units implausible.
+
+    Raises:
+      InputError: the height in metres is outside :data:`CHECKED_HEIGHT_M`; the message gives the height
+        found and the units that would give a plausible one.
+    """
+    lo, hi = CHECKED_HEIGHT_M
+    h = height * unit_scale(units)
+    if lo <= h <= hi:
+        return
+    fits = [u for u, s in UNIT_SCALES.items() if PLAUSIBLE_HEIGHT_M[0] <= height * s <= PLAUSIBLE_HEIGHT_M[1]]
+    tried = (f"try --units {' or '.join(fits)} (or auto)" if fits else "no unit gives a 1.0-2.2 m person; check "
+             "the file")
+    raise InputError(f"with --units {units}, {what} stands {h:.3g} m tall ({height:.4g} file units), outside "
+                     f"{lo}-{hi} m; {tried}")
+
+
 def guess_units(height: float, *, what: str = "the person") -> str:
     """The unit that makes a standing height of `height` file units plausible (1.0 to 2.2 m).
 

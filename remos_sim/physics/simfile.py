@@ -133,7 +133,10 @@ def sim_clip(clip, result: TrackResult, *, sample_results: Sequence[TrackResult]
         stats["contact_fidelity"] = fidelity(result)
     if sample_results is not None:
         extras.update(sample_arrays(sample_results))
-        stats["samples"] = [track_stats(r, clip.skeleton)["tracking"] for r in sample_results]
+        # Every sample's statistics (sample 0's are the top level's), so that a report covers them all; the
+        # run's timing and settings only once, at the top.
+        per = [stats if r is result else track_stats(r, clip.skeleton) for r in sample_results]
+        stats["samples"] = [{k: v for k, v in st.items() if k not in ("timing", "config")} for st in per]
         if planned is not None:
             stats["samples_contact_fidelity"] = [fidelity(r) for r in sample_results]
     out = clip.replace(extras=extras).with_record("track", **(record or {}), stable=result.unstable_frame < 0)
@@ -156,7 +159,7 @@ def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = Fal
       config: tracker settings (default ``TrackConfig()``).
       samples: also track every reactor sample (``reactor_samples``, S of them) against the actor;
         sample 0 is ``reactor``, so its run gives the SIM keys and the stats, and every run adds the
-        ``reactor_samples_*`` keys and one ``stats["samples"]`` entry.
+        ``reactor_samples_*`` keys and one ``stats["samples"]`` entry (that run's full statistics).
       workers: processes for the sample runs (:func:`~remos_sim.physics.tracker.track_batch`, forked
         workers; the control loop holds the GIL, so threads would not help); 1 runs them here.
       backend: ``mujoco`` (MuJoCo C, :func:`~remos_sim.physics.tracker.track`) or ``mjwarp`` (MuJoCo

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from remos_sim.errors import InputError
+from remos_sim.errors import InputError, did_you_mean
 from remos_sim.fileio import check_output, write_text_atomic
 from remos_sim.motion.clip import PairClip, save_pair
 from remos_sim.skeleton import SMPLH52
@@ -65,7 +65,8 @@ def check_families(families: Sequence[str]) -> tuple[str, ...]:
         raise InputError(f"no families given; known: {', '.join(FAMILIES)}")
     bad = [f for f in fams if f not in FAMILIES]
     if bad:
-        raise InputError(f"unknown famil{'y' if len(bad) == 1 else 'ies'} {bad}; known: {', '.join(FAMILIES)}")
+        raise InputError(f"unknown famil{'y' if len(bad) == 1 else 'ies'} {bad}"
+                         f"{did_you_mean(bad[0], FAMILIES)}; known: {', '.join(FAMILIES)}")
     return fams
 
 
