@@ -18,6 +18,8 @@ from remos_sim.export.demo_scene import write_demo_sim  # noqa: E402
 from remos_sim.export.render import (  # noqa: E402
     RenderConfig,
     RenderUnavailableError,
+    _camera_track,
+    contact_kinds,
     contact_sheet,
     egl_context,
     key_frames,
@@ -58,7 +60,8 @@ def test_cli_render_writes_video_at_clip_rate_and_a_sheet(egl, cli, sim_path, tm
     import matplotlib.image
 
     img = matplotlib.image.imread(sheet)
-    assert img.shape[:2] == (2 * 184 + 4, 4 * 320 + 3 * 4)  # 6 key frames, 4 per row, 4 px gaps
+    # 6 key frames, 4 per row, 4 px gaps, under a 90 px band with the title and the legend
+    assert img.shape[:2] == (2 * 184 + 4 + 90, 4 * 320 + 3 * 4)
     assert "frames/s" in stdout
 
 
@@ -75,7 +78,7 @@ def test_frames_show_red_actor_and_blue_reactor(egl, sim_path):
 
 def test_contacts_are_highlighted(egl, sim_path):
     scene = load_sim(sim_path)
-    frame = int(scene.contacts.frame[scene.contacts.part1 != "ground"][0])
+    frame = int(scene.contacts.frame[scene.contacts.part2 != "ground"][0])  # a person-person contact lights up
     bare = dataclasses.replace(scene, contacts=Contacts.empty())
     _, with_c = next(iter(render_frames(scene, config=SMALL, frames=[frame])))
     _, without = next(iter(render_frames(bare, config=SMALL, frames=[frame])))
@@ -121,3 +124,36 @@ def test_ghost_draws_the_kinematic_target(egl, sim_path):
     _, plain = next(iter(render_frames(scene, config=SMALL, frames=[10])))
     _, ghost = next(iter(render_frames(scene, config=dataclasses.replace(SMALL, ghost=True), frames=[10])))
     assert (np.abs(plain.astype(int) - ghost).sum(-1) > 30).sum() > 100
+
+
+def test_contacts_are_told_apart_person_near_ground(sim_path, tmp_path):
+    """Near contacts are the file's contact_near where it has one, else those of negative depth."""
+    scene = load_sim(sim_path)
+    c = scene.contacts
+    kinds = contact_kinds(scene)
+    ground = (c.part1 == "ground") | (c.part2 == "ground")
+    assert (kinds[ground] == "ground").all() and (kinds[~ground & (c.depth < 0)] == "near").all()
+    assert (kinds[~ground & (c.depth >= 0)] == "person").all()
+    with np.load(sim_path) as z:
+        arrays = dict(z)
+    near = np.zeros(len(arrays["contact_frame"]), bool)
+    near[0] = True
+    np.savez(tmp_path / "SIM.npz", **arrays, contact_near=near)
+    s2 = load_sim(tmp_path / "SIM.npz")
+    order = np.argsort(arrays["contact_frame"], kind="stable")
+    want = np.where(np.isin(s2.contacts.part1, ["ground"]) | np.isin(s2.contacts.part2, ["ground"]), "ground",
+                    np.where(near[order], "near", "person"))
+    assert (contact_kinds(s2) == want).all()
+
+
+def test_camera_looks_across_the_line_between_the_persons(sim_path):
+    """The view direction is perpendicular to actor -> reactor, so the gap between them shows."""
+    scene = load_sim(sim_path)
+    from remos_sim.export.simdata import body_poses
+
+    _, _, azimuth = _camera_track(scene, -15.0)
+    xpos, _ = body_poses(scene.model, scene.qpos)
+    person = np.asarray(scene.body_person)
+    line = (xpos[:, person == "reactor"].mean(1) - xpos[:, person == "actor"].mean(1)).mean(0)[:2]
+    view = np.array([np.cos(np.radians(azimuth)), np.sin(np.radians(azimuth))])
+    assert abs(view @ line) / np.linalg.norm(line) < 0.05

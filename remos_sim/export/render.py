@@ -182,6 +182,8 @@ def _camera_track(scene: SimScene, elevation: float) -> tuple[np.ndarray, float,
     d = (centres[:, 1] - centres[:, 0])[:, :2]
     d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-6)
     across = np.linalg.svd(d, full_matrices=False)[2][0] if len(d) else np.array([1.0, 0.0])
+    if across @ d.sum(0) < 0:  # the SVD's sign is arbitrary: keep actor left, reactor right
+        across = -across
     azimuth = float(np.degrees(np.arctan2(across[1], across[0]))) + 90.0
     return look, max(2.0, 2.6 * spread), azimuth
 
@@ -218,7 +220,7 @@ def render_frames(scene: SimScene, *, config: RenderConfig = RenderConfig(),
     ctx = egl_context(W, H)
     con = None
     try:
-        con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, con)
         c = scene.contacts
         off = c.frame_slices(scene.num_frames)
@@ -272,9 +274,8 @@ def render_frames(scene: SimScene, *, config: RenderConfig = RenderConfig(),
             mujoco.mjr_render(rect, scn, con)
             k_i = kinds[off[i]:off[i + 1]]
             mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPLEFT, rect,
-                               f"t = {i / scene.fps:5.2f} s  frame {i}\ncontacts: person "
-                               f"{int((k_i == 'person').sum())}, near {int((k_i == 'near').sum())}, ground "
-                               f"{int((k_i == 'ground').sum())}", "", con)
+                               f"frame {i}  t {i / scene.fps:.2f} s\ncontacts: person {int((k_i == 'person').sum())}"
+                               f"  near {int((k_i == 'near').sum())}  ground {int((k_i == 'ground').sum())}", "", con)
             mujoco.mjr_readPixels(img, None, rect, con)
             yield i, img[::-1].copy()
     finally:
