@@ -20,7 +20,7 @@ MEANING = {
     "--device": "device",
 }
 # Verbs that draw random numbers, so take --seed (SPEC: every verb that samples).
-DRAWS = {"sample", "eval", "synth", "synth-preview", "train", "demo", "import interhuman"}
+DRAWS = {"sample", "eval", "synth", "synth-preview", "train", "demo", "run", "import interhuman"}
 
 
 def _verbs() -> dict[str, argparse.ArgumentParser]:

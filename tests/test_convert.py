@@ -206,10 +206,13 @@ def test_cm_bvh_without_mapping_asks_for_source(cli, cm_bvh, tmp_path):
     _one_error_line(err)
 
 
-def test_explicit_units_scale_positions(cm_bvh):
+def test_explicit_units_scale_positions_and_implausible_heights_are_refused(cm_bvh):
     cm = convert_bvh(cm_bvh, config=ConvertConfig(skeleton="source", units="cm", fps=None))
-    mm = convert_bvh(cm_bvh, config=ConvertConfig(skeleton="source", units="mm", fps=None))
-    np.testing.assert_allclose(mm.actor, cm.actor / 10, atol=1e-6)
+    auto = convert_bvh(cm_bvh, config=ConvertConfig(skeleton="source", units="auto", fps=None))
+    np.testing.assert_allclose(cm.actor, auto.actor, atol=1e-6)
+    # millimetres would make this person a tenth of its height: refused, with the height and the unit to try
+    with pytest.raises(InputError, match=r"with --units mm, the actor stands 0\.1\d* m tall .*try --units cm"):
+        convert_bvh(cm_bvh, config=ConvertConfig(skeleton="source", units="mm", fps=None))
 
 
 def test_pair_with_different_frame_counts_is_refused(cli, tmp_path):

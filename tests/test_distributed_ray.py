@@ -69,15 +69,15 @@ def test_ray_tracking_equals_serial(local_ray, clip_dir, tmp_path):
         ray_jobs.track_folder(jobs, ray=cfg)
         outs.append(tmp_path / name)
     for i in range(3):
-        a = np.load(outs[0] / f"clip{i}.npz")
-        b = np.load(outs[1] / f"clip{i}.npz")
+        a = np.load(outs[0] / f"clip{i}" / "SIM.npz")
+        b = np.load(outs[1] / f"clip{i}" / "SIM.npz")
         assert set(a.files) == set(b.files)
         for k in a.files:
             if k == "meta_json":
                 continue
             assert np.array_equal(a[k], b[k]), k
-        sa = json.loads((outs[0] / f"clip{i}.stats.json").read_text())
-        sb = json.loads((outs[1] / f"clip{i}.stats.json").read_text())
+        sa = json.loads((outs[0] / f"clip{i}" / "STATS.json").read_text())
+        sb = json.loads((outs[1] / f"clip{i}" / "STATS.json").read_text())
         assert sa == sb
         assert "actor_sim" in a.files and a["actor_sim"].shape == (FRAMES, 22, 3)
 
@@ -97,8 +97,8 @@ def test_track_jobs_checks_before_work(tmp_path, clip_dir):
     with pytest.raises(InputError, match="found none"):
         ray_jobs.track_jobs(tmp_path, tmp_path / "out")
     out = tmp_path / "out2"
-    out.mkdir()
-    (out / "clip1.npz").write_bytes(b"x")
+    (out / "clip1").mkdir(parents=True)
+    (out / "clip1" / "SIM.npz").write_bytes(b"x")
     from remos_sim.errors import OutputExistsError
 
     with pytest.raises(OutputExistsError):

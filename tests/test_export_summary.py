@@ -14,7 +14,7 @@ matplotlib.use("Agg")
 from remos_sim.export.demo_scene import write_demo_sim  # noqa: E402
 from remos_sim.export.report import write_report  # noqa: E402
 from remos_sim.export.simdata import load_sim  # noqa: E402
-from remos_sim.export.summary import compare, label, summarize_run  # noqa: E402
+from remos_sim.export.summary import compare, key_label, summarize_run  # noqa: E402
 
 
 def _sample(err: float, fall: int = -1, hand_frames=(3, 4), pen: float = 1.0) -> dict:
@@ -98,6 +98,6 @@ def test_html_report_is_self_contained(run_dir, tmp_path):
 
 
 def test_labels_are_words_with_units():
-    assert label("simulated.reactor.foot_skating_mm.mean") == "simulated: reactor foot skating, mean [mm]"
-    assert label("tracking.reactor.residual_force_share_of_weight.max") == (
+    assert key_label("simulated.reactor.foot_skating_mm.mean") == "simulated: reactor foot skating, mean [mm]"
+    assert key_label("tracking.reactor.residual_force_share_of_weight.max") == (
         "simulated: reactor residual force, max [share of weight]")

@@ -85,20 +85,20 @@ def test_folder_with_and_without_ray_gives_identical_files(pair_dir, tmp_path, c
     pytest.importorskip("ray")
     code, out, err = cli("track", pair_dir, "-o", tmp_path / "serial")
     assert code == 0, err
-    assert "a.npz" in out and "b.npz" in out
+    assert f"wrote {tmp_path / 'serial' / 'a' / 'SIM.npz'}" in out and "b/SIM.npz" in out
     code, _, err = cli("track", pair_dir, "-o", tmp_path / "ray", "--ray", "--quiet")
     assert code == 0, err
     for name in ("a", "b"):
-        _same_files(tmp_path / "serial" / f"{name}.npz", tmp_path / "ray" / f"{name}.npz")
-        assert (tmp_path / "serial" / f"{name}.stats.json").read_text() == \
-            (tmp_path / "ray" / f"{name}.stats.json").read_text()
-        sim = load_pair(tmp_path / "ray" / f"{name}.npz")
+        _same_files(tmp_path / "serial" / name / "SIM.npz", tmp_path / "ray" / name / "SIM.npz")
+        assert (tmp_path / "serial" / name / "STATS.json").read_text() == \
+            (tmp_path / "ray" / name / "STATS.json").read_text()
+        sim = load_pair(tmp_path / "ray" / name / "SIM.npz")
         assert sim.meta["history"][-1]["verb"] == "track" and "actor_qpos" in sim.extras
     # the folder run is the single-file run: same arrays as `track a.npz -o sim.npz`
     code, _, err = cli("track", pair_dir / "a.npz", "-o", tmp_path / "single.npz", "--quiet")
     assert code == 0, err
-    _same_files(tmp_path / "serial" / "a.npz", tmp_path / "single.npz", skip=("meta_json",))
-    assert load_pair(tmp_path / "serial" / "a.npz").meta["history"][-1]["input"] == str(pair_dir / "a.npz")
+    _same_files(tmp_path / "serial" / "a" / "SIM.npz", tmp_path / "single.npz", skip=("meta_json",))
+    assert load_pair(tmp_path / "serial" / "a" / "SIM.npz").meta["history"][-1]["input"] == str(pair_dir / "a.npz")
 
 
 def test_a_broken_file_in_the_folder_is_one_error_line_and_no_output(pair_dir, tmp_path, cli):

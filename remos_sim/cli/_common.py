@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Iterable, Iterator
+from pathlib import Path
 from typing import TypeVar
 
 T = TypeVar("T")
@@ -53,6 +54,19 @@ def device(text: str) -> str:
 def add_seed(p: argparse.ArgumentParser, default: int = 0) -> None:
     p.add_argument("--seed", type=int, default=default,
                    help=f"random seed; the same seed gives the same output (default {default})")
+
+
+# The folder that holds the shipped models/ and scenes/ (the repository, or the installed package's data).
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+
+
+def model_dir(text: str) -> str:
+    """An argparse type: a checkpoint or feature-extractor folder; ``models/NAME`` of the shipped models is
+    found from any working directory (it is tried against the project root where it is not found here)."""
+    p = Path(text)
+    if not p.exists() and not p.is_absolute() and (PROJECT_ROOT / p).exists():
+        return str(PROJECT_ROOT / p)
+    return text
 
 
 def positive_int(text: str) -> int:

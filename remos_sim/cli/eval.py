@@ -13,6 +13,7 @@ from remos_sim.cli._common import (
     add_overwrite,
     add_quiet,
     add_seed,
+    model_dir,
     positive_int,
 )
 from remos_sim.resources import shipped_path
@@ -23,7 +24,7 @@ _MODELS = shipped_path("models")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--checkpoint", default=None,
+    p.add_argument("--checkpoint", type=model_dir, default=None,
                    help=f"model checkpoint folder (default: the shipped {_MODELS / 'remos-synth'})")
     p.add_argument("--data", default=None,
                    help="data set folder with the ground truth (DIR/<split>/*.npz); needed unless --pairs files "
@@ -48,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "them; default: the body humanoids, whose hand is one capsule)")
     p.add_argument("--max-clips", type=positive_int, default=None,
                    help="evaluate N clips evenly spread over the split (it is sorted by name, so by family)")
-    p.add_argument("--features", default=None,
+    p.add_argument("--features", type=model_dir, default=None,
                    help=f"feature extractor folder for FID/Div (default {_MODELS / 'features-synth'})")
     p.add_argument("--no-features", action="store_true", help="skip FID, Diversity and Multimodality")
     p.add_argument("--no-baselines", action="store_true", help="no mean-pose and mirrored-actor rows")

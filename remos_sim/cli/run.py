@@ -14,14 +14,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "handshake, dance, spar, push, cmu_handshake")
     p.add_argument("-o", "--output", required=True, metavar="OUT_DIR",
                    help="run folder; stages already done there are reused")
+    p.add_argument("--seed", type=int, default=None,
+                   help="random seed of the sampling; the same seed gives the same output (default: the scene's, 0 "
+                        "where it names none)")
     add_overwrite(p)
     add_quiet(p)
 
 
 def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from remos_sim.pipeline import run_scene
     from remos_sim.scene import find_scene, load_scene
 
-    run_scene(load_scene(find_scene(args.scene)), args.output, overwrite=args.overwrite,
+    scene = load_scene(find_scene(args.scene))
+    if args.seed is not None:
+        scene = dataclasses.replace(scene, sample=dataclasses.replace(scene.sample, seed=args.seed))
+    run_scene(scene, args.output, overwrite=args.overwrite,
               log=(lambda s: None) if args.quiet else (lambda s: print(s, flush=True)))
     return 0

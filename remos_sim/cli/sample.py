@@ -14,6 +14,7 @@ from remos_sim.cli._common import (
     args_record,
     contact_config,
     device,
+    model_dir,
     nonneg_float,
     positive_int,
 )
@@ -45,7 +46,7 @@ def _frames(text: str) -> list[int]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--actor", required=True, metavar="PAIR.npz", help="the pair (or actor-only) file")
     p.add_argument("-o", "--output", required=True, metavar="OUT.npz", help="the motion file to write")
-    p.add_argument("--checkpoint", metavar="PATH", default=None,
+    p.add_argument("--checkpoint", metavar="PATH", type=model_dir, default=None,
                    help="model directory (default: the shipped models/remos-synth)")
     p.add_argument("--sampler", choices=("ddpm", "ddim"), default="ddim",
                    help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")

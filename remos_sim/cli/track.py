@@ -19,7 +19,7 @@ _RUN_ONLY = ("verb", "overwrite", "quiet", "workers", "ray", "address")
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("input", help="motion file (.npz): a pair, or an actor-only file (one humanoid); or a folder of "
-                   "them (then -o is a folder: OUT_DIR/<name>.npz and OUT_DIR/<name>.stats.json per file)")
+                   "them (then -o is a folder: OUT_DIR/<name>/SIM.npz and OUT_DIR/<name>/STATS.json per file)")
     p.add_argument("-o", "--output", required=True, help="SIM.npz to write (the input's keys plus the SIM keys), "
                    "or the output folder where INPUT is a folder")
     p.add_argument("--stats", metavar="STATS.json",
@@ -68,7 +68,7 @@ def _check_flags(args: argparse.Namespace, folder: bool) -> None:
                                  ("--bvh-dir", args.bvh_dir)) if on]
         if wrong:
             raise InputError(f"{args.input} is a folder: {', '.join(wrong)} apply to a single file (a folder run "
-                             "writes OUT_DIR/<name>.npz and OUT_DIR/<name>.stats.json per file)")
+                             "writes OUT_DIR/<name>/SIM.npz and OUT_DIR/<name>/STATS.json per file)")
         if Path(args.output).suffix.lower() == ".npz":
             raise InputError(f"{args.input} is a folder, so -o names the output folder, but {args.output} looks "
                              "like a file; give a folder (e.g. -o sims/)")

@@ -119,8 +119,9 @@ class TrackJob:
 
 def track_jobs(in_dir: str | Path, out_dir: str | Path, *, stats: bool = True,
                overwrite: bool = False) -> list[TrackJob]:
-    """The jobs of ``track DIR -o OUT_DIR``: every ``*.npz`` of `in_dir` (sorted) -> ``OUT_DIR/<name>.npz``
-    (+ ``<name>.stats.json``). All outputs are checked before any work starts.
+    """The jobs of ``track DIR -o OUT_DIR``: every ``*.npz`` of `in_dir` (sorted) -> ``OUT_DIR/<name>/SIM.npz``
+    (+ ``OUT_DIR/<name>/STATS.json``: the one stats file name, and a folder ``remos-sim report`` reads as one
+    run per clip). All outputs are checked before any work starts.
 
     Raises:
       InputError: `in_dir` is no folder or holds no ``.npz``; OutputExistsError: an output exists.
@@ -136,7 +137,7 @@ def track_jobs(in_dir: str | Path, out_dir: str | Path, *, stats: bool = True,
     dst = Path(out_dir)
     if dst.resolve() == src.resolve():
         raise InputError(f"the output folder must differ from the input folder {src}")
-    jobs = [TrackJob(f, dst / f.name, dst / f"{f.stem}.stats.json" if stats else None) for f in files]
+    jobs = [TrackJob(f, dst / f.stem / "SIM.npz", dst / f.stem / "STATS.json" if stats else None) for f in files]
     for j in jobs:
         check_output(j.output, overwrite=overwrite)
         if j.stats is not None:

@@ -17,6 +17,7 @@ import os
 import tempfile
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,7 @@ from remos_sim.export.plots import (
     save_figure,
 )
 from remos_sim.export.simdata import SimScene, load_sim
-from remos_sim.export.summary import Metric, RunSummary, Values, compare, label, metric, summarize_run
+from remos_sim.export.summary import Metric, RunSummary, Values, compare, key_label, metric, summarize_run
 from remos_sim.fileio import check_output, write_text_atomic
 
 
@@ -301,7 +302,7 @@ def _document(run_dir: Path, runs: dict[str, Path], scenes: dict[str, SimScene],
     b.append(("h2", "Every STATS.json number (mean ± sd; per sample)"))
     fkeys = list(dict.fromkeys(k for s in summaries.values() for k in s.full))
     b.append(("table", (["metric", *(f"{lb}: mean ± sd" for lb in labels), *(f"{lb}: per sample" for lb in labels)],
-                        [[label(k), *(_mean_sd(summaries[lb].full.get(k)) for lb in labels),
+                        [[key_label(k), *(_mean_sd(summaries[lb].full.get(k)) for lb in labels),
                           *(_per_sample(summaries[lb].full.get(k)) for lb in labels)] for k in fkeys])))
     return _Doc(f"remos_sim report: {run_dir.resolve().name}", b)
 

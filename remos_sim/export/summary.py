@@ -141,7 +141,7 @@ def flatten(stats: dict) -> dict[str, float]:
     return out
 
 
-def label(key: str) -> str:
+def key_label(key: str) -> str:
     """A readable label of a flattened key: ``simulated.reactor.foot_skating_mm.mean`` ->
     ``simulated: reactor foot skating, mean [mm]``."""
     parts = key.split(".")
