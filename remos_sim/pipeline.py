@@ -14,8 +14,8 @@ Run folder::
     guided/SIM.npz        ... tracked again, with STATS.json
     scene.usda            the guided run (or the unguided one) for usdview / Blender / Omniverse
     preview.mp4, .png     offscreen preview and contact sheet
-    report.md             plots and the metrics table, guided against unguided
-    summary.json          the headline figures and the time each stage took
+    report.md             every sample of both runs, guided against unguided (export/report.py)
+    summary.json          headline figures per sample with mean and sd, flags, provenance, stage times
 """
 
 from __future__ import annotations

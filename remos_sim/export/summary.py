@@ -282,7 +282,7 @@ def compare(a: RunSummary, b: RunSummary, names: Sequence[str] = ("unguided", "g
     """(b - a per headline metric, notes in words where one run's best sample beats every sample of the
     other against the direction of the means)."""
     diff, notes = {}, []
-    for k in a.headline.keys() & b.headline.keys():
+    for k in [k for k in a.headline if k in b.headline]:  # in the headline's order
         va, vb = a.headline[k], b.headline[k]
         if va.mean is None or vb.mean is None:
             continue
