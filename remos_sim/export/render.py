@@ -135,12 +135,7 @@ def contact_kinds(scene: SimScene) -> np.ndarray:
     where it has one, else those of negative depth (older files)."""
     c = scene.contacts
     ground = (c.part1 == "ground") | (c.part2 == "ground")
-    near = scene.clip.extras.get("contact_near")
-    if near is not None and np.shape(near) == (len(c),):
-        near = np.asarray(near, bool)[np.argsort(np.asarray(scene.clip.extras["contact_frame"]), kind="stable")]
-    else:
-        near = c.depth < 0
-    return np.where(ground, "ground", np.where(near, "near", "person"))
+    return np.where(ground, "ground", np.where(c.near, "near", "person"))
 
 
 def _contact_bodies(model: Any, scene: SimScene) -> list[set[int]]:

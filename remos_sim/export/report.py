@@ -88,22 +88,12 @@ def find_runs(run_dir: str | os.PathLike) -> dict[str, Path]:
     return dict(sorted(runs.items(), key=lambda kv: (order.get(kv[0].split("/")[-1], 2), kv[0])))
 
 
-def near_mask(scene: SimScene) -> np.ndarray:
-    """(C,) True for near contacts (within 1 cm, no overlap, no force): the file's ``contact_near``
-    where it has one, else a negative depth (how older files mark them)."""
-    near = scene.clip.extras.get("contact_near")
-    if near is not None and np.asarray(near).shape == (len(scene.contacts),):
-        order = np.argsort(np.asarray(scene.clip.extras["contact_frame"]), kind="stable")
-        return np.asarray(near, bool)[order]  # Contacts are sorted by frame
-    return scene.contacts.depth < 0
-
-
 def contact_counts(scene: SimScene) -> dict[str, int]:
     """Frames with person-person contacts (MuJoCo's, near ones apart) and with ground contacts, of the
     sample the SIM file's contacts belong to (sample 0)."""
     c = scene.contacts
     ground = (c.part1 == "ground") | (c.part2 == "ground")
-    near = near_mask(scene)
+    near = c.near
     return {"person_contact_frames": int(len(np.unique(c.frame[~ground & ~near]))),
             "near_contact_frames": int(len(np.unique(c.frame[~ground & near]))),
             "ground_contact_frames": int(len(np.unique(c.frame[ground])))}
