@@ -237,6 +237,7 @@ def test_eval_physics_rows_with_and_without_contact_guidance(trained, tmp_path, 
     assert rows["ReMoS (contact guidance)"]["mpjpe"] != rows["ReMoS (none guidance)"]["mpjpe"]
 
 
+@pytest.mark.slow
 def test_eval_on_ray_equals_serial(trained, tmp_path, cli):
     pytest.importorskip("ray")
     data, ckpt, fx = trained

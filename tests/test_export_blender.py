@@ -88,6 +88,7 @@ def cli():  # module scope: the tracked scene is made once (tests/conftest.py's 
     return run
 
 
+@pytest.mark.slow
 def test_blender_imports_materials_armature_and_frame_range(bpy_python, tracked_scene, tmp_path):
     from pxr import Usd
 

@@ -161,6 +161,7 @@ def test_interaction_masks_follow_wrist_distance():
     assert ma[1].all()
 
 
+@pytest.mark.slow
 def test_tiny_model_overfits_tiny_set():
     """Loss (x0 MSE at random t, Eq. 1 noise) falls ten-fold within a minute on 4 windows."""
     from remos_sim.diffusion import NoiseSchedule

@@ -64,6 +64,7 @@ def _check_run(out: Path) -> dict:
     return summary
 
 
+@pytest.mark.slow
 def test_tiny_scene_end_to_end_and_resume(tmp_path, cli):
     scene = _scene(tmp_path, f"""
 [actor]

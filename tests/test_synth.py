@@ -155,6 +155,7 @@ def test_trivial_reactors_are_far_from_the_real_one(clips):
     assert min(means.values()) > 0.10, means
 
 
+@pytest.mark.slow
 def test_segment_distance_matches_dense_sampling():
     rng = np.random.default_rng(3)
     p0, p1, q0, q1 = (rng.normal(size=(500, 3)) for _ in range(4))

@@ -63,6 +63,7 @@ def here():
     return clip, track(clip, TrackConfig())
 
 
+@pytest.mark.slow
 def test_track_is_bit_identical_across_processes_and_import_orders(here, tmp_path):
     _, r = here
     a = _fresh_process(tmp_path / "a.npz", "", None)  # the tracker first, default BLAS threads

@@ -81,6 +81,7 @@ def pair_dir(tmp_path):
     return src
 
 
+@pytest.mark.slow
 def test_folder_with_and_without_ray_gives_identical_files(pair_dir, tmp_path, cli):
     pytest.importorskip("ray")
     code, out, err = cli("track", pair_dir, "-o", tmp_path / "serial")

@@ -28,6 +28,7 @@ def _log(run: Path) -> list[dict]:
     return [json.loads(ln) for ln in (run / "log.jsonl").read_text().splitlines()]
 
 
+@pytest.mark.slow
 def test_tiny_model_overfits_a_tiny_set(tmp_path):
     d = make_dataset(tmp_path / "one", train=1, val=0, test=0, frames=10)
     cfg = TrainConfig(**{**TINY, "d_model": 32}, max_steps=150, lr=3e-3, mirror=False, swap=False,
@@ -225,6 +226,7 @@ def test_a_run_killed_before_its_first_checkpoint_starts_again(data_dir, tmp_pat
         train(cfg, data_dir, tmp_path / "other")
 
 
+@pytest.mark.slow
 def test_two_data_parallel_processes_match_one(data_dir, tmp_path, cli):
     cfg = TrainConfig(**TINY, max_steps=3, checkpoint_every=100)
     one = train(cfg, data_dir, tmp_path / "one")
