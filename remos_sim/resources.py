@@ -1,7 +1,8 @@
-"""The files the package ships beside its code: the model folders of ``models/`` and the MJCF of ``mjcf/``.
+"""The files the package ships beside its code: the model folders of ``models/``, the MJCF of ``mjcf/`` and
+the scene files of ``scenes/`` (``remos-sim run NAME``).
 
 In the repository both are top-level folders. A wheel installs them as package data inside the package
-(``remos_sim/models``, ``remos_sim/mjcf``: ``setup.py`` maps the two folders onto those names).
+(``remos_sim/models``, ``remos_sim/mjcf``, ``remos_sim/scenes``: ``setup.py`` maps the folders onto those names).
 :func:`shipped_path` finds them through :mod:`importlib.resources`: inside the installed package first,
 else in the repository beside the package (a source tree on ``PYTHONPATH`` or an editable install).
 """
@@ -11,14 +12,14 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-SHIPPED_FOLDERS = ("models", "mjcf")
+SHIPPED_FOLDERS = ("models", "mjcf", "scenes")
 
 
 def shipped_path(folder: str, *parts: str) -> Path:
     """The path of a shipped file or folder, e.g. ``shipped_path("models", "remos-synth")``.
 
     Args:
-      folder: ``models`` or ``mjcf``.
+      folder: ``models``, ``mjcf`` or ``scenes``.
       parts: the path inside that folder (none: the folder itself).
 
     Returns the path where it exists; where neither place holds `folder`, the path inside the package

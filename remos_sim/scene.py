@@ -29,9 +29,7 @@ from typing import Any
 
 from remos_sim.errors import InputError, did_you_mean
 from remos_sim.motion.units import UNIT_CHOICES, UP_AXES
-
-# Where named scenes live: package data (an installed wheel), then the repository's scenes/ (a checkout).
-SCENE_DIRS = (Path(__file__).parent / "scenes", Path(__file__).resolve().parent.parent / "scenes")
+from remos_sim.resources import shipped_path
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -219,7 +217,8 @@ def _check_bvh_keys(scene: Scene, table: dict, path: str) -> None:
 
 def scene_names() -> list[str]:
     """The names of the scenes that ship with the package (``remos-sim run NAME``)."""
-    return sorted({p.stem for d in SCENE_DIRS if d.is_dir() for p in d.glob("*.toml")})
+    d = shipped_path("scenes")
+    return sorted(p.stem for p in d.glob("*.toml")) if d.is_dir() else []
 
 
 def find_scene(name_or_path: str | os.PathLike) -> Path:
@@ -232,9 +231,9 @@ def find_scene(name_or_path: str | os.PathLike) -> Path:
     if p.is_file():
         return p
     if p.suffix.lower() in ("", ".toml") and len(p.parts) <= 2:  # `dance`, `dance.toml`, `scenes/dance.toml`
-        for d in SCENE_DIRS:
-            if (d / f"{p.stem}.toml").is_file():
-                return d / f"{p.stem}.toml"
+        shipped = shipped_path("scenes", f"{p.stem}.toml")
+        if shipped.is_file():
+            return shipped
     names = scene_names()
     raise InputError(f"{p}: no such scene file, nor a shipped scene of that name{did_you_mean(p.stem, names)}; "
                      f"shipped scenes: {', '.join(names) or 'none'}")

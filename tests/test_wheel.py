@@ -22,12 +22,13 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGE_FILES = ("pyproject.toml", "setup.py", "README.md", "remos_sim", "models", "mjcf")
+PACKAGE_FILES = ("pyproject.toml", "setup.py", "README.md", "remos_sim", "models", "mjcf", "scenes")
 SHIPPED = ("remos_sim/models/remos-synth/model.safetensors", "remos_sim/models/remos-synth/config.json",
            "remos_sim/models/features-synth/body.safetensors", "remos_sim/models/features-synth/hands.safetensors",
            "remos_sim/models/features-synth/config.json", "remos_sim/models/touch-synth/touch.safetensors",
            "remos_sim/models/touch-synth/config.json", "remos_sim/mjcf/humanoid_smplh52.xml",
-           "remos_sim/mjcf/humanoid_smplh22.xml", "remos_sim/mjcf/pair_smplh52.xml", "remos_sim/py.typed")
+           "remos_sim/mjcf/humanoid_smplh22.xml", "remos_sim/mjcf/pair_smplh52.xml", "remos_sim/py.typed",
+           "remos_sim/scenes/dance.toml", "remos_sim/scenes/handshake.toml")
 
 
 def _run(argv, cwd, env, timeout=600):
@@ -87,13 +88,14 @@ def test_the_installed_package_finds_its_data_and_samples_without_checkpoint(ins
              "from remos_sim.eval.features import default_extractor_dir, load_extractor\n"
              "from remos_sim.resources import shipped_path\n"
              "from remos_sim.nn.touch import default_touch_dir\n"
+             "from remos_sim.scene import find_scene\n"
              "m = mujoco.MjModel.from_xml_path(str(shipped_path('mjcf', 'humanoid_smplh52.xml')))\n"
              "load_extractor(default_extractor_dir())\n"
              "print(json.dumps({'package': remos_sim.__file__, 'model': str(SHIPPED_CHECKPOINT),\n"
              "  'features': str(default_extractor_dir()), 'touch': str(default_touch_dir()),\n"
-             "  'mjcf': str(shipped_path('mjcf')), 'nbody': m.nbody}))\n")
+             "  'mjcf': str(shipped_path('mjcf')), 'scene': str(find_scene('dance')), 'nbody': m.nbody}))\n")
     found = json.loads(_run([py, "-c", probe], tmp_path, env).strip().splitlines()[-1])
-    for key in ("package", "model", "features", "touch", "mjcf"):
+    for key in ("package", "model", "features", "touch", "mjcf", "scene"):  # `remos-sim run dance` too
         assert Path(found[key]).is_relative_to(purelib / "remos_sim"), (key, found[key])  # not the source tree
     assert found["nbody"] > 20
 

@@ -56,16 +56,16 @@ def add_seed(p: argparse.ArgumentParser, default: int = 0) -> None:
                    help=f"random seed; the same seed gives the same output (default {default})")
 
 
-# The folder that holds the shipped models/ and scenes/ (the repository, or the installed package's data).
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
-
-
 def model_dir(text: str) -> str:
-    """An argparse type: a checkpoint or feature-extractor folder; ``models/NAME`` of the shipped models is
-    found from any working directory (it is tried against the project root where it is not found here)."""
+    """An argparse type: a checkpoint or feature-extractor folder; ``models/NAME`` names a shipped model from
+    any working directory (where no such folder is here, the shipped one is used)."""
     p = Path(text)
-    if not p.exists() and not p.is_absolute() and (PROJECT_ROOT / p).exists():
-        return str(PROJECT_ROOT / p)
+    if not p.exists() and len(p.parts) >= 2 and p.parts[0] == "models":
+        from remos_sim.resources import shipped_path
+
+        shipped = shipped_path("models", *p.parts[1:])
+        if shipped.exists():
+            return str(shipped)
     return text
 
 
