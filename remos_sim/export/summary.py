@@ -220,8 +220,11 @@ def _sample_flags(stats: list[dict], scene: SimScene) -> list[str]:
         if planned and hand_frames is not None:
             for c in planned[::2] if len(planned) > 1 and _mirrored(planned) else planned:
                 hit = [f for f in hand_frames if c["start"] <= f < c["end"]]
+                near = [f for f in (st.get("contacts", {}).get("hands") or {}).get("near_frames", [])
+                        if c["start"] <= f < c["end"]]
                 if not hit:
-                    out.append(f"sample {s}: no hand contact during the planned {c.get('kind', 'contact')} of "
+                    what = "only near hand contact (within 1 cm, no force)" if near else "no hand contact"
+                    out.append(f"sample {s}: {what} during the planned {c.get('kind', 'contact')} of "
                                f"{c.get('hand')} and {c.get('other')} (frames {c['start']}-{c['end'] - 1})")
     return out
 
