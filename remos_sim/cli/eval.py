@@ -7,11 +7,13 @@ import json
 from pathlib import Path
 
 from remos_sim.cli._common import (
+    DDIM_STEPS,
     WINDOW_MODES,
     add_guidance_arguments,
     add_overwrite,
     add_quiet,
     add_seed,
+    model_dir,
     positive_int,
 )
 from remos_sim.resources import shipped_path
@@ -22,7 +24,7 @@ _MODELS = shipped_path("models")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--checkpoint", default=None,
+    p.add_argument("--checkpoint", type=model_dir, default=None,
                    help=f"model checkpoint folder (default: the shipped {_MODELS / 'remos-synth'})")
     p.add_argument("--data", default=None,
                    help="data set folder with the ground truth (DIR/<split>/*.npz); needed unless --pairs files "
@@ -32,8 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="evaluate these pair files (or folders of them) with reactor_samples instead of sampling; "
                         "the ground truth is the same-named clip in --data/--split, else the file's reactor_reference")
     p.add_argument("--samples", type=positive_int, default=5, help="reactors per actor (default 5)")
-    p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim")
-    p.add_argument("--steps", type=positive_int, default=25, help="DDIM steps (default 25)")
+    p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim",
+                   help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")
+    p.add_argument("--steps", type=positive_int, default=DDIM_STEPS, help=f"DDIM steps (default {DDIM_STEPS})")
     p.add_argument("--windows", choices=WINDOW_MODES, default=WINDOW_MODES[0],
                    help=f"how the windows of a clip are joined (see remos-sim sample; default {WINDOW_MODES[0]})")
     add_guidance_arguments(p, several=True)
@@ -46,7 +49,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "them; default: the body humanoids, whose hand is one capsule)")
     p.add_argument("--max-clips", type=positive_int, default=None,
                    help="evaluate N clips evenly spread over the split (it is sorted by name, so by family)")
-    p.add_argument("--features", default=None,
+    p.add_argument("--features", type=model_dir, default=None,
                    help=f"feature extractor folder for FID/Div (default {_MODELS / 'features-synth'})")
     p.add_argument("--no-features", action="store_true", help="skip FID, Diversity and Multimodality")
     p.add_argument("--no-baselines", action="store_true", help="no mean-pose and mirrored-actor rows")
@@ -178,4 +181,6 @@ def run(args: argparse.Namespace) -> int:
     print(text_table(results))
     if args.output is not None:
         write_text_atomic(args.output, json.dumps(results, indent=2) + "\n", overwrite=args.overwrite)
+        if not args.quiet:
+            print(f"wrote {args.output}")
     return 0
