@@ -193,3 +193,21 @@ def test_the_simulation_runs_where_the_network_still_corrects(kind, steps, expec
     at = tuple(next(t for t in ts if t <= s) for s in ContactGuidanceConfig().sim_at)
     assert at == expect
     assert all(any(t < a for t in ts) for a in at)
+
+
+def test_command_line_contact_defaults_are_the_library_defaults():
+    """`remos-sim sample`'s --contact-* and --touch defaults build exactly ContactGuidanceConfig() (the help
+    texts keep their own copy so that --help imports no torch)."""
+    import argparse
+
+    from remos_sim.cli import _common
+    from remos_sim.sampling import TOUCH_SOURCES
+
+    p = argparse.ArgumentParser()
+    _common.add_guidance_arguments(p)
+    args = p.parse_args([])
+    assert args.guidance == "all" and args.touch == "predicted"
+    assert _common.contact_config(args, 0.25) == ContactGuidanceConfig(mask_threshold=0.25)
+    d = ContactGuidanceConfig()
+    assert _common.CONTACT_DEFAULTS["weights"] == d.weights and _common.CONTACT_DEFAULTS["seek_start_t"] == d.seek_start_t
+    assert _common.TOUCH_SOURCES == TOUCH_SOURCES

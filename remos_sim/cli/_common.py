@@ -119,33 +119,47 @@ GUIDANCE_HELP = ("Eq. 11 guidance: the paper's spatial guidance at every step, c
 DDIM_STEPS = 20  # the default of every verb and of scene files (remos_sim.scene.SampleSpec.steps)
 
 GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")  # remos_sim.guidance's (not imported here: no torch)
+TOUCH_SOURCES = ("predicted", "planned", "none")  # remos_sim.sampling's
+# ContactGuidanceConfig's defaults, for the help texts without importing torch (tests hold them equal)
+CONTACT_DEFAULTS = {
+    "gamma": 1.0, "start_t": 150, "seek_start_t": 300, "sim_at": (120, 60), "smooth": 8.0,
+    "weights": {"penetration": 0.8, "hand_pull": 0.05, "hand_push": 0.2, "ground": 0.5, "floating": 0.1,
+                "skating": 1.0, "projection": 0.3, "bones": 0.3, "finger_penetration": 0.5, "seek": 0.5,
+                "finger_seek": 0.22},
+}  # fmt: skip
 WINDOW_MODES = ("fuse", "chain")  # remos_sim.sampling's, the first its default (not imported here: no torch)
 
 
 def add_guidance_arguments(p: argparse.ArgumentParser, *, several: bool = False) -> None:
-    """``--guidance`` (one choice, or with `several` one or more) and the options of its terms."""
+    """``--guidance`` (one choice, or with `several` one or more), ``--touch``, and the options of the
+    terms; the contact defaults are those of ``ContactGuidanceConfig`` (:data:`CONTACT_DEFAULTS`)."""
+    d = CONTACT_DEFAULTS
     if several:
-        p.add_argument("--guidance", choices=GUIDANCE_CHOICES, nargs="+", default=["spatial"],
-                       help=GUIDANCE_HELP + "; several: one row each (default spatial)")
+        p.add_argument("--guidance", choices=GUIDANCE_CHOICES, nargs="+", default=["all"],
+                       help=GUIDANCE_HELP + "; several: one row each (default all; the paper's: spatial)")
     else:
-        p.add_argument("--guidance", choices=GUIDANCE_CHOICES, default="spatial", help=GUIDANCE_HELP + " (default "
-                       "spatial)")
+        p.add_argument("--guidance", choices=GUIDANCE_CHOICES, default="all",
+                       help=GUIDANCE_HELP + " (default all; the paper's: spatial)")
+    p.add_argument("--touch", choices=TOUCH_SOURCES, default="predicted",
+                   help="where contact guidance's touch plan comes from: the shipped touch predictor on the actor "
+                        "(predicted), the input's planned contacts (planned: synthetic clips), or none (the hand "
+                        "pull follows the estimate's own Eq. 4 mask) (default predicted)")
     p.add_argument("--gamma", type=nonneg_float, default=1e-3, help="spatial guidance scale (default 1e-3)")
-    p.add_argument("--contact-gamma", type=nonneg_float, default=1.0,
-                   help="contact guidance scale; the term weights are relative to it (default 1)")
-    p.add_argument("--contact-start", type=int, default=150, metavar="T",
-                   help="contact guidance acts at denoising steps t <= T of T=500 (default 150)")
-    p.add_argument("--contact-sim-at", type=_steps, default=(40, 5), metavar="T1,T2",
-                   help="track the estimate in MuJoCo at the first step t <= each of these (default 40,5)")
+    p.add_argument("--contact-gamma", type=nonneg_float, default=d["gamma"],
+                   help=f"contact guidance scale; the term weights are relative to it (default {d['gamma']:g})")
+    p.add_argument("--contact-start", type=int, default=d["start_t"], metavar="T",
+                   help=f"contact guidance acts at denoising steps t <= T of T=500; contact seeking from "
+                        f"t <= {d['seek_start_t']} (default {d['start_t']})")
+    p.add_argument("--contact-sim-at", type=_steps, default=d["sim_at"], metavar="T1,T2",
+                   help="track the estimate in MuJoCo at the first step t <= each of these; DDIM 10: t = 111 "
+                        f"and 55 (default {','.join(map(str, d['sim_at']))})")
     p.add_argument("--contact-no-sim", action="store_true",
                    help="contact guidance from the body capsules only, no simulation (cheaper)")
     p.add_argument("--contact-weights", type=_weights, default={}, metavar="NAME=W,...",
-                   help="term weights: penetration, hand_pull, hand_push, ground, floating, skating, "
-                        "projection, bones, finger_penetration (defaults 0.8, 0.05, 0.2, 0.5, 0.1, 1.0, 0.3, 0.3, "
-                        "0.5)")
-    p.add_argument("--contact-smooth", type=nonneg_float, default=8.0, metavar="LAMBDA",
+                   help="term weights, default " + ", ".join(f"{k}={v:g}" for k, v in d["weights"].items()))
+    p.add_argument("--contact-smooth", type=nonneg_float, default=d["smooth"], metavar="LAMBDA",
                    help="temporal smoothing of each contact guidance step, lambda in frames^2 (the step spreads "
-                        "over about sqrt(lambda) frames; 0: the plain gradient; default 8)")
+                        f"over about sqrt(lambda) frames; 0: the plain gradient; default {d['smooth']:g})")
 
 
 def contact_config(args: argparse.Namespace, mask_threshold: float):

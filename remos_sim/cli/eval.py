@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     if args.output is not None:
         check_output(args.output, overwrite=args.overwrite)
     cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, windows=args.windows,
-                     guidance=args.guidance[0],
+                     guidance=args.guidance[0], touch=args.touch,
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
     if args.physics_hands and not args.physics:
         raise InputError("--physics-hands chooses the humanoids of --physics; add --physics or leave it out")

@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
     from remos_sim.motion.clip import load_pair, save_pair
     from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT, load_model, resolve
     from remos_sim.provenance import checkpoint_digest, package_versions
-    from remos_sim.sampling import Edit, SampleConfig, fit_to_model, synthesize_clip
+    from remos_sim.sampling import Edit, SampleConfig, fit_to_model, synthesize_clip, touch_plan
 
     check_output(args.output, overwrite=args.overwrite)
     clip = load_pair(args.actor)
@@ -109,8 +109,9 @@ def run(args: argparse.Namespace) -> int:
             kf = Edit.keyframes(clip.reactor, args.keyframes)
             edit = kf if edit is None else edit | kf
     contact = contact_config(args, model.config.mask_threshold) if args.guidance in ("contact", "all") else None
+    plan = touch_plan(clip, args.touch) if contact is not None else None
     guidance = guidance_terms(args.guidance, mask_threshold=model.config.mask_threshold, gamma=args.gamma,
-                              contact=contact)
+                              contact=contact, plan=plan)
     if contact is not None:
         import dataclasses
 
@@ -150,6 +151,8 @@ def run(args: argparse.Namespace) -> int:
         guidance=args.guidance,
         gamma=args.gamma,
         contact_guidance=contact,
+        touch=args.touch if plan is not None else "none",
+        touch_pairs=list(plan.pairs) if plan is not None else [],
         overlap=args.overlap,
         windows=args.windows,
         swap=args.swap,
