@@ -46,6 +46,7 @@ from remos_sim.motion.augment import swap_roles
 from remos_sim.motion.clip import PairClip
 from remos_sim.motion.normalize import denormalize, facing_yaw, normalize, rotate_z, to_normalized
 from remos_sim.nn.cascade import ReMoS
+from remos_sim.nn.context import window_context
 
 __all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan", "check_actor", "swap_roles",
            "fit_to_model", "touch_plan"]
@@ -401,12 +402,19 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
     def actor_z(k: int, part) -> Tensor:
         return model.standardize(frames[k].actor)[:, part][None].expand(S, W, -1, 3)
 
+    def encode(stage: str, k: int, part):
+        """The actor memory of window k; with the model's context (nn.context), of the frames around it too."""
+        if not model.uses_context or stage == "hands":
+            return model.encode_actor(stage, actor_z(k, part))
+        ctx, inside = window_context(model, actor_t, starts[k], frames[k], part)
+        return model.encode_actor(stage, actor_z(k, part), (ctx.expand(S, *ctx.shape), inside.expand(S, -1)))
+
     with torch.no_grad():
         if mcfg.cascade:
             bidx, hidx = model.body_idx, model.hand_idx
 
             def body_den(k):
-                mem = model.encode_actor("body", actor_z(k, bidx))
+                mem = encode("body", k, bidx)
                 return lambda zt, t: model.denoise_body(zt, t, None, memory=mem)
 
             run_stage(bidx, "body", body_den, guidance)
@@ -414,7 +422,7 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
                 hand_terms = [g for g in guidance if callable(getattr(g, "hand_objective", None))]
 
                 def hand_den(k):
-                    mem = model.encode_actor("hands", actor_z(k, hidx))
+                    mem = encode("hands", k, hidx)
                     body_n = in_frame(k)[..., bidx, :]  # (S, W, J_B, 3): the generated body, fixed
                     mask_a, mask_r = model.masks(frames[k].actor[None].expand(S, W, J, 3), body_n)
                     cond = model.standardize(body_n, "body")
@@ -430,7 +438,7 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
         else:
 
             def joint_den(k):
-                mem = model.encode_actor("joint", actor_z(k, slice(None)))
+                mem = encode("joint", k, slice(None))
                 return lambda zt, t: model.denoise_joint(zt, t, None, memory=mem)
 
             run_stage(slice(None), "all", joint_den, guidance)

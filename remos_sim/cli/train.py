@@ -31,6 +31,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--keep", type=int, default=3, help="checkpoints kept, the newest (default 3)")
     p.add_argument("--foot-after-epoch", type=float, default=1.0, help="epoch from which L_foot counts (default 1)")
     p.add_argument("--no-augment", action="store_true", help="no mirror / swap augmentation")
+    p.add_argument("--no-swap", action="store_true",
+                   help="no actor/reactor swap augmentation (not in the paper); mirroring stays")
+    p.add_argument("--conditioning", choices=("add", "adaln"), default="add",
+                   help="how the diffusion step enters each block: add (the paper: after the attention) or adaln "
+                        "(adaptive layer norm before every attention, zero-initialized; default add)")
+    p.add_argument("--positions", choices=("input", "rope"), default="input",
+                   help="input (the paper: at the input only) or rope (also rotary frame positions and joint "
+                        "embeddings on every attention's queries and keys; default input)")
+    p.add_argument("--context", type=int, default=0, metavar="FRAMES",
+                   help="frames of the actor on each side of a window that the body stage also sees (0: the "
+                        "window alone, the paper; 40 at 20 fps: 5 s in all)")
+    p.add_argument("--context-stride", type=int, default=4, metavar="K",
+                   help="one context frame every K frames (default 4)")
+    p.add_argument("--lr-schedule", choices=("step", "cosine"), default="step",
+                   help="step (the paper's StepLR x0.99 every 5 epochs) or cosine (to 0.1 x lr over --max-steps, "
+                        "which it needs; default step)")
+    p.add_argument("--warmup-steps", type=int, default=0, help="linear LR warm-up steps of the cosine schedule")
     p.add_argument("--bf16", action="store_true", help="bfloat16 autocast of the forward passes")
     p.add_argument("--ema-decay", type=float, default=0.999, metavar="D",
                    help="decay of the weight EMA the exported model ships (0: none; default 0.999)")
@@ -61,7 +78,10 @@ def run(args: argparse.Namespace) -> int:
     config = TrainConfig(
         window=args.window, stride=args.stride, d_model=args.d_model, layers=args.layers, heads=args.heads,
         ablation=None if args.ablation == "none" else args.ablation, batch_size=args.batch_size, lr=args.lr,
-        foot_after_epoch=args.foot_after_epoch, mirror=not args.no_augment, swap=not args.no_augment,
+        foot_after_epoch=args.foot_after_epoch, mirror=not args.no_augment,
+        swap=not (args.no_augment or args.no_swap), conditioning=args.conditioning, positions=args.positions,
+        context=args.context, context_stride=args.context_stride, lr_schedule=args.lr_schedule,
+        warmup_steps=args.warmup_steps,
         seed=args.seed, bf16=args.bf16, max_steps=args.max_steps,
         time_limit=None if args.time_limit is None else parse_duration(args.time_limit),
         checkpoint_every=args.checkpoint_every, keep=args.keep, zero_snr=args.zero_snr, ema_decay=args.ema_decay,

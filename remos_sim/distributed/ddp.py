@@ -187,6 +187,8 @@ def shard(x, *, rank_: int | None = None, world: int | None = None):
         return {k: shard(v, rank_=rank_, world=world) for k, v in x.items()}
     if isinstance(x, tuple | list):
         return type(x)(shard(v, rank_=rank_, world=world) for v in x)
+    if x is None:  # an absent optional field
+        return None
     a, b = shard_bounds(int(x.shape[0]), rank_=rank_, world=world)
     return x[a:b]
 

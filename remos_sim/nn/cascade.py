@@ -9,6 +9,10 @@ Variants (the ablations are flags of this one model):
   - ``cascade=False``: one stage over all J joints (``denoise_joint``); no hand masks.
   - ``diffusion=False``: the same stages called with t = 0 and z_t = 0 as direct regressors.
   - a skeleton without finger joints (body-only data): the body stage only.
+
+With ``ModelConfig.context > 0`` the body stage (or the single stage without the cascade) also sees the
+actor's context around the window (nn.context), passed as ``context=(joints, inside)``: (B, C, J_part, 3)
+standardized joints of the stage's part in the window's frame and (B, C) bool.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from torch import Tensor, nn
 
 from remos_sim.motion.masks import finger_mask, hand_interaction
 from remos_sim.nn.config import ModelConfig
+from remos_sim.nn.context import context_offsets
 from remos_sim.nn.denoiser import StageDenoiser
 from remos_sim.skeleton import Skeleton
 
@@ -59,13 +64,16 @@ class ReMoS(nn.Module):
         self.body: StageDenoiser | None = None
         self.hands: StageDenoiser | None = None
         self.joint: StageDenoiser | None = None
+        ctx = None
+        if config.context:
+            ctx = torch.as_tensor(context_offsets(config.window, config.context, config.context_stride))
         if config.cascade:
-            self.body = StageDenoiser(config.body, len(sk.body_indices))
+            self.body = StageDenoiser(config.body, len(sk.body_indices), context_frames=ctx)
             if self.has_hands:
                 self.hands = StageDenoiser(config.hands, len(sk.hand_indices), masked=True,
                                            cond_joints=len(sk.body_indices))
         else:
-            self.joint = StageDenoiser(config.body, J)
+            self.joint = StageDenoiser(config.body, J, context_frames=ctx)
 
     # Sizes and parts -----------------------------------------------------------------------
 
@@ -117,9 +125,15 @@ class ReMoS(nn.Module):
                                f"hands={self.has_hands})")
         return stage
 
-    def denoise_body(self, z_t: Tensor, t: Tensor, actor_body: Tensor, *, memory: Tensor | None = None) -> Tensor:
+    @property
+    def uses_context(self) -> bool:
+        """True where the body (or joint) stage needs the actor's context (``ModelConfig.context > 0``)."""
+        return self.config.context > 0
+
+    def denoise_body(self, z_t: Tensor, t: Tensor, actor_body: Tensor, *, memory=None,
+                     context: tuple[Tensor, Tensor] | None = None) -> Tensor:
         """Eq. 3: (B, N, J_B, 3) noisy reactor body, (B,) steps, (B, N, J_B, 3) actor body -> z0."""
-        return self._stage("body")(z_t, t, actor_body, memory=memory)
+        return self._stage("body")(z_t, t, actor_body, memory=memory, context=context)
 
     def denoise_hands(
         self,
@@ -138,13 +152,16 @@ class ReMoS(nn.Module):
             z_t, t, actor_hands, memory=memory, cond=reactor_body, masks=(mask_reactor, mask_actor)
         )
 
-    def denoise_joint(self, z_t: Tensor, t: Tensor, actor: Tensor, *, memory: Tensor | None = None) -> Tensor:
+    def denoise_joint(self, z_t: Tensor, t: Tensor, actor: Tensor, *, memory=None,
+                      context: tuple[Tensor, Tensor] | None = None) -> Tensor:
         """``no-cascade``: (B, N, J, 3) all joints at once -> z0."""
-        return self._stage("joint")(z_t, t, actor, memory=memory)
+        return self._stage("joint")(z_t, t, actor, memory=memory, context=context)
 
-    def encode_actor(self, stage: Literal["body", "hands", "joint"], actor_part: Tensor) -> Tensor:
-        """The actor memory of one stage (does not depend on t; samplers compute it once)."""
-        return self._stage(stage).encode(actor_part)
+    def encode_actor(self, stage: Literal["body", "hands", "joint"], actor_part: Tensor,
+                     context: tuple[Tensor, Tensor] | None = None):
+        """The actor memory of one stage (does not depend on t; samplers compute it once); `context` for a
+        stage with context tokens (see the module docstring)."""
+        return self._stage(stage).encode(actor_part, context)
 
     def masks(self, actor_n: Tensor, reactor_n: Tensor) -> tuple[Tensor, Tensor]:
         """(mask_actor, mask_reactor) (..., N, J_H) from normalized joints [m] (see interaction_masks)."""

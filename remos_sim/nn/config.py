@@ -13,6 +13,8 @@ from remos_sim.errors import CheckpointError
 from remos_sim.skeleton import Skeleton, resolve_skeleton
 
 ATTENTIONS = ("costxa", "spatial-temporal")
+CONDITIONINGS = ("add", "adaln")
+POSITIONS = ("input", "rope")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -28,6 +30,15 @@ class DenoiserConfig:
       attention: ``costxa`` (Eq. 6, all N*J x N*J token pairs at once) or ``spatial-temporal``
         (the ``no-costxa`` ablation: per-frame cross-attention over joints, then per-joint over frames).
       encoder_layers: self-attention blocks of the actor encoder.
+      conditioning: how the diffusion step enters each decoder block. ``add`` (the paper, Sec. 3.2): a
+        projection of it is added to the tokens after the attention. ``adaln`` (not in the paper; adaptive
+        layer norm, DiT's adaLN-Zero without the zero gate): it shifts, scales and gates every norm of the
+        block, before its attentions, from a zero-initialized projection, so a new block computes
+        exactly the unconditioned block and the step reaches the first attention of the first block.
+      positions: ``input`` (the paper): frame sinusoids and joint embeddings added to the tokens once,
+        at the input. ``rope`` (not in the paper): also in every attention, rotary frame positions (Su et
+        al. 2021; so q.k depends on the frame offset) and learned joint embeddings added to the
+        queries' and keys' inputs (DETR-style; values stay free of them).
     """
 
     d_model: int = 64
@@ -37,8 +48,17 @@ class DenoiserConfig:
     dropout: float = 0.0
     attention: Literal["costxa", "spatial-temporal"] = "costxa"
     encoder_layers: int = 1
+    conditioning: Literal["add", "adaln"] = "add"
+    positions: Literal["input", "rope"] = "input"
 
     def __post_init__(self) -> None:
+        if self.conditioning not in CONDITIONINGS:
+            raise CheckpointError(f"conditioning must be one of {CONDITIONINGS}, got {self.conditioning!r}")
+        if self.positions not in POSITIONS:
+            raise CheckpointError(f"positions must be one of {POSITIONS}, got {self.positions!r}")
+        if self.positions == "rope" and (self.d_model // max(1, self.heads)) % 2:
+            raise CheckpointError(f"rotary positions need an even head width, got d_model {self.d_model} / "
+                                  f"heads {self.heads}")
         if self.d_model < 1 or self.layers < 1 or self.heads < 1 or self.ff_mult < 1 or self.encoder_layers < 0:
             raise CheckpointError(f"denoiser sizes must be positive, got {self}")
         if self.d_model % self.heads:
@@ -67,6 +87,9 @@ class ModelConfig:
         frame (motion.normalize; not in the paper: False).
       T, beta_start, beta_end: the linear beta schedule (Sec. 5.1; see diffusion.schedule).
       zero_snr: rescale it to zero terminal SNR (diffusion.schedule; not in the paper).
+      context: frames of the actor's clip on each side of a window that the body stage also sees (nn.context;
+        not in the paper: 0, the window alone).
+      context_stride: one context frame every this many frames (a lower-rate stream of the actor).
     """
 
     skeleton: str
@@ -84,6 +107,8 @@ class ModelConfig:
     beta_start: float = 1e-4
     beta_end: float = 0.02
     zero_snr: bool = False
+    context: int = 0
+    context_stride: int = 4
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "joint_names", tuple(str(n) for n in self.joint_names))
@@ -94,6 +119,9 @@ class ModelConfig:
             )
         if self.window < 2:
             raise CheckpointError(f"window must be at least 2 frames, got {self.window}")
+        if self.context < 0 or self.context_stride < 1 or (self.context and self.context < self.context_stride):
+            raise CheckpointError(f"context must be 0 or at least context_stride frames, context_stride >= 1; got "
+                                  f"{self.context} and {self.context_stride}")
         if self.T < 2 or not 0 < self.beta_start < self.beta_end < 1:
             raise CheckpointError(
                 f"schedule needs T >= 2 and 0 < beta_start < beta_end < 1, got {self.T}, "

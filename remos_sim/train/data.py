@@ -6,6 +6,10 @@ new actor. The batch of step k depends only
 on (seed, k): the epoch's permutation comes from a generator seeded with (seed, epoch) and the
 augmentation from one seeded with (seed, k). A resumed run therefore sees exactly the batches an
 uninterrupted run sees, with no generator state to carry.
+
+With a context (``context > 0``, nn.context) each batch also holds the actor's frames around every
+window, cut from the clips (both persons, so a swapped pair gets its new actor's context), augmented with
+the window and carried into its normalized frame.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from remos_sim.motion.augment import mirror_joints
 from remos_sim.motion.clip import PairClip
 from remos_sim.motion.dataset import make_windows
 from remos_sim.motion.normalize import normalize
+from remos_sim.nn.context import context_frames, context_in_window
 from remos_sim.skeleton import Skeleton
 
 
@@ -31,11 +36,24 @@ class Batch:
     Attributes:
       actor_n, reactor_n: (B, N, J, 3) [m], actor root at the origin, fingers relative to the wrist.
       root_w: (B, N, 3) [m] the translation of each frame (see motion.normalize.Normalized).
+      context_n: (B, C, J, 3) [m] the actor's context frames in the window's normalized frame, or None.
+      context_inside: (B, C) bool, False where a context frame lies outside the clip, or None.
     """
 
     actor_n: torch.Tensor
     reactor_n: torch.Tensor
     root_w: torch.Tensor
+    context_n: torch.Tensor | None = None
+    context_inside: torch.Tensor | None = None
+
+    def select(self, idx) -> Batch:
+        """The rows `idx` of every field."""
+        pick = lambda x: None if x is None else x[idx]  # noqa: E731
+        return Batch(*(pick(getattr(self, f.name)) for f in dataclasses.fields(self)))
+
+    def to(self, device) -> Batch:
+        move = lambda x: None if x is None else x.to(device)  # noqa: E731
+        return Batch(*(move(getattr(self, f.name)) for f in dataclasses.fields(self)))
 
 
 def _seed(*parts: int) -> int:
@@ -46,13 +64,23 @@ class WindowData:
     """All windows of a split (world frame) and the batch for each training step."""
 
     def __init__(self, clips: Sequence[PairClip], *, window: int, stride: int, mirror: bool = True,
-                 swap: bool = True, face: bool = False, window_frame: bool = False) -> None:
+                 swap: bool = True, face: bool = False, window_frame: bool = False, context: int = 0,
+                 context_stride: int = 4) -> None:
         if not clips:
             raise InputError("the training set is empty")
         self.skeleton: Skeleton = clips[0].skeleton
         w = make_windows(clips, window, stride)
         self.actor_w = torch.from_numpy(w["actor"])  # (M, W, J, 3)
         self.reactor_w = torch.from_numpy(w["reactor"])
+        self.context_idx = self.context_inside = None
+        if context:  # all clips' frames end to end; (M, C) rows of them per window (frames, not copies)
+            lengths = np.array([c.num_frames for c in clips], dtype=np.int64)
+            offset = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+            self.frames_actor = torch.from_numpy(np.concatenate([c.actor for c in clips]).astype(np.float32))
+            self.frames_reactor = torch.from_numpy(np.concatenate([c.reactor for c in clips]).astype(np.float32))
+            f, inside = context_frames(w["start"], lengths[w["clip"]], window, context, context_stride)
+            self.context_idx = torch.from_numpy(f + offset[w["clip"]][:, None])
+            self.context_inside = torch.from_numpy(inside)
         self.window = window
         self.mirror = mirror
         self.swap = swap
@@ -80,22 +108,33 @@ class WindowData:
         """The augmented, normalized batch of training step `step` (deterministic in (seed, step))."""
         idx = self.indices(step, batch_size, seed)
         a, r = self.actor_w[idx].clone(), self.reactor_w[idx].clone()
+        ca = cr = None
+        if self.context_idx is not None:
+            ca, cr = self.frames_actor[self.context_idx[idx]], self.frames_reactor[self.context_idx[idx]]
         g = torch.Generator().manual_seed(_seed(seed, 2, step))
         u = torch.rand(2, len(idx), generator=g)
         if self.swap:
             s = u[0] < 0.5
             a[s], r[s] = r[s].clone(), a[s].clone()
+            if ca is not None:
+                ca[s], cr[s] = cr[s].clone(), ca[s].clone()
         if self.mirror:
             m = u[1] < 0.5
             a[m] = mirror_joints(a[m], self.skeleton)
             r[m] = mirror_joints(r[m], self.skeleton)
+            if ca is not None:
+                ca[m] = mirror_joints(ca[m], self.skeleton)
+        return self._normalized(a, r, ca, None if ca is None else self.context_inside[idx])
+
+    def _normalized(self, a, r, context_w, inside) -> Batch:
         n = normalize(a, r, self.skeleton, face=self.face, window_frame=self.window_frame)
-        return Batch(actor_n=n.actor, reactor_n=n.reactor, root_w=n.root_w)
+        ctx = None if context_w is None else context_in_window(context_w, n, self.skeleton)
+        return Batch(actor_n=n.actor, reactor_n=n.reactor, root_w=n.root_w, context_n=ctx, context_inside=inside)
 
     def all_normalized(self) -> Batch:
         """Every window, not augmented (for standardization statistics and validation)."""
-        n = normalize(self.actor_w, self.reactor_w, self.skeleton, face=self.face, window_frame=self.window_frame)
-        return Batch(actor_n=n.actor, reactor_n=n.reactor, root_w=n.root_w)
+        ctx = None if self.context_idx is None else self.frames_actor[self.context_idx]
+        return self._normalized(self.actor_w, self.reactor_w, ctx, self.context_inside)
 
 
 def standardization(data: WindowData, *, chunk: int = 2048) -> tuple[torch.Tensor, torch.Tensor]:

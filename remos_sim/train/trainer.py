@@ -1,4 +1,4 @@
-"""The ReMoS trainer (Sec. 3.3, App. A): both stages, Adam with a step LR schedule, resumable runs.
+"""The ReMoS trainer (Sec. 3.3, App. A): both stages, Adam with a step or cosine LR schedule, resumable runs.
 
 Body and hand stages are trained separately as in the paper: each has its own loss (Eq. 8 on its own
 joints), its own diffusion step t and noise, and the hand stage is conditioned on the ground-truth
@@ -37,6 +37,7 @@ from remos_sim.train.losses import LossWeights, stage_losses
 from remos_sim.train.state import last_checkpoint, load_state, save_state
 
 ABLATIONS = ("no-costxa", "no-reaction-loss", "no-cascade", "no-diffusion")
+LR_SCHEDULES = ("step", "cosine")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -46,6 +47,10 @@ class TrainConfig:
     Attributes:
       window, stride: frames per training window and the step between window starts.
       d_model, layers, heads, ff_mult, dropout, encoder_layers: the size of each stage's denoiser.
+      conditioning, positions: how the step and the positions enter each stage (nn.config.DenoiserConfig;
+        the paper: ``add`` and ``input``).
+      context, context_stride: frames of the actor around each window the body stage sees, one every
+        `context_stride` frames (nn.context; the paper: 0).
       mask_threshold: [m] of the hand-interaction masks (Eq. 4).
       zero_snr: the noise schedule rescaled to zero terminal SNR (diffusion.schedule; not in the paper).
       init_from: a checkpoint (same architecture) whose weights start a new run (fine-tuning); None: random.
@@ -56,8 +61,11 @@ class TrainConfig:
       ablation: None or one of ABLATIONS (flags of the same model and loss, never a copy).
       batch_size, lr: Adam's batch and base learning rate (the paper: 64 and 1e-5 over 64K iterations; 1e-3
         suits the few thousand steps a CPU affords).
+      lr_schedule: ``step`` (the paper's StepLR) or ``cosine`` (from `lr` down to `lr * lr_min_ratio` over
+        `max_steps`, which it needs, after `warmup_steps` of linear warm-up; not in the paper).
       lr_step_epochs, lr_gamma: StepLR: multiply the LR by `lr_gamma` every `lr_step_epochs` epochs
         (the paper: 5 epochs, 0.99).
+      warmup_steps, lr_min_ratio: of the cosine schedule.
       grad_clip: per-stage gradient norm clip (0: none).
       foot_after_epoch: epoch from which L_foot counts (the paper: 100 epochs of a much longer run).
       weights: the loss weights of Eq. 8 and Eq. 10 (the paper's by default).
@@ -80,6 +88,10 @@ class TrainConfig:
     ff_mult: int = 2
     dropout: float = 0.0
     encoder_layers: int = 1
+    conditioning: str = "add"
+    positions: str = "input"
+    context: int = 0
+    context_stride: int = 4
     mask_threshold: float = 0.25
     face_actor: bool = True
     window_frame: bool = False
@@ -88,8 +100,11 @@ class TrainConfig:
     ablation: str | None = None
     batch_size: int = 32
     lr: float = 1e-3
+    lr_schedule: str = "step"
     lr_step_epochs: float = 5.0
     lr_gamma: float = 0.99
+    warmup_steps: int = 0
+    lr_min_ratio: float = 0.1
     grad_clip: float = 1.0
     foot_after_epoch: float = 1.0
     weights: LossWeights = dataclasses.field(default_factory=LossWeights)
@@ -118,13 +133,38 @@ class TrainConfig:
             raise InputError(f"lr must be positive, got {self.lr}")
         if not 0.0 <= self.ema_decay < 1.0:
             raise InputError(f"ema_decay must be in [0, 1), got {self.ema_decay}")
+        from remos_sim.nn.config import CONDITIONINGS, POSITIONS
 
-    # What must not change when a run is resumed (the length limits may).
+        if self.conditioning not in CONDITIONINGS or self.positions not in POSITIONS:
+            raise InputError(f"conditioning must be one of {CONDITIONINGS} and positions one of {POSITIONS}, got "
+                             f"{self.conditioning!r} and {self.positions!r}")
+        if self.context < 0 or self.context_stride < 1 or (self.context and self.context < self.context_stride):
+            raise InputError(f"context must be 0 or at least context_stride (>= 1) frames, got {self.context} and "
+                             f"{self.context_stride}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise InputError(f"lr_schedule must be one of {', '.join(LR_SCHEDULES)}, got {self.lr_schedule!r}")
+        if self.lr_schedule == "cosine" and not self.max_steps:
+            raise InputError("the cosine LR schedule decays over max_steps: give max_steps (--max-steps)")
+        if self.warmup_steps < 0 or not 0.0 <= self.lr_min_ratio <= 1.0:
+            raise InputError(f"warmup_steps must be >= 0 and lr_min_ratio in [0, 1], got {self.warmup_steps} "
+                             f"and {self.lr_min_ratio}")
+
+    # What must not change when a run is resumed (the length limits may, except the cosine's horizon).
     def identity(self) -> dict:
         d = self.to_dict()
-        for k in ("max_steps", "time_limit", "checkpoint_every", "keep", "ema_decay"):
+        for k in ("time_limit", "checkpoint_every", "keep", "ema_decay"):
             d.pop(k)
+        if self.lr_schedule != "cosine":
+            d.pop("max_steps")
         return d
+
+    def lr_factor(self, step: int) -> float:
+        """The cosine schedule's LR / `lr` after `step` optimizer steps: a linear warm-up over `warmup_steps`,
+        then 0.5 (1 + cos(pi p)) from 1 down to `lr_min_ratio` as p goes from 0 to 1 at `max_steps`."""
+        if step < self.warmup_steps:
+            return (step + 1) / self.warmup_steps
+        p = min(1.0, (step - self.warmup_steps) / max(1, self.max_steps - self.warmup_steps))
+        return self.lr_min_ratio + (1.0 - self.lr_min_ratio) * 0.5 * (1.0 + math.cos(math.pi * p))
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -138,20 +178,21 @@ class TrainConfig:
         d.setdefault("window_frame", False)
         d.setdefault("ema_decay", 0.0)  # runs started before the weight EMA keep none
         d.setdefault("init_from", None)
-        return cls(**d)
+        return cls(**d)  # options added later have their defaults (today's behaviour)
 
     def model_config(self, skeleton):
         """The ModelConfig of this run for `skeleton`, with the ablation applied."""
         from remos_sim.nn.config import DenoiserConfig, ModelConfig
 
         stage = dict(d_model=self.d_model, layers=self.layers, heads=self.heads, ff_mult=self.ff_mult,
-                     dropout=self.dropout, encoder_layers=self.encoder_layers)
+                     dropout=self.dropout, encoder_layers=self.encoder_layers, conditioning=self.conditioning,
+                     positions=self.positions)
         body = DenoiserConfig(**stage, attention="spatial-temporal" if self.ablation == "no-costxa" else "costxa")
         return ModelConfig.for_skeleton(
             skeleton, window=self.window, body=body, hands=DenoiserConfig(**stage),
             cascade=self.ablation != "no-cascade", diffusion=self.ablation != "no-diffusion",
             mask_threshold=self.mask_threshold, face_actor=self.face_actor, window_frame=self.window_frame,
-            zero_snr=self.zero_snr,
+            zero_snr=self.zero_snr, context=self.context, context_stride=self.context_stride,
         )
 
     @property
@@ -159,6 +200,14 @@ class TrainConfig:
         if self.ablation == "no-reaction-loss":
             return dataclasses.replace(self.weights, r=0.0)
         return self.weights
+
+
+def make_lr_scheduler(opt: torch.optim.Optimizer, config: TrainConfig, steps_per_epoch: int):
+    """The run's LR scheduler, stepped once per optimizer step (see TrainConfig.lr_schedule)."""
+    if config.lr_schedule == "cosine":
+        return torch.optim.lr_scheduler.LambdaLR(opt, lambda step: config.lr_factor(step))
+    return torch.optim.lr_scheduler.StepLR(opt, step_size=max(1, round(config.lr_step_epochs * steps_per_epoch)),
+                                           gamma=config.lr_gamma)
 
 
 def parse_duration(text: str) -> float:
@@ -221,10 +270,11 @@ class _Stepper:
         za = m.standardize(b.actor_n)
         out: dict[str, torch.Tensor] = {}
         common = dict(weights=self.weights, foot_on=foot_on)
+        zc = None if b.context_n is None else m.standardize(b.context_n)  # (B, C, J, 3)
         if not m.config.cascade:
             z_t, t = self._noisy(z)
             with self._autocast():
-                pred = m.denoise_joint(z_t, t, za)
+                pred = m.denoise_joint(z_t, t, za, context=None if zc is None else (zc, b.context_inside))
             pred_n = m.destandardize(pred.float())
             ls = stage_losses(pred_n, b.reactor_n, b.actor_n, b.root_w, sk, np.arange(sk.num_joints), **common)
             out.update({f"joint/{k}": v for k, v in ls.items()})
@@ -233,7 +283,8 @@ class _Stepper:
         bi, hi = sk.body_indices, sk.hand_indices
         z_t, t = self._noisy(z[..., bi, :])
         with self._autocast():
-            pred = m.denoise_body(z_t, t, za[..., bi, :])
+            pred = m.denoise_body(z_t, t, za[..., bi, :],
+                                  context=None if zc is None else (zc[..., bi, :], b.context_inside))
         pred_n = b.reactor_n.clone()
         pred_n[..., bi, :] = m.destandardize(pred.float(), "body")
         ls = stage_losses(pred_n, b.reactor_n, b.actor_n, b.root_w, sk, bi, **common)
@@ -254,9 +305,7 @@ class _Stepper:
 
 
 def _to(b: Batch, device: str) -> Batch:
-    if device == "cpu":
-        return b
-    return Batch(actor_n=b.actor_n.to(device), reactor_n=b.reactor_n.to(device), root_w=b.root_w.to(device))
+    return b if device == "cpu" else b.to(device)
 
 
 def _init_from(model, path: str) -> None:
@@ -310,7 +359,7 @@ def _val_batch(val: WindowData | None, n: int, seed: int) -> Batch | None:
     b = val.all_normalized()
     g = torch.Generator().manual_seed(_seed(seed, 4))
     idx = torch.randperm(len(val), generator=g)[:n]
-    return Batch(actor_n=b.actor_n[idx], reactor_n=b.reactor_n[idx], root_w=b.root_w[idx])
+    return b.select(idx)
 
 
 def train(
@@ -347,10 +396,11 @@ def train(
         val_clips = load_split(data_dir, "val")
     except InputError:
         val_clips = []
+    views = dict(face=config.face_actor, window_frame=config.window_frame, context=config.context,
+                 context_stride=config.context_stride)
     data = WindowData(train_clips, window=config.window, stride=config.stride, mirror=config.mirror,
-                      swap=config.swap, face=config.face_actor, window_frame=config.window_frame)
-    val = WindowData(val_clips, window=config.window, stride=config.window, mirror=False, swap=False,
-                     face=config.face_actor, window_frame=config.window_frame) \
+                      swap=config.swap, **views)
+    val = WindowData(val_clips, window=config.window, stride=config.window, mirror=False, swap=False, **views) \
         if val_clips else None
     train_hands = skel.has_hands and not all(c.body_only for c in train_clips)
 
@@ -374,8 +424,7 @@ def train(
     groups = _param_groups(model)
     opt = torch.optim.Adam(groups, lr=config.lr)
     spe = data.steps_per_epoch(config.batch_size)
-    sched = torch.optim.lr_scheduler.StepLR(opt, step_size=max(1, round(config.lr_step_epochs * spe)),
-                                            gamma=config.lr_gamma)
+    sched = make_lr_scheduler(opt, config, spe)
 
     run_cfg = {"train": config.to_dict(), "model": mcfg.to_dict(), "data": str(Path(data_dir).resolve()),
                "train_windows": len(data), "steps_per_epoch": spe, "train_hands": train_hands,
