@@ -19,6 +19,40 @@ import torch
 
 REPO = Path(__file__).resolve().parents[1]
 
+# The card's section on the next model (issue 20): the options, the commands, what a session must measure.
+NEXT_MODEL = """## How to train the next model
+
+The code has what issue 20 asks of the next model; none of it is on in this checkpoint (which samples exactly as
+before the options existed: `tests/test_nn_options.py` holds it to a sample stored before them).
+
+- Options of `remos-sim train`, recorded in the checkpoint: `--conditioning adaln` (the step shifts, scales and
+  gates every norm before each attention, zero-initialized), `--positions rope` (rotary frame positions and joint
+  embeddings on every attention's queries and keys), `--context 40` (the body stage also sees the actor 2 s before
+  and after each 1 s window, every 4th frame, as memory tokens: 5 s in all), `--lr-schedule cosine --warmup-steps 200`
+  (decays to 0.1x within `--max-steps`; the paper's StepLR never fires in a short run), `--no-swap` (no
+  actor/reactor swap augmentation, which the paper does not have). The weight EMA is kept and shipped as before.
+- On a CUDA device, one command trains the paper's size (d 256, 6 layers, 4 heads, batch 64, 18.4 M parameters
+  with these options, 11.8 M without) in 9 minutes with bf16 autocast, exports, scores on the validation split and
+  runs the MuJoCo Warp benchmark:
+
+  ```
+  bash bench/train_gpu.sh data/synth runs/gpu          # OUT: run/, model/, val.json, mjwarp.json, summary.json
+  ```
+
+- On this CPU, a resumable background run (the same command continues from the last checkpoint):
+
+  ```
+  remos-sim train --data data/synth -o runs/next --max-steps 20000 --time-limit 80m --threads 2 \\
+      --conditioning adaln --positions rope --context 40 --lr-schedule cosine --warmup-steps 200 --no-swap \\
+      --window-frame --checkpoint-every 200 --keep 10 --quiet
+  python bench/ship_model.py --run runs/next --data data/synth --out models/remos-synth
+  ```
+
+- Before shipping, decide on the validation split with intervals (the issue's bar): the new options against the
+  defaults at one budget, CoST-XA against `--ablation no-costxa`, swap on against off. At the paper's size the fp32
+  weights are 45-70 MB; the shipped folder must stay under 20 MB (a smaller d_model, or weights stored in bf16).
+"""
+
 
 def _normalization(mc: dict) -> str:
     """The model card's sentence on the normalized frame of a checkpoint's config."""
@@ -137,7 +171,7 @@ def main() -> int:
         f"{info.get('seconds', '?')} s at {info.get('fps', '?')} fps). Trained on `train`, validated on `val`, "
         "evaluated on `test` (disjoint clips).",
         f"- {summary['config']['train_windows']} training windows of {tc['window']} frames (stride {tc['stride']}), "
-        "mirror and actor/reactor-swap augmentation.", "",
+        "mirror" + (" and actor/reactor-swap" if tc.get("swap", True) else "") + " augmentation.", "",
         "## Configuration",
         f"- Body and hand stages: d_model {tc['d_model']}, {tc['layers']} decoder layers, {tc['heads']} heads, "
         f"ff x{tc['ff_mult']}, {tc['encoder_layers']} actor-encoder layer(s); window {mc['window']} frames "
@@ -148,8 +182,11 @@ def main() -> int:
                          "stand-in for a weight EMA)." if a.average > 1 else "the last checkpoint's."),
         "- Normalization: " + _normalization(mc),
         f"- Loss (Eq. 8-10): lambda_c = lambda_r = lambda_v = 10, lambda_a = lambda_k = lambda_b = 1, lambda_f = 20 "
-        f"from epoch {tc['foot_after_epoch']}; Adam lr {tc['lr']}, batch {tc['batch_size']}, StepLR x{tc['lr_gamma']} "
-        f"every {tc['lr_step_epochs']} epochs; grad clip {tc['grad_clip']} per stage; seed {tc['seed']}.", "",
+        f"from epoch {tc['foot_after_epoch']}; Adam lr {tc['lr']}, batch {tc['batch_size']}, "
+        + (f"cosine LR to x{tc.get('lr_min_ratio')} over {tc.get('max_steps')} steps after {tc.get('warmup_steps')} "
+           "warm-up steps" if tc.get("lr_schedule") == "cosine" else
+           f"StepLR x{tc['lr_gamma']} every {tc['lr_step_epochs']} epochs")
+        + f"; grad clip {tc['grad_clip']} per stage; seed {tc['seed']}.", "",
         "## Training cost",
         f"- {summary['steps']} optimizer steps ({summary['steps'] / summary['config']['steps_per_epoch']:.2f} epochs) "
         f"in {summary['train_seconds'] / 60:.1f} min wall time on {machine}, a 2-core machine shared with other "
@@ -169,6 +206,7 @@ def main() -> int:
         summary["config"].get("command") or "(command not recorded)",
         "python " + " ".join(sys.argv), "```", "",
     ])
+    card += "\n" + NEXT_MODEL
     if a.notes:
         card += "\n" + Path(a.notes).read_text().strip() + "\n"
     write_text_atomic(out / "MODEL_CARD.md", card, overwrite=True)
