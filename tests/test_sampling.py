@@ -146,7 +146,8 @@ def test_cli_sample_writes_samples_and_provenance(cli, tmp_path, pair_file, ckpt
     assert np.array_equal(clip.extras["reactor_reference"], src.reactor)
     rec = clip.meta["history"][-1]
     assert rec["verb"] == "sample" and rec["seed"] == 7 and rec["sampler"] == "ddim" and rec["steps"] == 4
-    assert rec["checkpoint"] == str(ckpt) and rec["guidance"] == "spatial"
+    assert rec["checkpoint"] == str(ckpt) and rec["guidance"] == "all"  # the default: spatial and contact
+    assert rec["touch"] == "predicted" and isinstance(rec["touch_pairs"], list)
     # the same seed gives the same file contents
     out2 = tmp_path / "out2.npz"
     assert cli("sample", "--actor", pair_file, "-o", out2, "--checkpoint", ckpt, "--samples", "2",
