@@ -9,8 +9,9 @@
       [--modes none spatial contact all contact-nosim all-nosim all-noplan all-planned] [--touch predicted]
       For every test clip (and the real CMU actor), samples the reactor each way --modes names (guidance
       none, spatial, contact, all; -nosim: contact guidance without the simulation; -noplan: without a
-      touch plan; -planned: the clip's planned contacts as the plan, an oracle), tracks each result in MuJoCo and reports: inter-person
-      penetration, ground penetration, floating, skating [mm], residual force [N] and torque [N m],
+      touch plan; -planned: the clip's planned contacts as the plan, an oracle), tracks each result in
+      MuJoCo and reports: inter-person penetration, ground penetration, floating, skating [mm], residual
+      force [N] and torque [N m],
       tracking error [mm], MPJPE [mm] (against the clip's reactor), the contact fidelity
       (physics.fidelity: recall and precision of MuJoCo ("touch") and near contacts against the clip's
       planned contacts, or on CMU the contacts of the tracked partner; kin_: of the sampled joints),
@@ -238,7 +239,8 @@ def bench_compare(args) -> None:
             for m in modes:
                 agg[m]["fid"] = fid_score(np.concatenate(emb[m]), real)
         results[set_name] = {"clips": len(clips), "samples": args.samples, "modes": agg,
-                             "contact_fidelity": _fidelity_table(fid)}
+                             "contact_fidelity": _fidelity_table(fid),
+                             "per_clip": rows}  # each clip's metrics (means over its samples), for intervals
         if synthetic:
             results[set_name]["files"] = args.clip_files
     results["_checkpoint"] = _checkpoint_label(args.checkpoint)
@@ -255,7 +257,9 @@ def _checkpoint_label(path: str) -> dict:
     from remos_sim.nn.checkpoint import read_config
 
     _, meta = read_config(Path(path))
-    return {"path": str(path), "step": meta.get("step"), "weights": meta.get("weights", "last")}
+    from remos_sim.resources import portable_paths
+
+    return {"path": portable_paths(str(path)), "step": meta.get("step"), "weights": meta.get("weights", "last")}
 
 
 def _write(results: dict, args) -> None:

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 SHIPPED_FOLDERS = ("models", "mjcf", "scenes")
+_REPOSITORY = Path(__file__).resolve().parents[1]  # the source tree (or site-packages, installed)
 
 
 def shipped_path(folder: str, *parts: str) -> Path:
@@ -32,3 +34,20 @@ def shipped_path(folder: str, *parts: str) -> Path:
         if (base / folder).is_dir():
             return base.joinpath(folder, *parts)
     return package.joinpath(folder, *parts)
+
+
+def portable_paths(value: Any) -> Any:
+    """`value` (JSON-like) with every absolute path replaced: relative to the repository where it lies
+    inside it (``models/remos-synth``), else its file name; the metadata then names no machine folder."""
+    if isinstance(value, dict):
+        return {k: portable_paths(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [portable_paths(v) for v in value]
+    if isinstance(value, str) and value.startswith(("/", "~")) or (isinstance(value, str) and len(value) > 2
+                                                                   and value[1:3] in (":\\", ":/")):
+        p = Path(value).expanduser()
+        try:
+            return p.resolve().relative_to(_REPOSITORY).as_posix()
+        except (ValueError, OSError):
+            return p.name
+    return value

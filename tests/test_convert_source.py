@@ -62,7 +62,8 @@ def toeless_bvh(cmu_path, out_path):
     trans = np.repeat(offsets[None], N, axis=0)
     trans[:, 0] = fk.positions[:, 0] * CM_PER_CMU_UNIT
     feet = [names.index("LeftFoot"), names.index("RightFoot")]
-    sites = [rest[h.index(t)] - rest[h.index(f)] for t, f in (("LeftToeBase", "LeftFoot"), ("RightToeBase", "RightFoot"))]
+    sites = [rest[h.index(t)] - rest[h.index(f)]
+             for t, f in (("LeftToeBase", "LeftFoot"), ("RightToeBase", "RightFoot"))]
     hier = hierarchy_from_parents(names, parents, offsets, rotation_order="ZXY", end_site_parents=feet,
                                   end_site_offsets=np.asarray(sites))
     return write_bvh(motion_from_local(hier, quat, trans, frame_time=m.frame_time), out_path)
@@ -120,7 +121,8 @@ def _bent_motion(frames=12):
     for knee in (2, 5):
         rot[:, knee, 0] = 30 + 10 * t  # knee flexion about X [deg]
     rot[:, 9, 2], rot[:, 11, 2] = -70, 70  # arms down about Z
-    quat = Rotation.from_euler("XYZ", rot.reshape(-1, 3), degrees=True).as_quat().reshape(frames, J, 4)[..., [3, 0, 1, 2]]
+    quat = Rotation.from_euler("XYZ", rot.reshape(-1, 3), degrees=True).as_quat()
+    quat = quat.reshape(frames, J, 4)[..., [3, 0, 1, 2]]
     trans = np.repeat(_OFFSETS_CM[None], frames, axis=0)
     trans[:, 0] = [0, 95, 0]
     return motion_from_local(h, quat, trans, frame_time=1 / 20)

@@ -381,8 +381,8 @@ def test_usdskel_joints_follow_the_simulated_joints(scene, usdc):
 
 
 def test_metadata_names_no_absolute_path(sim_path, tmp_path):
-    from remos_sim.export.usd import portable_paths
     from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT
+    from remos_sim.resources import portable_paths
 
     assert portable_paths({"c": str(SHIPPED_CHECKPOINT), "s": ["/data/elsewhere/18_01.bvh", "rel/x.bvh", 3]}) == {
         "c": "models/remos-synth", "s": ["18_01.bvh", "rel/x.bvh", 3]}

@@ -79,7 +79,8 @@ def test_seek_step_closes_the_share_w_of_the_gap(handshake):
         cfg = ContactGuidanceConfig(**{**ZERO, "w_seek": w}, smooth=0.0, seek_smooth=0.0, simulate=False,
                                     seek_tol_coarse=0.0, backend="torch")
         g = ContactGuidance(cfg, plan=sub)
-        x = g._descend(reactor, lambda z: g.energy_parts(z, actor, sk, plan=g.plan_window(0, int(on.sum()), "cpu")))
+        pw = g.plan_window(0, int(on.sum()), "cpu")
+        x = g._descend(reactor, lambda z, g=g, pw=pw: g.energy_parts(z, actor, sk, plan=pw))
         gap1 = _group_gap(actor, x, sk, sub)[0]
         np.testing.assert_allclose(gap1, (1 - w) * gap0, atol=0.002)
 
@@ -209,5 +210,6 @@ def test_command_line_contact_defaults_are_the_library_defaults():
     assert args.guidance == "all" and args.touch == "predicted"
     assert _common.contact_config(args, 0.25) == ContactGuidanceConfig(mask_threshold=0.25)
     d = ContactGuidanceConfig()
-    assert _common.CONTACT_DEFAULTS["weights"] == d.weights and _common.CONTACT_DEFAULTS["seek_start_t"] == d.seek_start_t
+    assert _common.CONTACT_DEFAULTS["weights"] == d.weights
+    assert _common.CONTACT_DEFAULTS["seek_start_t"] == d.seek_start_t
     assert _common.TOUCH_SOURCES == TOUCH_SOURCES

@@ -51,7 +51,8 @@ class Contacts:
     def __post_init__(self) -> None:
         near = np.asarray(self.depth) < 0 if self.near is None else np.asarray(self.near, dtype=bool)
         if near.shape != np.shape(self.frame):
-            raise InputError(f"contact_near must have shape {np.shape(self.frame)} like contact_frame, got {near.shape}")
+            raise InputError(f"contact_near must have shape {np.shape(self.frame)} like contact_frame, "
+                             f"got {near.shape}")
         object.__setattr__(self, "near", near)
 
     def __len__(self) -> int:

@@ -46,6 +46,7 @@ import numpy as np
 from remos_sim.errors import InputError
 from remos_sim.export.simdata import PERSONS, SimScene, body_poses
 from remos_sim.fileio import atomic_path
+from remos_sim.resources import portable_paths
 
 SUFFIXES = (".usda", ".usdc", ".usd")
 DISPLAY_VARIANTS = ("sim", "sim_and_ghost", "ghost")
@@ -498,23 +499,6 @@ def headline_metrics(stats: dict, *, limit: int = 200) -> dict[str, float]:
 
     walk("", stats)
     return out
-
-
-def portable_paths(value: Any) -> Any:
-    """`value` (JSON-like) with every absolute path replaced: relative to the repository where it lies
-    inside it (``models/remos-synth``), else its file name; the metadata then names no machine folder."""
-    if isinstance(value, dict):
-        return {k: portable_paths(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [portable_paths(v) for v in value]
-    if isinstance(value, str) and value.startswith(("/", "~")) or (isinstance(value, str) and len(value) > 2
-                                                                   and value[1:3] in (":\\", ":/")):
-        p = Path(value).expanduser()
-        try:
-            return p.resolve().relative_to(_ROOT).as_posix()
-        except (ValueError, OSError):
-            return p.name
-    return value
 
 
 def scene_provenance(scene: SimScene) -> dict[str, Any]:

@@ -106,7 +106,8 @@ class ConvertConfig:
         if self.end_frame is not None and (
             isinstance(self.end_frame, bool) or not isinstance(self.end_frame, int) or self.end_frame < 1
         ):
-            raise InputError(f"end_frame must be a whole number >= 1 (or None for the last frame), got {self.end_frame!r}")
+            raise InputError(f"end_frame must be a whole number >= 1 (or None for the last frame), "
+                             f"got {self.end_frame!r}")
         if self.skeleton not in SKELETON_CHOICES:
             raise InputError(f"skeleton must be one of {', '.join(SKELETON_CHOICES)}, got {self.skeleton!r}")
         if self.up not in UP_AXES:
