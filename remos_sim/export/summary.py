@@ -74,6 +74,12 @@ HEADLINE: tuple[Metric, ...] = (
            lambda s: _get(s, "kinematic", "reactor", "floating_mm", "mean")),
     Metric("person_contact_frames", "frames with person-person contact", "simulated", "",
            lambda s: _get(s, "contacts", "person_contact_frames")),
+    Metric("contact_recall_touch", "planned contact frames met by a MuJoCo contact [share]", "simulated", "higher",
+           lambda s: _get(s, "contact_fidelity", "recall_touch")),
+    Metric("contact_recall_near", "planned contact frames met within 1 cm [share]", "simulated", "higher",
+           lambda s: _get(s, "contact_fidelity", "recall_near")),
+    Metric("contact_precision_touch", "MuJoCo hand contacts the plan has [share]", "simulated", "higher",
+           lambda s: _get(s, "contact_fidelity", "precision_touch")),
 )
 MPJPE = Metric("mpjpe_mm_vs_reference", "MPJPE against the reference reactor [mm]", "kinematic", "lower",
                lambda s: None)

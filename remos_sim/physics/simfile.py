@@ -117,7 +117,7 @@ def sim_clip(clip, result: TrackResult, *, sample_results: Sequence[TrackResult]
     The SIM clip keeps every key of `clip` and adds the SIM keys of `result` (and, with
     `sample_results`, the stacked ``reactor_samples_*`` keys) and a ``track`` provenance record
     holding `record` and whether the run stayed stable. Where the clip plans contacts (a synthetic
-    clip's ``meta["contacts"]``), the stats add ``contact_fidelity`` (and ``samples_contact_fidelity``):
+    clip's ``meta["contacts"]``), the stats add ``contact_fidelity`` (and each ``samples[s]`` its own):
     :func:`~remos_sim.physics.fidelity.contact_fidelity` of the simulated contacts, counts and shares.
     """
     extras = dict(clip.extras)
@@ -138,7 +138,8 @@ def sim_clip(clip, result: TrackResult, *, sample_results: Sequence[TrackResult]
         per = [stats if r is result else track_stats(r, clip.skeleton) for r in sample_results]
         stats["samples"] = [{k: v for k, v in st.items() if k not in ("timing", "config")} for st in per]
         if planned is not None:
-            stats["samples_contact_fidelity"] = [fidelity(r) for r in sample_results]
+            for entry, r in zip(stats["samples"], sample_results, strict=True):
+                entry["contact_fidelity"] = fidelity(r)
     out = clip.replace(extras=extras).with_record("track", **(record or {}), stable=result.unstable_frame < 0)
     return out, stats
 

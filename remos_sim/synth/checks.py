@@ -11,10 +11,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from remos_sim.capsules import body_capsules
+from remos_sim.capsules import CONTACT_PARTS, HAND_CAPSULES, body_capsules
 from remos_sim.skeleton import SMPLH52
 from remos_sim.synth.geometry import segment_distance
-from remos_sim.synth.scene import CONTACT_PARTS, HAND_CAPSULES
 
 
 def _names_idx(names: Sequence[str]) -> np.ndarray:
