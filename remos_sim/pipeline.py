@@ -58,7 +58,7 @@ def load_actor(scene: Scene) -> PairClip:
         return load_pair(path)
     from remos_sim.synth import SynthConfig, generate_clip
 
-    return generate_clip(spec.family, spec.seed, SynthConfig(seconds=spec.seconds, fps=spec.fps))
+    return generate_clip(spec.family, spec.seed, SynthConfig(seconds=spec.seconds, fps=spec.fps, setup=spec.setup))
 
 
 def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, label: str) -> PairClip:

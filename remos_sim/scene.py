@@ -40,6 +40,9 @@ class ActorSpec:
       family: synthetic interaction family (``remos-sim synth --help`` lists them).
       seed: generator seed of the synthetic clip (test-split seeds start at 2,000,000).
       seconds: clip length [s] of a synthetic clip.
+      setup: the synthetic staging (``SynthConfig.setup``): ``v4`` (the default: the generator of the
+        shipped model's training data, both persons in place) or ``real`` (both walk in from 1-4 m apart,
+        interact and part; the data the next model trains on).
       file: a pair file or BVH file, relative to the scene file; overrides `family`. ``${NAME}`` in it is
         the environment variable NAME (``file = "${REMOS_CMU_DIR}/18_01.bvh"``): data that a scene
         names but the repository does not hold.
@@ -59,6 +62,7 @@ class ActorSpec:
     family: str = "handshake"
     seed: int = 2_000_000
     seconds: float = 4.0
+    setup: str = "v4"
     file: str = ""
     fps: float = 20.0
     skeleton: str = "cmu"
@@ -159,6 +163,7 @@ _CHOICES = {
     ("actor", "skeleton"): ("cmu", "source"),
     ("actor", "units"): UNIT_CHOICES,
     ("actor", "up"): UP_AXES,
+    ("actor", "setup"): ("v4", "real"),
     ("sample", "sampler"): ("ddpm", "ddim"),
     ("sample", "guidance"): ("none", "spatial", "contact", "all"),
     ("guided", "guidance"): ("contact", "all"),

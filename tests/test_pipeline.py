@@ -4,6 +4,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from remos_sim.errors import InputError
@@ -148,3 +149,17 @@ def test_shipped_scenes_name_no_path_outside_the_repository():
         scene = load_scene(p)
         for f in (scene.actor.file, scene.sample.checkpoint):
             assert not f.startswith(("/", "..", "~")), (p.name, f)
+
+
+def test_a_scene_actor_takes_its_synthetic_setup():
+    """A scene's synthetic actor is drawn with its `setup` (default v4, the shipped model's data)."""
+    from remos_sim.pipeline import load_actor
+    from remos_sim.scene import ActorSpec, Scene
+    from remos_sim.synth import SynthConfig, generate_clip
+
+    for setup in ("v4", "real"):
+        spec = ActorSpec(family="handshake", seed=2_000_001, setup=setup) if setup != "v4" else ActorSpec(
+            family="handshake", seed=2_000_001)
+        got = load_actor(Scene(actor=spec))
+        want = generate_clip("handshake", 2_000_001, SynthConfig(seconds=4.0, fps=20.0, setup=setup))
+        np.testing.assert_array_equal(got.actor, want.actor)
