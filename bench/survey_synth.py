@@ -3,6 +3,7 @@
     python bench/survey_synth.py                      # 3 test clips per family from data/synth_final/test
     python bench/survey_synth.py --dir DIR --per-family 5 --families dance,spar --json survey.json
     python bench/survey_synth.py --feasibility          # input red flags over every clip of the folder
+    python bench/survey_synth.py --touch planned        # the reactor retargeted contact-aware (as `remos-sim track`)
 
 For every clip (the first `--per-family` files ``<family>_<seed>.npz`` of the folder, by name) it runs
 ``track(clip, TrackConfig())`` and prints one row per clip and a mean row per family:
@@ -10,7 +11,7 @@ tracking error per person [mm] (mean over all frames; STATS.json's ``tracking_er
 the frames before an instability), residual force [% body weight] (mean), tracked share
 (frames within 0.5 m), falls and the unstable frame, and the planned hand-contact frames found in the
 simulation (a contact or near contact between a capsule of the planned hand and of the planned part,
-as in tests/test_track_synth.py).
+as in tests/test_track_synth.py), and of them the frames with a MuJoCo contact with normal force ("touch").
 
 ``--feasibility`` tracks nothing: per family it counts the persons whose input asks for what no humanoid
 with human joint ranges and friction can do (the reasons for large residuals and errors):
@@ -38,34 +39,37 @@ def _capsules(person_part: str) -> set[str]:
     return {f"{who}:{n}" for n in scene.CONTACT_PARTS[part]}
 
 
-def contact_coverage(clip, result) -> tuple[int, int]:
-    """(planned contact frames, planned frames where the planned hand touches the planned part)."""
+def contact_coverage(clip, result) -> tuple[int, int, int]:
+    """(planned contact frames, planned frames where the planned hand touches the planned part, of them the
+    frames with a MuJoCo contact of the two with normal force > 0)."""
     rec = result.contacts
     p1, p2 = rec.part1.astype(str), rec.part2.astype(str)
-    planned, found = set(), set()
+    mujoco_touch = ~rec.near & (rec.force > 0)
+    planned, found, touch = set(), set(), set()
     for c in clip.meta.get("contacts", []):
         frames = set(range(c["start"], c["end"]))
         planned |= frames
         a, b = _capsules(c["hand"]), _capsules(c["other"])
         hit = np.array([(x in a and y in b) or (x in b and y in a) for x, y in zip(p1, p2, strict=True)], dtype=bool)
         found |= set(rec.frame[hit].tolist()) & frames
-    return len(planned), len(found)
+        touch |= set(rec.frame[hit & mujoco_touch].tolist()) & frames
+    return len(planned), len(found), len(touch)
 
 
-def survey_clip(path: Path) -> dict:
+def survey_clip(path: Path, touch: str = "none") -> dict:
     from remos_sim.motion.clip import load_pair
     from remos_sim.physics.simfile import track_stats
     from remos_sim.physics.tracker import TrackConfig, track
 
     clip = load_pair(path)
     t0 = time.perf_counter()
-    r = track(clip, TrackConfig())
+    r = track(clip, TrackConfig(touch=touch))
     wall = time.perf_counter() - t0
     s = track_stats(r, clip.skeleton)
-    planned, found = contact_coverage(clip, r)
+    planned, found, touched = contact_coverage(clip, r)
     row = {"clip": path.stem, "family": path.stem.rsplit("_", 1)[0], "frames": int(clip.num_frames)
            if hasattr(clip, "num_frames") else int(clip.actor.shape[0]), "unstable_frame": r.unstable_frame,
-           "planned": planned, "found": found, "seconds": wall}
+           "planned": planned, "found": found, "touch": touched, "seconds": wall}
     err = r.tracking_error_mm  # (P, N) over every frame: after an instability the frozen frames count too
     for i, who in enumerate(s["persons"]):
         t = s["tracking"][who]
@@ -77,18 +81,19 @@ def survey_clip(path: Path) -> dict:
 
 def _fmt(row: dict) -> str:
     a, b = row["actor"], row["reactor"]
-    cov = f"{row['found']}/{row['planned']}" if row["planned"] else "-"
+    cov = f"{row['found']}/{row['touch']}/{row['planned']}" if row["planned"] else "-"
     falls = sum(int(p["fall"] >= 0) for p in (a, b))
     return (f"{row['clip']:24s} err {a['error_mm']:6.1f} {b['error_mm']:6.1f} mm  res {100 * a['residual_bw']:5.1f} "
             f"{100 * b['residual_bw']:5.1f} %BW  tracked {a['tracked']:.2f} {b['tracked']:.2f}  falls {falls}  "
-            f"unstable {row['unstable_frame']:3d}  contacts {cov:>7s}  {row['seconds']:.1f}s")
+            f"unstable {row['unstable_frame']:3d}  contacts {cov:>11s}  {row['seconds']:.1f}s")
 
 
 def family_table(rows: list[dict]) -> str:
     """A Markdown table with one row per family (means over its clips; falls and instabilities counted)."""
     lines = ["| family | clips | err actor [mm] | err reactor [mm] | max err [mm] | residual actor [% BW] | "
-             "residual reactor [% BW] | tracked | falls | unstable | hand contact frames found |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "residual reactor [% BW] | tracked | falls | unstable | hand contact frames found | "
+             "of them MuJoCo touch |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for fam in dict.fromkeys(r["family"] for r in rows):
         rs = [r for r in rows if r["family"] == fam]
 
@@ -99,7 +104,9 @@ def family_table(rows: list[dict]) -> str:
         falls = sum(int(r[w]["fall"] >= 0) for r in rs for w in ("actor", "reactor"))
         unst = sum(int(r["unstable_frame"] >= 0) for r in rs)
         planned, found = sum(r["planned"] for r in rs), sum(r["found"] for r in rs)
+        touch = sum(r["touch"] for r in rs)
         cov = f"{found}/{planned} ({found / planned:.0%})" if planned else "none planned"
+        cov += f" | {touch}/{planned} ({touch / planned:.0%})" if planned else " | -"
         tracked = min(min(r["actor"]["tracked"], r["reactor"]["tracked"]) for r in rs)
         lines.append(f"| {fam} | {len(rs)} | {m('actor', 'error_mm'):.1f} | {m('reactor', 'error_mm'):.1f} | "
                      f"{mx:.0f} | {100 * m('actor', 'residual_bw'):.1f} | {100 * m('reactor', 'residual_bw'):.1f} | "
@@ -157,6 +164,8 @@ def main() -> None:
     ap.add_argument("--families", default=",".join(FAMILY_MODULES), help="comma-separated (default: every family)")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
     ap.add_argument("--feasibility", action="store_true", help="only the input red flags, every clip of --dir")
+    ap.add_argument("--touch", choices=("none", "planned"), default="none",
+                    help="planned: retarget the reactor contact-aware onto the clip's planned contacts")
     args = ap.parse_args()
     if args.feasibility:
         print(feasibility_table(args.dir, args.families.split(",")))
@@ -165,7 +174,7 @@ def main() -> None:
     for fam in args.families.split(","):
         paths = sorted(args.dir.glob(f"{fam}_*.npz"))[: args.per_family]
         for p in paths:
-            row = survey_clip(p)
+            row = survey_clip(p, args.touch)
             print(_fmt(row), flush=True)
             rows.append(row)
     print()

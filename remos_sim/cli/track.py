@@ -34,6 +34,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--damping-ratio", type=float, default=0.08,
                    help="joint PD damping kv = ratio * kp [s] (default 0.08)")
     p.add_argument("--no-inverse-dynamics", action="store_true", help="plain PD, no contact-aware feed-forward")
+    p.add_argument("--touch", choices=("planned", "none"), default=None,
+                   help="planned (the default on the mujoco backend): where the clip plans contacts (meta contacts), "
+                   "retarget the reactor contact-aware, closing a hand the kinematics leaves short onto the actor; "
+                   "none: plain retargeting (the default on mjwarp, which has no contact-aware retargeting)")
     p.add_argument("--workers", type=int, default=2, help="worker processes for --all-samples (default 2)")
     p.add_argument("--backend", choices=("mujoco", "mjwarp"), default="mujoco",
                    help="simulator: mujoco (MuJoCo C, default) or mjwarp (MuJoCo Warp: all clips or samples as the "
@@ -61,6 +65,8 @@ def _check_flags(args: argparse.Namespace, folder: bool) -> None:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     if args.address is not None and not args.ray:
         raise InputError("--address names the Ray cluster of --ray; add --ray or leave --address out")
+    if args.touch == "planned" and args.backend == "mjwarp":
+        raise InputError("--touch planned (contact-aware retargeting) runs on --backend mujoco; use --touch none")
     if args.device is not None and args.backend != "mjwarp":
         raise InputError("--device chooses the Warp device of --backend mjwarp; add --backend mjwarp or leave it out")
     if folder:
@@ -86,8 +92,9 @@ def run(args: argparse.Namespace) -> int:
 
     folder = Path(args.input).is_dir()
     _check_flags(args, folder)
+    args.touch = touch = args.touch or ("planned" if args.backend == "mujoco" else "none")  # recorded as used
     cfg = TrackConfig(timestep=args.timestep, control_hz=args.control_hz, residual=not args.no_residual,
-                      kp_scale=args.kp_scale, inverse_dynamics=not args.no_inverse_dynamics,
+                      kp_scale=args.kp_scale, inverse_dynamics=not args.no_inverse_dynamics, touch=touch,
                       humanoid=HumanoidConfig(damping_ratio=args.damping_ratio))
     record = {k: v for k, v in args_record(args).items() if k not in _RUN_ONLY}
     if folder:

@@ -111,6 +111,15 @@ class HumanoidConfig:
       sole_width: width of the box sole [m]; sole_thickness: its height [m].
       ankle_height: default ankle height above the sole [m] where no clip gives one.
       friction: sliding friction of soles and capsules.
+      hand_friction: (sliding, torsional, rolling) friction of the palm and finger capsules (a grip that
+        holds through a shake needs more than the body's sliding friction, and torsional friction so the
+        clasped hands do not spin about their contact normal).
+      hand_condim: contact dimensionality of the palm and finger capsules (3: sliding friction only,
+        4: and torsional, 6: and rolling); MuJoCo uses the larger condim of a geom pair.
+      hand_solref: (time constant [s], damping ratio) of the palm and finger capsules' contacts.
+      hand_solimp: the five ``solimp`` values of the palm and finger capsules' contacts.
+      finger_kp_scale: factor on the PD stiffness of the finger and thumb hinges (and on their torque
+        bounds, :func:`joint_torque_limits`), so that fingers closed past a contact press on it.
     """
 
     bmi: float = 22.5
@@ -123,8 +132,21 @@ class HumanoidConfig:
     sole_thickness: float = 0.03
     ankle_height: float = ANKLE_HEIGHT
     friction: float = 1.0
+    hand_friction: tuple[float, float, float] = (1.0, 0.005, 0.0001)
+    hand_condim: int = 3
+    hand_solref: tuple[float, float] = (0.02, 1.0)
+    hand_solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    finger_kp_scale: float = 1.0
 
     def __post_init__(self) -> None:
+        if len(self.hand_friction) != 3 or min(self.hand_friction) < 0:
+            raise InputError(f"hand_friction must be 3 non-negative values, got {self.hand_friction}")
+        if self.hand_condim not in (1, 3, 4, 6):
+            raise InputError(f"hand_condim must be 1, 3, 4 or 6, got {self.hand_condim}")
+        if len(self.hand_solref) != 2 or len(self.hand_solimp) != 5:
+            raise InputError("hand_solref takes 2 values, hand_solimp 5")
+        if self.finger_kp_scale <= 0:
+            raise InputError(f"finger_kp_scale must be positive, got {self.finger_kp_scale}")
         if not 10.0 <= self.bmi <= 50.0:
             raise InputError(f"bmi must be in [10, 50] kg/m^2, got {self.bmi}")
         if self.mass is not None and not 20.0 <= self.mass <= 250.0:
@@ -427,6 +449,9 @@ def add_person(spec, geom: BodyGeometry, *, person: int, config: HumanoidConfig,
         cbit = bit if on_ground[c] else foot_bit  # feet and shins meet the ground through the soles only
         kw = dict(name=prefix + caps.names[c], mass=float(cap_mass[c]), friction=[config.friction, 0.005, 0.0001],
                   contype=cbit, conaffinity=_COLLIDE[cbit])
+        if caps.part[c] in ("hand", "finger"):  # the grip: its own friction, condim and contact softness
+            kw.update(friction=[float(v) for v in config.hand_friction], condim=int(config.hand_condim),
+                      solref=[float(v) for v in config.hand_solref], solimp=[float(v) for v in config.hand_solimp])
         if np.linalg.norm(p1 - p0) < 1e-4:
             bodies[a].add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, pos=[float(v) for v in p0],
                                size=[float(caps.radius[c]), 0, 0], **kw)
@@ -445,6 +470,8 @@ def add_person(spec, geom: BodyGeometry, *, person: int, config: HumanoidConfig,
                            friction=[config.friction, 0.005, 0.0001])
     for name, group in actuated:
         kp = _KP.get(group, 300.0) * mscale * config.kp_scale
+        if group in ("finger", "thumb"):
+            kp *= config.finger_kp_scale
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=kp, kv=kp * config.damping_ratio)
     if residual_force > 0 or residual_torque > 0:
@@ -552,9 +579,10 @@ def person_layout(model, person: int, skeleton: Skeleton) -> PersonLayout:
                         np.array(geoms, dtype=np.int64), tuple(parts), mass)
 
 
-def joint_torque_limits(model, layout: PersonLayout, skeleton: Skeleton) -> np.ndarray:
+def joint_torque_limits(model, layout: PersonLayout, skeleton: Skeleton, *, finger_scale: float = 1.0) -> np.ndarray:
     """(D,) bound [N m] of each actuated body hinge of a person (``layout.joint_dofs`` order): the group's
-    ``_TAU_MAX`` scaled by the person's mass / 70 kg."""
+    ``_TAU_MAX`` scaled by the person's mass / 70 kg, the finger and thumb hinges' also by `finger_scale`
+    (``HumanoidConfig.finger_kp_scale``)."""
     import mujoco
 
     names = {f"{layout.prefix}{n}": n for n in skeleton.joint_names}
@@ -562,7 +590,8 @@ def joint_torque_limits(model, layout: PersonLayout, skeleton: Skeleton) -> np.n
     for k, dof in enumerate(layout.joint_dofs):
         jname = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.dof_jntid[dof]))
         body = names.get(jname.rsplit("_", 1)[0], jname[len(layout.prefix):])
-        out[k] = _TAU_MAX.get(_group(body), 300.0)
+        group = _group(body)
+        out[k] = _TAU_MAX.get(group, 300.0) * (finger_scale if group in ("finger", "thumb") else 1.0)
     return out * layout.mass / 70.0
 
 

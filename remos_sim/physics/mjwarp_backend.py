@@ -311,7 +311,8 @@ def track_clips_mjwarp(clips: Sequence, config: TrackConfig | None = None, *,
 
     Args:
       clips: the clips (actor, and the reactor where present).
-      config: tracker settings; ``inverse_dynamics`` is ignored (the batch is plain PD + residual).
+      config: tracker settings; ``inverse_dynamics`` and ``touch`` are ignored (the batch is plain PD + residual on
+        plain retargeting).
       backend: device and buffer sizes.
       samples: per clip, a reactor sample index to track instead of ``reactor`` (None: the reactor).
 

@@ -73,8 +73,10 @@ def foot_skating_mm(positions: np.ndarray, skeleton: Skeleton, *, contact_height
     return np.concatenate(out) * 1000.0
 
 
-def _segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    """Distance between segments [p0, p1] and [q0, q1] (broadcast over leading axes, last axis 3)."""
+def segment_closest_points(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
+                           q1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The closest points of segments [p0, p1] and [q0, q1] (broadcast over leading axes, last axis 3):
+    (s, t, cp, cq) with ``cp = p0 + s (p1 - p0)``, ``cq = q0 + t (q1 - q0)``, s and t in [0, 1]."""
     d1, d2, r = p1 - p0, q1 - q0, p0 - q0
     a = np.einsum("...i,...i", d1, d1)
     e = np.einsum("...i,...i", d2, d2)
@@ -90,8 +92,12 @@ def _segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nda
     t_c = np.clip(t, 0.0, 1.0)
     s = np.where(t != t_c, np.where(a > eps, np.clip((b * t_c - c) / np.maximum(a, eps), 0.0, 1.0), 0.0), s)
     t = t_c
-    cp = p0 + s[..., None] * d1
-    cq = q0 + t[..., None] * d2
+    return s, t, p0 + s[..., None] * d1, q0 + t[..., None] * d2
+
+
+def _segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Distance between segments [p0, p1] and [q0, q1] (broadcast over leading axes, last axis 3)."""
+    _, _, cp, cq = segment_closest_points(p0, p1, q0, q1)
     return np.linalg.norm(cp - cq, axis=-1)
 
 

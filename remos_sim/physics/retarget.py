@@ -4,6 +4,19 @@ Per frame, the joint positions of the model's bodies are pulled onto the targets
 ``dq = (J^T J + lambda^2 I)^-1 J^T e`` with the analytical position Jacobian of every body
 (``a_d x (x_b - p_d)`` for a hinge with world axis ``a_d`` through ``p_d``, ``a_d`` for a slide, the
 same as ``mj_jacBody``), projected onto the joint ranges, warm-started from the previous frame.
+
+Contact-aware retargeting (:func:`close_touches`, or ``retarget(..., touch=plan, partner=...)``): where a
+touch plan calls for one of the person's hands to touch the partner and the kinematics leaves its palm
+and finger capsules a few centimetres short, the frame is solved again from its plain solution with an
+extra objective per palm and finger capsule within `touch_reach` of the partner, ``touch_weight * plan weight *
+(d + touch_press)^2`` on its surface distance d to the nearest capsule of the called-for partner part (the
+partner's pose as retargeted) where d > -touch_press: the hand closes onto the partner, a little past the
+surface so that the tracked fingers press. A capsule that the closure would sink deeper than both that and
+its plain depth is held there by the same term (a finger pushed deep inside the partner's hand ends up on
+its far side in the simulation, hooked). Only the
+hinges of that arm (collar to fingertips) move, within the same joint ranges; frames where the plan
+calls for no touch keep the plain solution bit for bit, and the closure blends in over `touch_ramp`
+frames at each end of a planned window.
 """
 
 from __future__ import annotations
@@ -12,6 +25,7 @@ import dataclasses
 
 import numpy as np
 
+from remos_sim.capsules import CONTACT_PARTS, body_capsules, contact_part_indices
 from remos_sim.errors import InputError
 from remos_sim.physics.blas import single_blas_thread
 from remos_sim.physics.ground import DEFAULT_FOOT
@@ -50,6 +64,13 @@ class RetargetConfig:
         may make (unlimited hinges, the root's, compared modulo 2 pi) unless the warm start is lost (more
         than ``LOST_FACTOR * restart_mm`` off): a restart that switches the limbs to another inverse
         kinematics branch would make the tracker's targets jump within one frame.
+      touch_weight: contact-aware retargeting (module doc): weight of a palm or finger capsule's
+        surface-distance residual relative to one joint's position residual.
+      touch_press: how far past the partner's surface [m] a called-for hand's capsules are pulled (a
+        grasp closes a little past the contact, so the tracked fingers press on it).
+      touch_reach: capsules further than this [m] from the partner part in the plain solution are left
+        where they are (the hand is not near the partner: the plan's window and the motion disagree).
+      touch_ramp: frames at each end of a planned window over which the closure blends in (0: none).
     """
 
     damping: float = 0.02
@@ -59,8 +80,15 @@ class RetargetConfig:
     foot_weight: float = 4.0
     restart_mm: float = 10.0
     restart_max_jump: float = 1.0
+    touch_weight: float = 20.0
+    touch_press: float = 0.002
+    touch_reach: float = 0.08
+    touch_ramp: int = 3
 
     def __post_init__(self) -> None:
+        if self.touch_weight < 0 or not 0 <= self.touch_press <= 0.03 or self.touch_reach <= 0 or self.touch_ramp < 0:
+            raise InputError("touch_weight and touch_ramp must be non-negative, touch_press in [0, 0.03] m, "
+                             "touch_reach positive")
         if (self.damping <= 0 or self.max_iters < 1 or self.tol <= 0 or self.restart_mm <= 0
                 or self.restart_max_jump <= 0):
             raise InputError("damping, tol, restart_mm and restart_max_jump must be positive, max_iters at least 1")
@@ -126,6 +154,24 @@ class PersonKinematics:
         # toe-less feet: (ankle body, shin body, qpos addresses, Euler sequence) of those with 3 hinges
         self._flat_feet = [(int(self.body_ids[a]), int(self.body_ids[sk.parents[a]]), *self._body_hinges[a])
                            for a in toeless_ankles(sk) if self._body_hinges[a] is not None]
+
+    def arm_dofs(self, side: str) -> np.ndarray:
+        """(D_a,) dof indices of the `side` arm's hinges, collar to fingertips (empty where the skeleton
+        has no ``<side>_wrist`` with three ancestors)."""
+        sk = self.geom.skeleton
+        name = f"{side}_wrist"
+        if name not in sk.joint_names:
+            return np.zeros(0, np.int64)
+        top = sk.joint_names.index(name)
+        for _ in range(3):  # wrist -> elbow -> shoulder -> collar
+            top = sk.parents[top]
+            if top <= 0:
+                return np.zeros(0, np.int64)
+        below = np.zeros(sk.num_joints, bool)
+        for j, p in enumerate(sk.parents):
+            below[j] = j == top or (p >= 0 and below[p])  # parents come before their children
+        bodies = self.body_ids[below]
+        return np.flatnonzero(np.isin(np.asarray(self.model.dof_bodyid), bodies) & ~self.is_slide)
 
     def flatten_feet(self, qpos: np.ndarray) -> np.ndarray:
         """`qpos` (nq,) with each toe-less foot flat on a level floor, pointing where its shin points.
@@ -264,16 +310,25 @@ def _euler_in_range(rot, seq: str, lo: np.ndarray, hi: np.ndarray) -> np.ndarray
 
 
 def retarget(kin: PersonKinematics, targets: np.ndarray, *, config: RetargetConfig | None = None,
-             qpos0: np.ndarray | None = None) -> RetargetResult:
+             qpos0: np.ndarray | None = None, touch=None, partner: np.ndarray | None = None) -> RetargetResult:
     """Retargets joint positions (N, J, 3) [m] onto the humanoid of `kin`.
 
     Args:
       kin: the person's kinematic model.
       targets: (N, J, 3) world joint positions [m].
       qpos0: (nq,) start for the first frame, else :meth:`PersonKinematics.initial_qpos`.
+      touch: the reactor's touch plan (see :func:`close_touches`), or None: plain retargeting.
+      partner: (N, J, 3) the partner's joint positions as retargeted [m]; needed with `touch`.
     """
+    config = config or RetargetConfig()
     with single_blas_thread():  # small matrices: BLAS threads only cost (remos_sim.physics.blas)
-        return _retarget(kin, targets, config or RetargetConfig(), qpos0)
+        res = _retarget(kin, targets, config, qpos0)
+        if touch is None:
+            return res
+        if partner is None:
+            raise InputError("contact-aware retargeting needs the partner's joint positions")
+        return _close_touches(kin, res, np.asarray(targets, np.float64), np.asarray(partner, np.float64),
+                              touch, config)
 
 
 def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig,
@@ -324,5 +379,146 @@ def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig
         q = kin.flatten_feet(q)
         qpos[n] = q
         pos[n] = x
+    res = np.linalg.norm(pos - targets, axis=-1).mean(axis=-1) * 1000.0
+    return RetargetResult(qpos, pos, res)
+
+
+HAND_SIDES = ("left", "right")
+
+
+def hand_calls(touch, num_frames: int) -> list[tuple[str, np.ndarray, str]]:
+    """The reactor hand touches a plan calls for: (side, (N,) weight in [0, 1], partner contact part) per
+    pair whose reactor part is a hand.
+
+    `touch` is a :class:`~remos_sim.guidance.seek.TouchPlan` (anything with ``pairs``
+    ``"reactor:<part>|actor:<part>"`` and an (N, P) ``weight``) or a sequence of
+    :class:`~remos_sim.physics.fidelity.PlannedContact` (a clip's planned contacts: a reactor hand as
+    the touching hand, or as the actor hand's touched part).
+    """
+    out = []
+    if hasattr(touch, "pairs"):
+        w = np.asarray(touch.weight, np.float64)
+        if w.ndim != 2 or w.shape[1] != len(touch.pairs):
+            raise InputError(f"touch plan: weight must be (N, {len(touch.pairs)}), got {w.shape}")
+        if w.shape[0] != num_frames:
+            raise InputError(f"touch plan covers {w.shape[0]} frames, the clip has {num_frames}")
+        for k, pair in enumerate(touch.pairs):
+            r, _, a = pair.partition("|")
+            rp, ap = r.partition(":")[2], a.partition(":")[2]
+            if rp.endswith("_hand") and ap in CONTACT_PARTS:
+                out.append((rp[: -len("_hand")], np.clip(w[:, k], 0.0, 1.0), ap))
+        return out
+    for c in touch:
+        ends = [c.hand, c.other]
+        mine = [e for e in ends if e.startswith("reactor:") and e.endswith("_hand")]
+        if not mine:
+            continue
+        other = ends[1 - ends.index(mine[0])]
+        w = np.zeros(num_frames)
+        w[max(c.start, 0):min(c.end, num_frames)] = 1.0
+        out.append((mine[0].split(":")[1][: -len("_hand")], w, other.split(":")[1]))
+    return out
+
+
+def _ramp(on: np.ndarray, frames: int) -> np.ndarray:
+    """(N,) blend weight: 0 off, rising over `frames` frames inside each run of `on` (the clip's ends
+    count as on, so a window at the clip's start or end does not ramp there)."""
+    out = on.astype(np.float64)
+    if frames <= 0 or not on.any():
+        return out
+    n = len(on)
+    dist = np.full(n, n + 1.0)
+    off = np.flatnonzero(~on)
+    if len(off):
+        idx = np.arange(n)
+        dist = np.abs(idx[:, None] - off[None, :]).min(axis=1).astype(np.float64)
+    return np.where(on, np.minimum(1.0, dist / (frames + 1)), 0.0)
+
+
+def close_touches(kin: PersonKinematics, result: RetargetResult, targets: np.ndarray, partner: np.ndarray,
+                  touch, config: RetargetConfig | None = None) -> RetargetResult:
+    """Contact-aware retargeting of a plain :func:`retarget` result (module doc).
+
+    Args:
+      kin: the person's (the reactor's) kinematic model; result: its plain retargeting of `targets`.
+      targets: (N, J, 3) the person's joint positions [m]; partner: (N, J, 3) the partner's as retargeted.
+      touch: the touch plan (:func:`hand_calls`).
+    """
+    with single_blas_thread():
+        return _close_touches(kin, result, np.asarray(targets, np.float64), np.asarray(partner, np.float64),
+                              touch, config or RetargetConfig())
+
+
+def _close_touches(kin: PersonKinematics, result: RetargetResult, targets: np.ndarray, partner: np.ndarray,
+                   touch, config: RetargetConfig) -> RetargetResult:
+    from remos_sim.physics.plausibility import segment_closest_points
+
+    sk = kin.geom.skeleton
+    N = result.qpos.shape[0]
+    if targets.shape != result.positions.shape or partner.shape != targets.shape:
+        raise InputError(f"contact-aware retargeting: targets and partner must be {result.positions.shape}, got "
+                         f"{targets.shape} and {partner.shape}")
+    calls = hand_calls(touch, N)
+    if not calls or config.touch_weight <= 0:
+        return result
+    caps = body_capsules(sk)
+    w_joint = np.where(np.asarray(sk.hand), config.hand_weight, 1.0)
+    w_joint[list(sk.ankles + sk.toes)] = config.foot_weight
+    qpos, pos = result.qpos.copy(), result.positions.copy()
+    lam2 = config.damping**2
+    pseg = caps.segments(partner)  # (N, C, 3) twice
+    for side in HAND_SIDES:
+        mine = [(w, part) for s_, w, part in calls if s_ == side]
+        dofs = kin.arm_dofs(side)
+        hand = np.asarray([i for i in contact_part_indices(caps, f"{side}_hand")
+                           if caps.part[i] in ("hand", "finger")], np.int64)
+        if not mine or len(dofs) == 0 or len(hand) == 0:
+            continue
+        weight = np.max([w for w, _ in mine], axis=0)
+        blend = _ramp(weight > 0, config.touch_ramp)
+        moved = np.flatnonzero(kin.ancestor[:, dofs].any(axis=1))  # the joints these hinges move
+        wj = w_joint[moved, None].repeat(3, 1).reshape(-1)
+        eye = lam2 * np.eye(len(dofs))
+        s0, s1, ra, rb = caps.s0[hand], caps.s1[hand], caps.a[hand], caps.b[hand]
+        for n in np.flatnonzero(weight > 0):
+            other = np.unique(np.concatenate([contact_part_indices(caps, part) for w, part in mine if w[n] > 0]))
+            q0 = qpos[n].copy()
+            q = q0.copy()
+            reach = None
+            for _ in range(config.max_iters * 2):
+                x = kin.forward(q)
+                Jm = kin.jacobian()  # (J, 3, nv)
+                J_s = Jm[moved][:, :, dofs].reshape(-1, len(dofs))
+                e = (targets[n, moved] - x[moved]).reshape(-1)
+                A = (J_s * wj[:, None]).T @ J_s + eye
+                b = (J_s * wj[:, None]).T @ e
+                h0, h1 = caps.segments(x)
+                sp, _, cp, cq = segment_closest_points(h0[hand][:, None], h1[hand][:, None], pseg[0][n][other][None],
+                                                       pseg[1][n][other][None])  # (H, K)
+                gap = np.linalg.norm(cp - cq, axis=-1)
+                d = gap - caps.radius[hand, None] - caps.radius[None, other]
+                k = d.argmin(axis=1)
+                h_idx = np.arange(len(hand))
+                d, g_, sp = d[h_idx, k], gap[h_idx, k], sp[h_idx, k]
+                if reach is None:  # from the plain solution
+                    reach, floor = d < config.touch_reach, np.minimum(d, -config.touch_press)
+                # off the band [floor, -press]: short of the press depth, or sunk deeper than the plain pose was
+                off = np.where(d > -config.touch_press, d + config.touch_press, np.minimum(d - floor, 0.0))
+                act = np.flatnonzero(reach & (off != 0.0) & (g_ > 1e-9))
+                if len(act):
+                    u = (cp[act, k[act]] - cq[act, k[act]]) / g_[act, None]  # (A, 3) away from the partner
+                    sig = s0[act] + sp[act] * (s1[act] - s0[act])  # along the capsule's bone
+                    Jp = (1 - sig)[:, None, None] * Jm[ra[act]] + sig[:, None, None] * Jm[rb[act]]  # (A, 3, nv)
+                    G = np.einsum("ai,aij->aj", u, Jp[:, :, dofs])  # (A, D_a) gradient of d
+                    wt = config.touch_weight * weight[n]
+                    A += wt * G.T @ G
+                    b -= wt * G.T @ off[act]
+                dq = np.linalg.solve(A, b)
+                q[dofs] = np.clip(q[dofs] + dq, kin.lo[dofs], kin.hi[dofs])
+                if np.abs(dq).max() < config.tol:
+                    break
+            q = q0 + blend[n] * (q - q0)
+            qpos[n] = q
+            pos[n] = kin.forward(q)
     res = np.linalg.norm(pos - targets, axis=-1).mean(axis=-1) * 1000.0
     return RetargetResult(qpos, pos, res)

@@ -148,7 +148,7 @@ def _config_record(config: TrackConfig) -> dict:
     h = config.humanoid
     return {"residual": config.residual, "timestep": config.timestep, "control_hz": config.control_hz,
             "kp_scale": config.kp_scale, "inverse_dynamics": config.inverse_dynamics,
-            "damping_ratio": h.damping_ratio}
+            "damping_ratio": h.damping_ratio, "touch": config.touch}
 
 
 def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = False, workers: int = 1,
@@ -182,6 +182,8 @@ def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = Fal
     if samples and clip.reactor_samples is None:
         raise InputError("tracking the samples was asked for, but the clip has no reactor_samples")
     if backend == "mjwarp":
+        if cfg.touch != "none":
+            raise InputError("contact-aware retargeting (touch planned) runs on the mujoco backend, not mjwarp")
         from remos_sim.physics.mjwarp_backend import MjwarpConfig, track_clips_mjwarp
 
         warp = MjwarpConfig(device=device)
@@ -195,7 +197,8 @@ def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = Fal
         S = len(clip.reactor_samples)
         # One clip per sample, that sample as the reactor: what `track(clip, sample=s)` tracks, and small to
         # send to a worker process (no extras, no other samples).
-        per = [clip.replace(reactor=clip.reactor_samples[s], reactor_samples=None, extras={}, meta={})
+        meta = {"contacts": clip.meta["contacts"]} if "contacts" in (clip.meta or {}) else {}  # config.touch
+        per = [clip.replace(reactor=clip.reactor_samples[s], reactor_samples=None, extras={}, meta=meta)
                for s in range(S)]
         results = track_batch(per, cfg, threads=workers)
     rec.setdefault("samples", S)

@@ -27,6 +27,7 @@ import numpy as np
 from remos_sim.errors import InputError
 from remos_sim.physics.blas import single_blas_thread
 from remos_sim.physics.contacts import HAND_PARTS, ContactReader, ContactRecord
+from remos_sim.physics.fidelity import clip_planned_contacts
 from remos_sim.physics.mjcf import (
     BodyGeometry,
     HumanoidConfig,
@@ -38,9 +39,10 @@ from remos_sim.physics.mjcf import (
     person_layout,
     total_mass,
 )
-from remos_sim.physics.retarget import PersonKinematics, RetargetConfig, retarget
+from remos_sim.physics.retarget import PersonKinematics, RetargetConfig, close_touches, retarget
 
 GRAVITY = 9.81
+TOUCH_MODES = ("planned", "none")  # track(touch=...): the clip's planned contacts, or plain retargeting
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -66,6 +68,9 @@ class TrackConfig:
       torque_limit_scale: factor on the joint torque bounds of the feed-forward
         (:func:`~remos_sim.physics.mjcf.joint_torque_limits`: human peak torques by joint group, scaled by
         mass); an infeasible target then makes the humanoid lag or fall instead of blowing up.
+      touch: ``"none"``: plain retargeting; ``"planned"``: :func:`track` retargets the reactor
+        contact-aware onto the actor where the clip plans contacts (``meta["contacts"]``,
+        :func:`~remos_sim.physics.retarget.close_touches`); :func:`track_arrays` takes the plan itself.
       humanoid: how the humanoids are built; retarget: retargeting settings.
     """
 
@@ -85,6 +90,7 @@ class TrackConfig:
     fall_distance: float = 0.5
     hand_contact_margin: float = 0.01
     torque_limit_scale: float = 1.0
+    touch: str = "none"
     humanoid: HumanoidConfig = dataclasses.field(default_factory=HumanoidConfig)
     retarget: RetargetConfig = dataclasses.field(default_factory=RetargetConfig)
 
@@ -99,6 +105,8 @@ class TrackConfig:
             raise InputError("kp_scale, max_qvel, fall_distance and torque_limit_scale must be positive")
         if not 0 <= self.hand_contact_margin <= 0.05:
             raise InputError(f"hand_contact_margin must be in [0, 0.05] m, got {self.hand_contact_margin}")
+        if self.touch not in TOUCH_MODES:
+            raise InputError(f"touch must be one of {', '.join(TOUCH_MODES)}, got {self.touch!r}")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -159,7 +167,8 @@ def _spline(qpos: np.ndarray, fps: float):
 class _Person:
     """One humanoid's indices and targets inside the scene."""
 
-    def __init__(self, model, index: int, geom: BodyGeometry, target_qpos: np.ndarray, fps: float) -> None:
+    def __init__(self, model, index: int, geom: BodyGeometry, target_qpos: np.ndarray, fps: float, *,
+                 finger_scale: float = 1.0) -> None:
         import mujoco
 
         self.layout = person_layout(model, index, geom.skeleton)
@@ -170,7 +179,8 @@ class _Person:
         self.root = self.layout.root_dofs - self.a0  # local dof indices of the root
         self.joints = self.layout.joint_dofs - self.a0
         self.kv = model.actuator_biasprm[self.layout.actuator_ids, 2] * -1.0
-        self.tau_max = joint_torque_limits(model, self.layout, geom.skeleton)  # (D,) [N m], scaled by the tracker
+        # (D,) [N m], scaled by the tracker
+        self.tau_max = joint_torque_limits(model, self.layout, geom.skeleton, finger_scale=finger_scale)
         self.weight = self.layout.mass * GRAVITY
         geoms = set(self.layout.geom_ids.tolist())
         self.geoms = geoms
@@ -274,16 +284,21 @@ def _unstable(d, max_qvel: float, badqacc0: int) -> bool:
     return d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > badqacc0
 
 
-def track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: TrackConfig | None = None) -> TrackResult:
+def track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: TrackConfig | None = None, *,
+                 touch=None) -> TrackResult:
     """Tracks one or two persons' joint positions (N, J, 3) [m] at `fps` (see the module doc).
 
+    `touch`: the reactor's touch plan (a :class:`~remos_sim.guidance.seek.TouchPlan` or a clip's planned
+    contacts, :func:`~remos_sim.physics.retarget.hand_calls`): the reactor is retargeted contact-aware
+    (:func:`~remos_sim.physics.retarget.close_touches`, onto the actor as retargeted), so a hand the
+    kinematics leaves short of the partner closes onto it. None (the default): plain retargeting.
     Runs with one BLAS thread (:mod:`remos_sim.physics.blas`): the matrices are small.
     """
     import scipy.interpolate  # noqa: F401  (load scipy's BLAS before limiting its threads)
     import scipy.optimize  # noqa: F401
 
     with single_blas_thread():
-        return _track_arrays(persons, skeleton, fps, config)
+        return _track_arrays(persons, skeleton, fps, config, touch)
 
 
 _RETARGETED: dict[tuple, tuple] = {}
@@ -310,7 +325,8 @@ def _retargeted(person: np.ndarray, skeleton, cfg: TrackConfig):
     return geom, res
 
 
-def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: TrackConfig | None) -> TrackResult:
+def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: TrackConfig | None,
+                  touch=None) -> TrackResult:
     import mujoco
 
     cfg = config or TrackConfig()
@@ -321,6 +337,9 @@ def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: T
     if N < 2:
         raise InputError(f"a clip to track needs at least 2 frames, got {N}")
     geoms, rets = (list(v) for v in zip(*(_retargeted(p, skeleton, cfg) for p in persons), strict=True))
+    if touch is not None and len(persons) == 2:  # contact-aware: the reactor's hands onto the actor
+        rets[1] = close_touches(PersonKinematics(geoms[1], cfg.humanoid), rets[1], persons[1], rets[0].positions,
+                                touch, cfg.retarget)
     # control and physics steps that fit whole into a frame
     k_ctrl = max(1, round(cfg.control_hz / fps))
     T = 1.0 / (fps * k_ctrl)
@@ -334,7 +353,8 @@ def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: T
     scene = SceneConfig(timestep=dt, humanoid=humanoid)
     xml, m = compile_scene(build_scene(geoms, scene, residual_limits=limits))
     d = mujoco.MjData(m)
-    pps = [_Person(m, i, g, r.qpos, fps) for i, (g, r) in enumerate(zip(geoms, rets, strict=True))]
+    pps = [_Person(m, i, g, r.qpos, fps, finger_scale=humanoid.finger_kp_scale)
+           for i, (g, r) in enumerate(zip(geoms, rets, strict=True))]
     for pp in pps:
         pp.tau_max = pp.tau_max * cfg.torque_limit_scale
     ground = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ground")
@@ -423,9 +443,13 @@ def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: T
     )  # fmt: skip
 
 
-def track(clip, config: TrackConfig | None = None, *, sample: int | None = None) -> TrackResult:
+def track(clip, config: TrackConfig | None = None, *, sample: int | None = None, touch=None) -> TrackResult:
     """Tracks a :class:`~remos_sim.motion.clip.PairClip`: the actor and, where present, the reactor
-    (or reactor sample `sample` of ``reactor_samples``)."""
+    (or reactor sample `sample` of ``reactor_samples``).
+
+    `touch`: ``"planned"`` (the clip's planned contacts, ``meta["contacts"]``; none planned: plain
+    retargeting), ``"none"`` or a touch plan (:func:`track_arrays`); None: ``config.touch``.
+    """
     persons = [clip.actor]
     if sample is not None:
         if clip.reactor_samples is None or not 0 <= sample < len(clip.reactor_samples):
@@ -434,7 +458,13 @@ def track(clip, config: TrackConfig | None = None, *, sample: int | None = None)
         persons.append(clip.reactor_samples[sample])
     elif clip.reactor is not None:
         persons.append(clip.reactor)
-    return track_arrays(persons, clip.skeleton, clip.fps, config)
+    if touch is None:
+        touch = (config or TrackConfig()).touch
+    if isinstance(touch, str):
+        if touch not in TOUCH_MODES:
+            raise InputError(f"touch must be one of {', '.join(TOUCH_MODES)} or a touch plan, got {touch!r}")
+        touch = (clip_planned_contacts(clip) or None) if touch == "planned" else None
+    return track_arrays(persons, clip.skeleton, clip.fps, config, touch=touch)
 
 
 def _track_one(args):

@@ -1,0 +1,174 @@
+"""Contact-aware retargeting and a grasp that holds in MuJoCo (issue 18).
+
+Recall here is strict: the share of planned frames in which the planned reactor hand is in MuJoCo
+contact (not a near contact) with normal force > 0 with the planned actor part in that very frame
+(``FidelityConfig(tolerance_s=0)``). Measured (bench/bench_touch_retarget.py): the synthetic handshake,
+seed 3, plain 0.84, contact-aware 0.94; the pull, seed 1, with the reactor moved 4 cm back from the
+actor, plain 0.56, contact-aware 0.98.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from remos_sim.physics.fidelity import FidelityConfig, clip_planned_contacts, contact_fidelity  # noqa: E402
+from remos_sim.physics.mjcf import person_geometry  # noqa: E402
+from remos_sim.physics.retarget import PersonKinematics, RetargetConfig, _ramp, hand_calls, retarget  # noqa: E402
+from remos_sim.physics.tracker import TrackConfig, track, track_arrays  # noqa: E402
+
+synth = pytest.importorskip("remos_sim.synth")
+
+
+def _strict_touch(clip, result) -> tuple[float, float]:
+    """(strict MuJoCo-contact recall with force > 0, mean person-contact normal force [N] over planned frames)."""
+    rec = result.contacts
+    rec = rec.select(rec.near | (rec.force > 0))
+    planned = clip_planned_contacts(clip)
+    f = contact_fidelity(rec, planned, num_frames=clip.num_frames, fps=clip.fps, skeleton=clip.skeleton,
+                         config=FidelityConfig(tolerance_s=0.0))
+    person = ~rec.near & (rec.part2 != "ground")
+    force = [rec.force[person & (rec.frame == n)].sum() for c in planned for n in range(c.start, c.end)]
+    return f.recall_touch, float(np.mean(force))
+
+
+def _moved_back(clip, metres: float) -> np.ndarray:
+    """The reactor's joints moved horizontally `metres` away from the actor (its mean pelvis direction)."""
+    x = np.asarray(clip.reactor, np.float64).copy()
+    d = x[:, 0, :2].mean(0) - np.asarray(clip.actor)[:, 0, :2].mean(0)
+    x[..., :2] += metres * d / np.linalg.norm(d)
+    return x
+
+
+def test_grasp_keeps_mujoco_contact_through_a_shake():
+    clip = synth.generate_clip("handshake", 3)
+    (c, *_) = clip_planned_contacts(clip)
+    wrist = clip.skeleton.joint_names.index("right_wrist")
+    assert np.ptp(clip.actor[c.start:c.end, wrist, 2]) > 0.05  # the hands do shake in the window
+    r = track(clip, TrackConfig(touch="planned"))
+    assert r.unstable_frame == -1 and (r.fall_frame == -1).all()
+    recall, force = _strict_touch(clip, r)
+    assert recall >= 0.8, recall
+    assert force > 2.0, force  # the hands press, they do not only touch
+
+
+def test_contact_aware_retargeting_raises_recall_of_a_hand_that_misses():
+    clip = synth.generate_clip("pull", 1)
+    reactor = _moved_back(clip, 0.04)
+    plan = clip_planned_contacts(clip)
+    plain = track_arrays([clip.actor, reactor], clip.skeleton, clip.fps)
+    aware = track_arrays([clip.actor, reactor], clip.skeleton, clip.fps, touch=plan)
+    (r0, _), (r1, _) = _strict_touch(clip, plain), _strict_touch(clip, aware)
+    assert r1 >= 0.8 and r1 >= r0 + 0.2, (r0, r1)
+    assert aware.unstable_frame == -1 and (aware.fall_frame == -1).all()
+
+
+@pytest.fixture(scope="module")
+def retargeted():
+    clip = synth.generate_clip("pull", 1)
+    sk = clip.skeleton
+    x = _moved_back(clip, 0.04)
+    kin = PersonKinematics(person_geometry(sk, x))
+    actor = retarget(PersonKinematics(person_geometry(sk, np.asarray(clip.actor, np.float64))),
+                     np.asarray(clip.actor, np.float64))
+    plain = retarget(kin, x)
+    plan = clip_planned_contacts(clip)
+    return clip, kin, x, actor, plain, plan, retarget(kin, x, touch=plan, partner=actor.positions)
+
+
+def test_retargeting_outside_the_plan_is_bit_identical(retargeted):
+    clip, kin, x, actor, plain, plan, aware = retargeted
+    on = np.zeros(clip.num_frames, bool)
+    for c in plan:
+        on[c.start:c.end] = True
+    assert np.array_equal(aware.qpos[~on], plain.qpos[~on])
+    assert np.array_equal(aware.positions[~on], plain.positions[~on])
+    assert not np.array_equal(aware.qpos[on], plain.qpos[on])
+    # a plan that calls for nothing, or none at all: the plain solution
+    assert np.array_equal(retarget(kin, x, touch=[], partner=actor.positions).qpos, plain.qpos)
+    assert np.array_equal(retarget(kin, x, touch=plan, partner=actor.positions,
+                                   config=RetargetConfig(touch_weight=0.0)).qpos, plain.qpos)
+
+
+def _capsule_gaps(clip, actor: np.ndarray, reactor: np.ndarray, plan) -> np.ndarray:
+    """(F, H) surface distance [m] of each palm and finger capsule of the planned reactor hands to the
+    nearest capsule of the planned actor part, over the planned frames."""
+    from remos_sim.capsules import body_capsules, contact_part_indices
+    from remos_sim.physics.plausibility import _segment_distance
+
+    caps = body_capsules(clip.skeleton)
+    out = []
+    for side, w, part in hand_calls(plan, clip.num_frames):
+        h = [i for i in contact_part_indices(caps, f"{side}_hand") if caps.part[i] in ("hand", "finger")]
+        o = contact_part_indices(caps, part)
+        (a0, a1), (r0, r1) = caps.segments(actor), caps.segments(reactor)
+        on = w > 0
+        d = _segment_distance(r0[on][:, h, None], r1[on][:, h, None], a0[on][:, None, o], a1[on][:, None, o])
+        out.append((d - caps.radius[h][None, :, None] - caps.radius[o][None, None, :]).min(-1))
+    return np.concatenate(out)
+
+
+def test_contact_aware_retargeting_closes_the_hand_within_the_joint_ranges(retargeted):
+    clip, kin, x, actor, plain, plan, aware = retargeted
+    assert (aware.qpos >= kin.lo - 1e-12).all() and (aware.qpos <= kin.hi + 1e-12).all()
+    before, after = (_capsule_gaps(clip, actor.positions, r.positions, plan) for r in (plain, aware))
+    # the palm and fingers close onto the partner's hand: the median shortfall of a capsule (its distance
+    # where it does not reach) falls from 19 mm to about 1 mm (measured); the proximal finger capsules sit
+    # inside the palm and cannot reach on their own
+    short = [np.median(np.maximum(g, 0.0)) for g in (before, after)]
+    assert short[0] > 0.01 and short[1] < 0.003, short
+    assert (np.abs(after) < 0.005).mean() > (np.abs(before) < 0.005).mean() + 0.15
+    # only the called-for arms move: the legs, the spine and the head keep their plain joints
+    keep = [clip.skeleton.joint_names.index(n) for n in ("left_knee", "right_ankle", "spine3", "head")]
+    assert np.array_equal(aware.positions[:, keep], plain.positions[:, keep])
+
+
+def test_hand_calls_and_ramp():
+    from remos_sim.physics.fidelity import PlannedContact
+
+    plan = [PlannedContact(hand="actor:left_hand", other="reactor:right_hand", start=2, end=6),
+            PlannedContact(hand="actor:right_hand", other="reactor:chest", start=0, end=3)]
+    calls = hand_calls(plan, 8)
+    assert [(s, p) for s, _, p in calls] == [("right", "left_hand")]  # the push onto the chest calls no hand
+    assert calls[0][1].tolist() == [0, 0, 1, 1, 1, 1, 0, 0]
+    ramp = _ramp(np.array([0, 1, 1, 1, 1, 1, 1, 1, 1, 0, 1, 1], bool), 3)
+    assert np.allclose(ramp, [0, 0.25, 0.5, 0.75, 1, 1, 0.75, 0.5, 0.25, 0, 0.25, 0.5])
+
+
+def test_track_touch_mode_is_checked():
+    from remos_sim.errors import InputError
+
+    with pytest.raises(InputError, match="touch"):
+        TrackConfig(touch="always")
+
+
+def test_cli_track_uses_the_planned_contacts(tmp_path, capsys):
+    from remos_sim.cli import main
+    from remos_sim.motion.clip import load_pair, save_pair
+
+    clip = synth.generate_clip("handshake", 3)
+    src = tmp_path / "hs.npz"
+    save_pair(clip, src)
+    assert main(["track", str(src), "-o", str(tmp_path / "a.npz"), "--quiet"]) == 0
+    assert main(["track", str(src), "-o", str(tmp_path / "b.npz"), "--touch", "none", "--quiet"]) == 0
+    a, b = load_pair(tmp_path / "a.npz"), load_pair(tmp_path / "b.npz")
+    assert a.meta["history"][-1]["touch"] == "planned" and b.meta["history"][-1]["touch"] == "none"
+    # the actor's targets are the same; the reactor's differ where the plan calls the hand
+    assert np.array_equal(a.extras["actor_target_qpos"], b.extras["actor_target_qpos"])
+    (c, *_) = clip_planned_contacts(clip)
+    ra, rb = a.extras["reactor_target_qpos"], b.extras["reactor_target_qpos"]
+    assert np.array_equal(ra[: c.start], rb[: c.start]) and not np.array_equal(ra[c.start:c.end], rb[c.start:c.end])
+    assert np.array_equal(b.extras["reactor_target_qpos"], track(clip, TrackConfig()).target_qpos[1])
+    out = tmp_path / "c.npz"
+    assert main(["track", str(src), "-o", str(out), "--touch", "planned", "--backend", "mjwarp"]) == 2
+    assert "error: --touch planned" in capsys.readouterr().err and not out.exists()
+
+
+def test_a_touch_plan_of_the_guidance_retargets_as_the_planned_contacts(retargeted):
+    seek = pytest.importorskip("remos_sim.guidance.seek")
+    clip, kin, x, actor, plain, plan, aware = retargeted
+    tp = seek.TouchPlan.from_contacts(clip.meta["contacts"], clip.num_frames)
+    again = retarget(kin, x, touch=tp, partner=actor.positions)
+    assert np.array_equal(again.qpos, aware.qpos)
