@@ -112,11 +112,11 @@ def variants(levers: bool, shift: float) -> dict[str, tuple]:
                dict(hand_solref=(0.04, 1.0), hand_solimp=(0.8, 0.95, 0.01, 0.5, 2.0)),
            "finger gains x4": dict(finger_kp_scale=4.0)}
     rt = {"contact-aware, press 0": dict(touch_press=0.0), "contact-aware, press 4 mm": dict(touch_press=0.004),
-          "contact-aware, weight 5": dict(touch_weight=5.0)}
+          "contact-aware, weight 20": dict(touch_weight=20.0)}
     out = {"plain": (base, "none", 0.0)}
     out.update({f"plain, {k}": (dataclasses.replace(base, humanoid=dataclasses.replace(h, **v)), "none", 0.0)
                 for k, v in hum.items()})
-    out["contact-aware (default: press 2 mm, weight 20)"] = (base, "planned", 0.0)
+    out["contact-aware (default: press 2 mm, weight 5)"] = (base, "planned", 0.0)
     out.update({k: (dataclasses.replace(base, retarget=RetargetConfig(**v)), "planned", 0.0) for k, v in rt.items()})
     return out
 

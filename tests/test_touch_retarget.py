@@ -2,9 +2,9 @@
 
 Recall here is strict: the share of planned frames in which the planned reactor hand is in MuJoCo
 contact (not a near contact) with normal force > 0 with the planned actor part in that very frame
-(``FidelityConfig(tolerance_s=0)``). Measured (bench/bench_touch_retarget.py): the synthetic handshake,
-seed 3, plain 0.84, contact-aware 0.94; the pull, seed 1, with the reactor moved 4 cm back from the
-actor, plain 0.56, contact-aware 0.98.
+(``FidelityConfig(tolerance_s=0)``). Measured on the generated clips of the tests: the handshake,
+seed 3, plain 0.81, contact-aware 0.90; the pull, seed 1, with the reactor moved 4 cm back from the
+actor, plain 0.49, contact-aware 0.97.
 """
 
 from __future__ import annotations
@@ -115,11 +115,12 @@ def test_contact_aware_retargeting_closes_the_hand_within_the_joint_ranges(retar
     assert (aware.qpos >= kin.lo - 1e-12).all() and (aware.qpos <= kin.hi + 1e-12).all()
     before, after = (_capsule_gaps(clip, actor.positions, r.positions, plan) for r in (plain, aware))
     # the palm and fingers close onto the partner's hand: the median shortfall of a capsule (its distance
-    # where it does not reach) falls from 19 mm to about 1 mm (measured); the proximal finger capsules sit
+    # where it does not reach) falls from 19 mm to 2.3 mm (measured; within 5 mm of the surface: 23 % of the
+    # capsule-frames before, 60 % after); the proximal finger capsules sit
     # inside the palm and cannot reach on their own
     short = [np.median(np.maximum(g, 0.0)) for g in (before, after)]
-    assert short[0] > 0.01 and short[1] < 0.003, short
-    assert (np.abs(after) < 0.005).mean() > (np.abs(before) < 0.005).mean() + 0.15
+    assert short[0] > 0.015 and short[1] < 0.005, short
+    assert (np.abs(after) < 0.005).mean() > (np.abs(before) < 0.005).mean() + 0.25
     # only the called-for arms move: the legs, the spine and the head keep their plain joints
     keep = [clip.skeleton.joint_names.index(n) for n in ("left_knee", "right_ankle", "spine3", "head")]
     assert np.array_equal(aware.positions[:, keep], plain.positions[:, keep])
@@ -172,3 +173,15 @@ def test_a_touch_plan_of_the_guidance_retargets_as_the_planned_contacts(retarget
     tp = seek.TouchPlan.from_contacts(clip.meta["contacts"], clip.num_frames)
     again = retarget(kin, x, touch=tp, partner=actor.positions)
     assert np.array_equal(again.qpos, aware.qpos)
+
+
+def test_a_swapped_clip_plans_its_contacts_in_its_own_roles():
+    from remos_sim.motion.augment import swap_roles
+
+    clip = synth.generate_clip("push", 0)
+    planned, swapped = clip_planned_contacts(clip), clip_planned_contacts(swap_roles(clip))
+    assert planned and len(swapped) == len(planned)
+    for a, b in zip(planned, swapped, strict=True):
+        assert (a.hand.split(":")[0], b.hand.split(":")[0]) in (("actor", "reactor"), ("reactor", "actor"))
+        assert a.hand.split(":")[1] == b.hand.split(":")[1] and a.other.split(":")[1] == b.other.split(":")[1]
+        assert (a.start, a.end) == (b.start, b.end)

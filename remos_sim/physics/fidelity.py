@@ -100,8 +100,20 @@ def planned_contacts(meta: Mapping) -> list[PlannedContact]:
 
 
 def clip_planned_contacts(clip) -> list[PlannedContact]:
-    """The planned contacts of a :class:`~remos_sim.motion.clip.PairClip` (from its ``meta``)."""
-    return planned_contacts(clip.meta or {})
+    """The planned contacts of a :class:`~remos_sim.motion.clip.PairClip` (from its ``meta``), in the clip's
+    roles: a swapped clip's (``meta["swapped"]``, :func:`~remos_sim.motion.augment.swap_roles`) with actor
+    and reactor exchanged."""
+    meta = clip.meta or {}
+    out = planned_contacts(meta)
+    if not meta.get("swapped"):
+        return out
+    role = {"actor": "reactor", "reactor": "actor"}
+
+    def swap(v: str) -> str:
+        who, _, part = v.partition(":")
+        return f"{role[who]}:{part}"
+
+    return [dataclasses.replace(c, hand=swap(c.hand), other=swap(c.other)) for c in out]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -80,7 +80,7 @@ class RetargetConfig:
     foot_weight: float = 4.0
     restart_mm: float = 10.0
     restart_max_jump: float = 1.0
-    touch_weight: float = 20.0
+    touch_weight: float = 5.0
     touch_press: float = 0.002
     touch_reach: float = 0.08
     touch_ramp: int = 3
