@@ -87,9 +87,14 @@ def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, 
 def _track(clip: PairClip, scene: Scene, sim_path: Path, stats_path: Path) -> dict:
     from remos_sim.physics.simfile import track_to_sim
     from remos_sim.physics.tracker import TrackConfig
+    from remos_sim.sampling import touch_plan
 
-    out, stats = track_to_sim(clip, TrackConfig(residual=scene.track.residual), samples=True,
-                              record={"residual": scene.track.residual, "stage": sim_path.parent.name})
+    # Contact-aware retargeting with the touch plan the sampling used (the actor's, predicted): a hand the
+    # reaction leaves a few centimetres short is closed onto the partner in MuJoCo.
+    plan = touch_plan(clip, scene.sample.touch)
+    out, stats = track_to_sim(clip, TrackConfig(residual=scene.track.residual), samples=True, touch=plan,
+                              record={"residual": scene.track.residual, "stage": sim_path.parent.name,
+                                      "touch": scene.sample.touch if plan is not None else "none"})
     save_pair(out, sim_path, overwrite=True)
     write_text_atomic(stats_path, json.dumps(stats, indent=2), overwrite=True)
     return stats

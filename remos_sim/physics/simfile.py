@@ -152,7 +152,7 @@ def _config_record(config: TrackConfig) -> dict:
 
 
 def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = False, workers: int = 1,
-                 backend: str = "mujoco", device: str | None = None, record: dict | None = None):
+                 backend: str = "mujoco", device: str | None = None, record: dict | None = None, touch=None):
     """Tracks a clip as ``remos-sim track`` does: (SIM clip, STATS dict).
 
     Args:
@@ -168,6 +168,8 @@ def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = Fal
         of one batch; plain PD + residual, ``config.inverse_dynamics`` is not used).
       device: the Warp device of the ``mjwarp`` backend (None: a GPU where there is one, else the CPU).
       record: extra fields of the ``track`` provenance record (default: the tracker settings).
+      touch: the reactor's touch plan for contact-aware retargeting (a ``TouchPlan``, e.g. the one its
+        sampling was guided with); None: ``config.touch``.
 
     Raises:
       InputError: `samples` on a clip without reactor samples, `workers` < 1, an unknown backend.
@@ -182,7 +184,7 @@ def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = Fal
     if samples and clip.reactor_samples is None:
         raise InputError("tracking the samples was asked for, but the clip has no reactor_samples")
     if backend == "mjwarp":
-        if cfg.touch != "none":
+        if cfg.touch != "none" or touch is not None:
             raise InputError("contact-aware retargeting (touch planned) runs on the mujoco backend, not mjwarp")
         from remos_sim.physics.mjwarp_backend import MjwarpConfig, track_clips_mjwarp
 
@@ -192,7 +194,7 @@ def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = Fal
         S = len(clip.reactor_samples)
         results = track_clips_mjwarp([clip] * S, cfg, backend=warp, samples=list(range(S)))
     elif not samples:
-        return sim_clip(clip, track(clip, cfg), record=rec)
+        return sim_clip(clip, track(clip, cfg, touch=touch), record=rec)
     else:
         S = len(clip.reactor_samples)
         # One clip per sample, that sample as the reactor: what `track(clip, sample=s)` tracks, and small to
@@ -200,6 +202,6 @@ def track_to_sim(clip, config: TrackConfig | None = None, *, samples: bool = Fal
         meta = {"contacts": clip.meta["contacts"]} if "contacts" in (clip.meta or {}) else {}  # config.touch
         per = [clip.replace(reactor=clip.reactor_samples[s], reactor_samples=None, extras={}, meta=meta)
                for s in range(S)]
-        results = track_batch(per, cfg, threads=workers)
+        results = track_batch(per, cfg, threads=workers, touch=touch)
     rec.setdefault("samples", S)
     return sim_clip(clip, results[0], sample_results=results, record=rec)

@@ -468,13 +468,14 @@ def track(clip, config: TrackConfig | None = None, *, sample: int | None = None,
 
 
 def _track_one(args):
-    clip, config = args
-    return track(clip, config)
+    clip, config, touch = args
+    return track(clip, config, touch=touch)
 
 
 def track_batch(clips: Sequence, config: TrackConfig | None = None, *, threads: int = 2,
-                processes: bool = True) -> list[TrackResult]:
-    """Tracks many clips on `threads` workers, results in the order of `clips`.
+                processes: bool = True, touch=None) -> list[TrackResult]:
+    """Tracks many clips on `threads` workers, results in the order of `clips` (`touch`: as :func:`track`'s,
+    for every clip).
 
     Processes by default: each worker tracks whole clips (only the clip goes in and the result comes
     back), forked where the platform allows so workers start warm; the per-step control is Python and
@@ -482,11 +483,11 @@ def track_batch(clips: Sequence, config: TrackConfig | None = None, *, threads: 
     thread (:mod:`remos_sim.physics.blas`).
     """
     if threads <= 1 or len(clips) <= 1:
-        return [track(c, config) for c in clips]
+        return [track(c, config, touch=touch) for c in clips]
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
-    jobs = [(c, config) for c in clips]
+    jobs = [(c, config, touch) for c in clips]
     if not processes:
         with ThreadPoolExecutor(max_workers=threads) as ex:
             return list(ex.map(_track_one, jobs))
