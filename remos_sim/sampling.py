@@ -512,13 +512,11 @@ def touch_plan(clip: PairClip, source: str = "predicted", *, predictor_dir=None)
     if source == "none":
         return None
     if source == "planned":
-        contacts = clip.meta.get("contacts")
-        if contacts is None:
+        if clip.meta.get("contacts") is None:
             return None
-        if clip.meta.get("swapped"):  # the roles of a swapped clip (motion.augment.swap_roles)
-            role = {"actor": "reactor", "reactor": "actor"}
-            contacts = [{**c, **{k: role[c[k].split(":")[0]] + ":" + c[k].split(":", 1)[1] for k in ("hand", "other")}}
-                        for c in contacts]
+        from remos_sim.physics.fidelity import clip_planned_contacts  # in the clip's roles (a swapped clip's too)
+
+        contacts = [dataclasses.asdict(c) for c in clip_planned_contacts(clip)]
         return TouchPlan.from_contacts(contacts, clip.num_frames)
     from remos_sim.nn.touch import default_touch_dir
 
