@@ -21,6 +21,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from remos_sim.eval.metrics import bootstrap_mean  # noqa: E402
 from remos_sim.fileio import write_text_atomic  # noqa: E402
 
 COUNTS = ("planned_frames", "recalled_near", "recalled_touch", "touch_events_near", "touch_events_touch",
@@ -28,16 +29,6 @@ COUNTS = ("planned_frames", "recalled_near", "recalled_touch", "touch_events_nea
 KEYS = ("inter_person_penetration_mm", "ground_penetration_mm", "foot_skating_mm", "residual_force_N",
         "residual_torque_Nm", "tracking_error_mm", "fell", "contact_recall_touch", "contact_recall_near",
         "contact_precision_touch", "kin_contact_recall_touch", "mpjpe_mm", "seconds")
-
-
-def bootstrap(x: np.ndarray, n: int = 2000, seed: int = 0) -> tuple[float, float, float]:
-    """(mean, low, high) of the finite values of x, the 95 % percentile interval of the mean."""
-    x = x[np.isfinite(x)]
-    if len(x) == 0:
-        return float("nan"), float("nan"), float("nan")
-    rng = np.random.default_rng(seed)
-    means = x[rng.integers(0, len(x), (n, len(x)))].mean(1)
-    return float(x.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
 
 
 def pooled(counts: list[dict]) -> dict:
@@ -68,7 +59,7 @@ def merge(inputs: list[dict]) -> dict:
     for name, s in sets.items():
         modes = {}
         for mode, rows in s["per_clip"].items():
-            modes[mode] = {k: bootstrap(np.asarray([r.get(k, np.nan) for r in rows], np.float64))
+            modes[mode] = {k: bootstrap_mean([r.get(k, np.nan) for r in rows])
                            for k in KEYS if any(k in r for r in rows)}
         out[name] = {"clips": s["clips"], "samples": s["samples"], "modes": modes,
                      "fidelity": {m: pooled(c) for m, c in s["fidelity"].items()},

@@ -68,6 +68,20 @@ def _normalization(mc: dict) -> str:
     return text + "; no rotation (the paper's)."
 
 
+def _options(mc: dict) -> str:
+    """The model card's line on the step conditioning, the positions and the actor context of a config."""
+    body = mc["body"]
+    cond = ("adaptive layer norm: the step shifts, scales and gates every norm before each attention (not in "
+            "the paper)" if body.get("conditioning") == "adaln" else "added after the attention (the paper)")
+    pos = ("rotary frame positions and joint embeddings on every attention's queries and keys (not in the paper)"
+           if body.get("positions") == "rope" else "sinusoids added at the input (the paper)")
+    fps = 20.0
+    ctx = (f"the body stage also sees the actor {mc['context'] / fps:g} s before and after each window, every "
+           f"{mc['context_stride']}th frame, as memory tokens ({(2 * mc['context'] + mc['window']) / fps:g} s in all; "
+           "not in the paper)" if mc.get("context") else "the window alone (the paper)")
+    return f"- Diffusion step: {cond}. Positions: {pos}. Actor context: {ctx}."
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--run", default=str(REPO / "runs" / "remos-synth"))
@@ -83,6 +97,9 @@ def main() -> int:
                    help="how the evaluation joins the windows of a clip")
     p.add_argument("--no-guidance-row", action="store_true",
                    help="also evaluate the same checkpoint without spatial guidance (the sampling-time ablation)")
+    p.add_argument("--compare", action="append", default=[], metavar="NAME=DIR",
+                   help="also evaluate this checkpoint (e.g. the previous shipped one, copied aside) with the same "
+                        "clips, seeds and sampler, as the row NAME (repeatable)")
     p.add_argument("--notes", default=None, metavar="NOTES.md",
                    help="a Markdown section appended to the model card (limitations, how the run was made)")
     a = p.parse_args()
@@ -112,6 +129,11 @@ def main() -> int:
         ng = evaluate_checkpoint(model, clips, ex, dataclasses.replace(cfg, guidance="none", baselines=False),
                                  name="w/o spatial guidance")
         res["rows"]["w/o spatial guidance"] = ng["rows"]["w/o spatial guidance"]
+    for spec in a.compare:
+        cname, _, cdir = spec.partition("=")
+        other, _ = load_model(cdir)
+        cres = evaluate_checkpoint(other, clips, ex, dataclasses.replace(cfg, baselines=False), name=cname)
+        res["rows"][cname] = cres["rows"][cname]
     res["eval_seconds"] = time.time() - t0
     res["checkpoint"] = str(out)
     res["data"] = a.data
@@ -147,9 +169,9 @@ def main() -> int:
         "Reproduce:", "", "```", "python " + " ".join(sys.argv), eval_cmd, "```", "",
     ])
     row = res["rows"]["ReMoS (shipped)"]
-    verdict = []
+    verdict, compared = [], {spec.partition("=")[0] for spec in a.compare}
     for bname, b in res["rows"].items():
-        if bname in ("GT", "ReMoS (shipped)", "w/o spatial guidance") or "mpjpe" not in b:
+        if bname in ("GT", "ReMoS (shipped)", "w/o spatial guidance") or "mpjpe" not in b or bname in compared:
             continue
         better = [k for k in ("mpjpe", "mpjve", "fid_body", "fid_hands") if b.get(k) is not None
                   and row.get(k) is not None and row[k] < b[k]]
@@ -176,7 +198,10 @@ def main() -> int:
         f"- Body and hand stages: d_model {tc['d_model']}, {tc['layers']} decoder layers, {tc['heads']} heads, "
         f"ff x{tc['ff_mult']}, {tc['encoder_layers']} actor-encoder layer(s); window {mc['window']} frames "
         f"(1 s at 20 fps); {model.num_parameters():,} parameters; {size_mb:.1f} MB.",
-        f"- Diffusion: T = {mc['T']}, linear betas {mc['beta_start']} to {mc['beta_end']}; x0 prediction.",
+        _options(mc),
+        f"- Diffusion: T = {mc['T']}, linear betas {mc['beta_start']} to {mc['beta_end']}"
+        + (", rescaled to zero terminal SNR (Lin et al. 2024, not in the paper: the first sampling step sees pure "
+           "noise, as in training)" if mc.get("zero_snr") else "") + "; x0 prediction.",
         "- Weights: " + (f"the uniform average of the last {a.average} checkpoints ("
                          f"{', '.join(meta.get('averaged_checkpoints', []))}; stochastic weight averaging, a "
                          "stand-in for a weight EMA)." if a.average > 1 else "the last checkpoint's."),

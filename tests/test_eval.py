@@ -50,6 +50,19 @@ def test_diversity_and_multimodality():
     assert mm == pytest.approx(2.0) and ci == pytest.approx(1.96 * 1.0 / np.sqrt(3))
 
 
+def test_bootstrap_intervals_match_the_normal_theory_of_a_mean():
+    """The 95 % bootstrap interval of a mean of 400 N(0, 1) values is the textbook mean +- 1.96 / sqrt(400)
+    to about 10 %; a statistic's interval (bootstrap_interval, used for FID) equals it for the mean."""
+    x = np.random.default_rng(1).standard_normal(400)
+    mean, lo, hi = metrics.bootstrap_mean(x)
+    assert mean == pytest.approx(x.mean()) and lo < mean < hi
+    half = 1.96 * x.std(ddof=1) / np.sqrt(len(x))
+    assert (hi - lo) / 2 == pytest.approx(half, rel=0.1) and (lo + hi) / 2 == pytest.approx(mean, abs=0.02)
+    lo2, hi2 = metrics.bootstrap_interval(lambda idx: x[idx].mean(), len(x), resamples=2000)
+    assert (hi2 - lo2) / 2 == pytest.approx(half, rel=0.1)
+    assert np.isnan(metrics.bootstrap_mean([np.nan])[0]) and np.isnan(metrics.bootstrap_interval(np.mean, 1)[0])
+
+
 def test_mirrored_actor_baseline_is_a_reflection_onto_the_reactor_root():
     clip = make_clip(0, frames=5)
     sk = clip.skeleton
@@ -138,7 +151,13 @@ def test_score_is_zero_for_the_ground_truth_and_grows_with_error(tmp_path):
     shifted = score(clips, [c.reactor[None] + (0.02 if c.meta["family"] == "fast" else 0.0) for c in clips], ex, cfg)
     assert shifted["mpjpe_by_family"] == pytest.approx({"fast": 20 * np.sqrt(3), "slow": 0.0}, abs=1e-3)
     assert shifted["mpjpe"] == pytest.approx(10 * np.sqrt(3), abs=1e-3)
-    assert family_table({"rows": {"x": shifted, "y": {"mpjpe": 1.0}}}).splitlines()[2] == "| x | 34.6 | 0.0 |"
+    # every clip of a family has the same error: its interval over clips is that point
+    assert family_table({"rows": {"x": shifted, "y": {"mpjpe": 1.0}}}).splitlines()[2] == \
+        "| x | 34.6 [34.6, 34.6] | 0.0 [0.0, 0.0] |"
+    assert noisy["mpjpe_ci95"] == pytest.approx([50 * np.sqrt(3)] * 2, rel=1e-4)
+    lo, hi = shifted["mpjpe_ci95"]
+    assert 0.0 <= lo < shifted["mpjpe"] < hi <= 20 * np.sqrt(3) + 1e-3
+    assert noisy["fid_body_ci95"][0] <= noisy["fid_body"] * 1.5 and noisy["fid_body_ci95"][1] >= 0.0
     assert family_table({"rows": {"y": {"mpjpe": 1.0}}}) == ""
     assert "by interaction family" in text_table({"rows": {"x": shifted}})
     assert "by interaction family" not in text_table({"rows": {"y": {"mpjpe": 1.0}}})
@@ -353,7 +372,7 @@ def test_shipped_checkpoint_and_features_load_and_agree():
 def test_physics_rows_leave_undefined_values_out_and_split_by_family():
     """A clip that plans no contact (NaN recall) is left out of the recall means, overall and per family;
     a family where no clip defines it gets None (JSON null), and the text table shows the recalls."""
-    from remos_sim.eval.evaluate import physics_rows
+    from remos_sim.eval.evaluate import physics_metrics
 
     clips = [make_clip(k, 10, fam) for k, fam in enumerate(("slow", "fast", "slow"))]
     recall = {id(clips[0]): 0.5, id(clips[1]): float("nan"), id(clips[2]): 1.0}
@@ -362,8 +381,12 @@ def test_physics_rows_leave_undefined_values_out_and_split_by_family():
         return {"residual_force_N": 2.0, "contact_recall_touch": recall[id(clip)],
                 "contact_recall_near": recall[id(clip)]}
 
-    row, by_family = physics_rows(clips, [c.reactor[None] for c in clips], physics)
+    m = physics_metrics(clips, [c.reactor[None] for c in clips], physics)
+    row, by_family = m["physics"], m["physics_by_family"]
     assert row == {"residual_force_N": 2.0, "contact_recall_touch": 0.75, "contact_recall_near": 0.75}
+    # the interval over clips: a constant metric has a point interval; the recall's spans the two defined clips
+    assert m["physics_ci95"]["residual_force_N"] == [2.0, 2.0]
+    assert m["physics_ci95"]["contact_recall_touch"] == [0.5, 1.0]
     assert by_family["slow"]["contact_recall_touch"] == 0.75 and by_family["fast"]["contact_recall_touch"] is None
     text = text_table({"rows": {"m": {"physics": row, "physics_by_family": by_family}}})
     assert "Contact fidelity" in text and "0.75 / 0.75" in text and "- / -" in text

@@ -4,12 +4,14 @@ For every method (a row of Table 2) each test clip gets S sampled reactors (N, J
 frame. Metrics of a row:
 
 - ``mpjpe``, ``mpjve`` [mm]: over all joints the model makes (body and fingers, fingers as absolute
-  positions), every sample against the clip's ground-truth reactor, averaged over samples and clips;
+  positions), every sample against the clip's ground-truth reactor, averaged over samples and clips
+  (``*_ci95``: [low, high], the 95 % bootstrap interval over clips, 2,000 resamples);
   ``mpjpe_body``/``mpjpe_hands`` split it; ``mpjpe_best`` takes the best of the S samples per clip;
   ``mpjpe_by_family`` {family: mm} averages it over the clips of each interaction family (from each
   clip's ``meta["family"]``; only where every clip names one).
 - ``fid_body``, ``fid_hands``: FID between the embeddings of the generated reactors' windows and those
-  of the real test reactors (never real against real); hands only where the clips have fingers.
+  of the real test reactors (never real against real); hands only where the clips have fingers;
+  ``fid_*_ci95``: the 95 % interval of FID over 200 bootstrap resamples of the clips.
 - ``diversity``: the mean embedding distance of random pairs of generated windows (body features);
   the GT row gives the real data's value, and closer to it is better.
 - ``multimodality``: per window, the mean distance between the embeddings of its S samples, averaged
@@ -102,33 +104,55 @@ def _mean_row(per_clip: Sequence[dict]) -> dict:
     return {k: None if np.isnan(v) else v for k, v in out.items()}
 
 
-def physics_rows(clips: Sequence[PairClip], samples: Sequence[np.ndarray], physics: PhysicsFn) -> tuple[dict, dict]:
-    """(row, by family): the mean over clips of the mean over samples of ``physics(clip, reactor)`` (a dict
-    of numbers, e.g. physics.plausibility.reaction_report wired by the command line), and the same per
-    interaction family ({} unless every clip names one). Undefined values (NaN: a contact recall of a
-    clip that plans no contact) are left out of the means; None where no value is defined."""
+def _interval(per_clip) -> list[float] | None:
+    """[low, high]: the 95 % bootstrap interval over clips of the mean of per-clip values; None for < 2 clips."""
+    if len(per_clip) < 2:
+        return None
+    _, lo, hi = metrics.bootstrap_mean(per_clip)
+    return [lo, hi]
+
+
+def _fid_interval(gen_per_clip: Sequence[np.ndarray], real_per_clip: Sequence[np.ndarray]) -> list[float] | None:
+    """[low, high]: the 95 % bootstrap interval of FID when the clips are resampled (a resampled clip brings
+    its generated (S, M_i, D) and real (M_i, D) window embeddings); None for < 2 clips."""
+    gen = [g.reshape(-1, g.shape[-1]) for g in gen_per_clip]
+
+    def fid_of(idx: np.ndarray) -> float:
+        return metrics.fid(np.concatenate([gen[i] for i in idx]), np.concatenate([real_per_clip[i] for i in idx]))
+
+    lo, hi = metrics.bootstrap_interval(fid_of, len(gen))
+    return None if np.isnan(lo) else [lo, hi]
+
+
+def _interval_row(per_clip: Sequence[dict]) -> dict:
+    """{metric: [low, high] or None}: the 95 % bootstrap interval over clips of each metric's mean."""
+    return {k: _interval([np.nan if p[k] is None else p[k] for p in per_clip]) for k in per_clip[0]}
+
+
+def physics_metrics(clips: Sequence[PairClip], samples: Sequence[np.ndarray], physics: PhysicsFn) -> dict:
+    """A row's physical metrics: ``"physics"``, the mean over clips of the mean over samples of
+    ``physics(clip, reactor)`` (a dict of numbers, e.g. physics.plausibility.reaction_report wired by the
+    command line); ``"physics_ci95"``, {metric: [low, high]}, the 95 % bootstrap interval over clips (None
+    for < 2 clips); and, where every clip names its interaction family, ``"physics_by_family"``, the
+    means per family. Undefined values (NaN: a contact recall of a clip that plans no contact) are left
+    out of the means; None where no value is defined."""
     per_clip = []
     for c, s in zip(clips, samples, strict=True):
         runs = [physics(c, np.asarray(x)) for x in s]
         per_clip.append({k: _nanmean([r[k] for r in runs]) for k in runs[0]})
+    out = {"physics": _mean_row(per_clip), "physics_ci95": _interval_row(per_clip)}
     families = [clip_family(c) for c in clips]
-    by_family = {}
     if None not in families:
-        by_family = {f: _mean_row([p for p, g in zip(per_clip, families, strict=True) if g == f])
-                     for f in sorted(set(families))}
-    return _mean_row(per_clip), by_family
-
-
-def physics_row(clips: Sequence[PairClip], samples: Sequence[np.ndarray], physics: PhysicsFn) -> dict:
-    """The row of :func:`physics_rows` alone."""
-    return physics_rows(clips, samples, physics)[0]
+        out["physics_by_family"] = {f: _mean_row([p for p, g in zip(per_clip, families, strict=True) if g == f])
+                                    for f in sorted(set(families))}
+    return out
 
 
 def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: FeatureExtractor | None,
           cfg: EvalConfig, *, physics: PhysicsFn | None = None) -> dict:
     """The metrics of one method: `samples[i]` is the (S, N, J, 3) world reactors of `clips[i]`; with
-    `physics`, also ``out["physics"]`` and, where every clip names its family, ``out["physics_by_family"]``
-    (see :func:`physics_rows`)."""
+    `physics`, also ``out["physics"]``, ``out["physics_ci95"]`` and, where every clip names its family,
+    ``out["physics_by_family"]`` (see :func:`physics_metrics`)."""
     _check_clips(clips)
     sk = clips[0].skeleton
     hands = sk.has_hands and not any(c.body_only for c in clips)
@@ -148,23 +172,26 @@ def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: F
             pe_h.append(err[..., sk.hand_indices].mean())
         ve.append(metrics.mpjve(s[..., joints, :], gt[None][..., joints, :]))
     out["mpjpe"] = float(np.mean(pe) * 1000)
+    out["mpjpe_ci95"] = _interval(np.asarray(pe) * 1000)
     out["mpjve"] = float(np.mean(ve))
+    out["mpjve_ci95"] = _interval(ve)
     out["mpjpe_body"] = float(np.mean(pe_b) * 1000)
     out["mpjpe_hands"] = float(np.mean(pe_h) * 1000) if hands else None
     out["mpjpe_best"] = float(np.mean(best) * 1000)
     families = [clip_family(c) for c in clips]
     if None not in families:
-        out["mpjpe_by_family"] = {f: float(np.mean([e for e, g in zip(pe, families, strict=True) if g == f]) * 1000)
-                                  for f in sorted(set(families))}
+        by = {f: np.asarray([e for e, g in zip(pe, families, strict=True) if g == f]) * 1000
+              for f in sorted(set(families))}
+        out["mpjpe_by_family"] = {f: float(v.mean()) for f, v in by.items()}
+        out["mpjpe_by_family_ci95"] = {f: _interval(v) for f, v in by.items()}
     if physics is not None:
-        out["physics"], by_family = physics_rows(clips, samples, physics)
-        if by_family:
-            out["physics_by_family"] = by_family
+        out.update(physics_metrics(clips, samples, physics))
     if extractor is None:
         return out
     parts = ["body"] + (["hands"] if hands and "hands" in extractor.nets else [])
     for part in parts:
-        real = np.concatenate([_embed(extractor, c.actor, c.reactor, part, cfg) for c in clips])
+        real_per_clip = [_embed(extractor, c.actor, c.reactor, part, cfg) for c in clips]  # (M_i, D)
+        real = np.concatenate(real_per_clip)
         gen_per_clip = [
             np.stack([_embed(extractor, c.actor, x, part, cfg) for x in np.asarray(s)])  # (S, M_i, D)
             for c, s in zip(clips, samples, strict=True)
@@ -172,6 +199,8 @@ def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: F
         gen = np.concatenate([g.reshape(-1, g.shape[-1]) for g in gen_per_clip])
         # FID needs at least two embeddings on each side to estimate a covariance
         out[f"fid_{part}"] = metrics.fid(gen, real) if min(len(gen), len(real)) >= 2 else None
+        if out[f"fid_{part}"] is not None:
+            out[f"fid_{part}_ci95"] = _fid_interval(gen_per_clip, real_per_clip)
         if part == "body":
             out["diversity"] = metrics.diversity(gen, seed=cfg.seed)
             S = gen_per_clip[0].shape[0]
@@ -189,9 +218,7 @@ def ground_truth_row(clips: Sequence[PairClip], extractor: FeatureExtractor | No
     physical metrics (what a perfect reaction scores)."""
     out: dict = {}
     if physics is not None:
-        out["physics"], by_family = physics_rows(clips, [c.reactor[None] for c in clips], physics)
-        if by_family:
-            out["physics_by_family"] = by_family
+        out.update(physics_metrics(clips, [c.reactor[None] for c in clips], physics))
     if extractor is None:
         return out
     real = np.concatenate([_embed(extractor, c.actor, c.reactor, "body", cfg) for c in clips])
@@ -262,7 +289,7 @@ def evaluate_checkpoint(model, clips: Sequence[PairClip], extractor: FeatureExtr
     ``distributed.ray_jobs.model_samples_ray``); it must return the same samples.
     `guidances`: one model row per guidance choice (default: ``cfg.guidance``), labelled
     ``"<name> (<guidance> guidance)"`` where there are several; the same seeds for each.
-    `physics`: per-sample physical metrics for every row (see :func:`physics_rows`).
+    `physics`: per-sample physical metrics for every row (see :func:`physics_metrics`).
     """
     clips = spread(clips, cfg.max_clips)
     _check_clips(clips)

@@ -8,6 +8,7 @@ reactors share, so both frames give the same numbers.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg
@@ -79,3 +80,29 @@ def multimodality(emb: np.ndarray) -> tuple[float, float]:
     d = np.linalg.norm(e[:, :, None] - e[:, None, :], axis=-1)[:, iu[0], iu[1]].mean(-1)  # (A,)
     half = 1.96 * d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else float("nan")
     return float(d.mean()), float(half)
+
+
+def bootstrap_mean(x, *, resamples: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """(mean, low, high) of the finite values of x (one value per clip): the mean and the 95 % percentile
+    interval of the mean over `resamples` bootstrap resamples of the values; NaN where there are none."""
+    v = np.asarray(x, np.float64).ravel()
+    v = v[np.isfinite(v)]
+    if len(v) == 0:
+        return float("nan"), float("nan"), float("nan")
+    means = v[np.random.default_rng(seed).integers(0, len(v), (resamples, len(v)))].mean(1)
+    return float(v.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+
+
+def bootstrap_interval(statistic: Callable[[np.ndarray], float], n: int, *, resamples: int = 200,
+                       seed: int = 0) -> tuple[float, float]:
+    """The 95 % percentile interval of a statistic of n items (clips) under bootstrap resampling of the
+    items: `statistic(idx)` computes it on the items (M,) idx, drawn with replacement. For statistics that
+    are not a mean of per-item values (FID). NaN for n < 2."""
+    if n < 2:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    vals = np.asarray([statistic(rng.integers(0, n, n)) for _ in range(resamples)], np.float64)
+    vals = vals[np.isfinite(vals)]
+    if len(vals) == 0:
+        return float("nan"), float("nan")
+    return float(np.percentile(vals, 2.5)), float(np.percentile(vals, 97.5))

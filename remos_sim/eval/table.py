@@ -1,4 +1,7 @@
-"""The results table laid out like the paper's Table 2 (one row per method, GT first), as text and Markdown."""
+"""The results table laid out like the paper's Table 2 (one row per method, GT first), as text and Markdown.
+
+A cell shows a row's value and, where the row has ``<key>_ci95``, its 95 % interval: ``[low, high]`` (a
+bootstrap over clips) or ``± half-width`` (Multimodality's interval over windows)."""
 
 from __future__ import annotations
 
@@ -41,11 +44,15 @@ FIDELITY_COLUMNS = (
 _SHARES = {k for k, _ in FIDELITY_COLUMNS} | {"fell"}
 
 
-def _fmt(v, key: str, ci: float | None = None) -> str:
+def _fmt(v, key: str, ci: float | Sequence[float] | None = None) -> str:
+    """A cell: the value, then `ci` as `` ± half-width`` (a number) or `` [low, high]`` (a pair)."""
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "-"
-    s = f"{v:.1f}" if key in ("mpjpe",) else f"{v:.2f}" if key in ("mpjve",) else f"{v:.3f}"
-    if ci is not None and not math.isnan(ci):
+    digits = 1 if key in ("mpjpe",) else 2 if key in ("mpjve",) else 3
+    s = f"{v:.{digits}f}"
+    if isinstance(ci, Sequence) and len(ci) == 2 and not any(math.isnan(c) for c in ci):
+        s += f" [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
+    elif isinstance(ci, float) and not math.isnan(ci):
         s += f" ± {ci:.3f}"
     return s
 
@@ -63,10 +70,11 @@ def rows_of(results: Mapping, columns: Sequence[tuple[str, str]] = COLUMNS,
     for name, m in results["rows"].items():
         if section is not None:
             if m.get(section):
-                out.append((name, [_fmt(m[section].get(k), "mpjve" if k in _SHARES else "mpjpe")
+                cis = m.get(f"{section}_ci95") or {}
+                out.append((name, [_fmt(m[section].get(k), "mpjve" if k in _SHARES else "mpjpe", cis.get(k))
                                    for k, _ in columns]))
             continue
-        cells = [_fmt(m.get(k), k, m.get("multimodality_ci95") if k == "multimodality" else None) for k, _ in columns]
+        cells = [_fmt(m.get(k), k, m.get(f"{k}_ci95")) for k, _ in columns]
         out.append((name, cells))
     return out
 
