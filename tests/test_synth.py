@@ -11,7 +11,7 @@ import pytest
 from remos_sim.capsules import body_capsules
 from remos_sim.motion.clip import load_pair
 from remos_sim.skeleton import SMPLH52
-from remos_sim.synth import FAMILIES, V4_FAMILIES, SynthConfig, checks, generate_clip, realism, split_plan
+from remos_sim.synth import CHAINS, FAMILIES, V4_FAMILIES, SynthConfig, checks, generate_clip, realism, split_plan
 from remos_sim.synth.body import sample_body
 from remos_sim.synth.fingers import contact_curl, finger_joints, finger_segments
 from remos_sim.synth.geometry import segment_distance
@@ -25,6 +25,12 @@ MARGIN = 3  # frames (0.15 s at 20 fps) around a planned contact for the approac
 @pytest.fixture(scope="module")
 def clips():
     return {(f, s): generate_clip(f, s) for f in FAMILIES for s in SEEDS}
+
+
+@pytest.fixture(scope="module")
+def every_clip(clips):
+    """The 4 s clips of every family and 8 s chained scenes (two interactions each), for the invariants."""
+    return {**clips, **{(f, s): generate_clip(f, s, SynthConfig(seconds=8.0)) for f in CHAINS for s in SEEDS}}
 
 
 def test_families_registered_v4_first():
@@ -57,16 +63,16 @@ def test_same_seed_same_arrays_different_seed_different_clip():
     assert np.abs(a.actor - c.actor).mean() > 0.05 and np.abs(a.reactor - c.reactor).mean() > 0.05
 
 
-def test_bone_lengths_constant(clips):
-    for c in clips.values():
+def test_bone_lengths_constant(every_clip):
+    for c in every_clip.values():
         for x in (c.actor, c.reactor):
             bl = SMPLH52.bone_lengths(x.astype(np.float64))
             assert np.abs(bl - bl[0]).max() < 1e-4
 
 
-def test_feet_planted_on_the_ground(clips):
+def test_feet_planted_on_the_ground(every_clip):
     moved = 0.0
-    for c in clips.values():
+    for c in every_clip.values():
         for x in (c.actor, c.reactor):
             assert checks.foot_sliding(x).max() < 0.005  # [m per frame] while in ground contact
             toes = x[:, list(SMPLH52.toes), 2]
@@ -76,8 +82,8 @@ def test_feet_planted_on_the_ground(clips):
     assert moved > 0.5  # people do walk
 
 
-def test_no_penetration_outside_planned_contacts(clips):
-    for (fam, _), c in clips.items():
+def test_no_penetration_outside_planned_contacts(every_clip):
+    for (fam, _), c in every_clip.items():
         body = checks.penetration_outside_contacts(c.actor, c.reactor, c.meta["contacts"], margin=MARGIN)
         assert body.max() <= 0.01, fam
         full = checks.penetration_outside_contacts(c.actor, c.reactor, c.meta["contacts"], fingers=True, margin=MARGIN)
@@ -85,8 +91,8 @@ def test_no_penetration_outside_planned_contacts(clips):
         assert full.max() <= (0.02 if fam == "spar" else 0.01), fam
 
 
-def test_hands_touch_during_contacts_and_not_outside(clips):
-    for (fam, _), c in clips.items():
+def test_hands_touch_during_contacts_and_not_outside(every_clip):
+    for (fam, _), c in every_clip.items():
         near = np.zeros((c.num_frames, 2, 2), dtype=bool)
         for ct in c.meta["contacts"]:
             d = checks.contact_distance(c.actor, c.reactor, ct)
@@ -104,8 +110,8 @@ def test_hands_touch_during_contacts_and_not_outside(clips):
         assert h[~near].min() > (0.0 if fam == "spar" else 0.02), fam
 
 
-def test_fingers_move_and_close_on_a_grasp(clips):
-    for (fam, _), c in clips.items():
+def test_fingers_move_and_close_on_a_grasp(every_clip):
+    for (fam, _), c in every_clip.items():
         for x in (c.actor, c.reactor):
             for k in range(2):
                 w = SMPLH52.wrists[k]
@@ -364,9 +370,9 @@ MAX_UP_G = 3.0  # pelvis: no spikes (the glitch was 11.9 g)
 MAX_TWIST_DEG = 90.0  # hips against a planted foot: beyond this no hip and knee can turn
 
 
-def test_motion_is_physically_feasible(clips):
+def test_motion_is_physically_feasible(every_clip):
     v4 = SynthConfig(setup="v4")
-    todo = {**clips, **{(f, s): generate_clip(f, s, v4) for f, s in FORMERLY_INFEASIBLE}}
+    todo = {**every_clip, **{(f, s): generate_clip(f, s, v4) for f, s in FORMERLY_INFEASIBLE}}
     for (fam, seed), c in todo.items():
         for who, x in (("actor", c.actor), ("reactor", c.reactor)):
             horiz, vert = checks.pelvis_acceleration(x, c.fps)
@@ -418,14 +424,20 @@ V4_HASHES = {
 }
 
 
-def test_v4_setup_reproduces_the_shipped_generator_bit_for_bit():
+def _hashed_clips(table: dict, config: SynthConfig):
+    """Yields each clip of `table` ("family:seed" -> hash) and whether its arrays hash to the entry."""
     import hashlib
 
-    for key, want in V4_HASHES.items():
+    for key, want in table.items():
         fam, seed = key.split(":")
-        c = generate_clip(fam, int(seed), SynthConfig(seconds=4.0, setup="v4"))
+        c = generate_clip(fam, int(seed), config)
         got = hashlib.sha256(np.ascontiguousarray(c.actor).tobytes() + np.ascontiguousarray(c.reactor).tobytes())
-        assert got.hexdigest()[:16] == want, key
+        yield key, c, got.hexdigest()[:16] == want
+
+
+def test_v4_setup_reproduces_the_shipped_generator_bit_for_bit():
+    for key, c, same in _hashed_clips(V4_HASHES, SynthConfig(seconds=4.0, setup="v4")):
+        assert same, key
         assert "setup" not in c.meta["params"] and c.meta["history"][-1]["setup"] == "v4"
     # A v4 data set draws the seven old families in turn, as data/synth_v4 did.
     assert [f for _, f, _ in split_plan(9, SynthConfig(setup="v4").families)][:8] == [*V4_FAMILIES, "handshake"]
@@ -482,6 +494,22 @@ def test_real_setup_spans_start_gaps_headings_arrivals_and_leaves():
     assert got.min() >= 0.95 and got.max() > 2.5, got
     off = np.array([_setup(c)[w]["start_heading_off_partner_rad"] for c in cs for w in ("actor", "reactor")])
     assert np.abs(off).max() > 1.5 and off.min() < -0.5 and off.max() > 0.5, off
+
+
+# sha256 (first 16 hex digits) of actor + reactor of 4 s real clips made before chained scenes existed
+# (main at b435542, the generator of data/synth_real): chains leave the ten families' clips as they were.
+REAL_HASHES = {
+    "handshake:0": "050c2bf0ec269613",
+    "dance:2000003": "08b56494c4230384",
+    "handover:1000008": "ede97840e21ea659",
+    "hold_hands_walk:5": "97822556e1a5ef4c",
+}
+
+
+def test_real_4s_clips_unchanged():
+    for key, _, same in _hashed_clips(REAL_HASHES, SynthConfig(seconds=4.0)):
+        assert same, key
+    assert SynthConfig().families == FAMILIES  # a 4 s data set draws no chained scene
 
 
 def test_real_setup_deterministic_per_seed_and_core_shared_with_v4():

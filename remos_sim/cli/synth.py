@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from remos_sim.cli._common import add_overwrite, add_quiet, add_seed, args_record, progress
+from remos_sim.synth.chain import CHAINS
 from remos_sim.synth.families import FAMILY_MODULES
 
 HELP = "generate a synthetic two-person interaction data set (smplh52 with fingers)"
@@ -25,6 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         metavar="FAMILY",
         help=f"interaction families to draw from, in turn (default all: {' '.join(_FAMILIES)}; "
+        f"with --seconds 7.5 or more also the chained scenes that fit: {' '.join(CHAINS)}; "
         f"with --setup v4 the first seven)",
     )
     p.add_argument(

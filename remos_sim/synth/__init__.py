@@ -4,10 +4,12 @@
 (``config.setup`` ``real``: both persons walk in, interact and part, :mod:`~remos_sim.synth.staging`;
 ``v4``: the generator of data/synth_v4, bit for bit);
 ``generate_dataset(out_dir, n_clips, ...)`` writes train/val/test splits from disjoint seed
-ranges. Each clip's ``meta_json`` holds its family, seed, per-person parameters and the planned
-contacts (docs/formats.md, "synthetic clips' meta_json").
+ranges. A chained scene ``first+second`` (:data:`CHAINS`, :mod:`~remos_sim.synth.chain`) puts two
+interactions into one clip of 7.5-8 s or more. Each clip's ``meta_json`` holds its family, seed,
+per-person parameters and the planned contacts (docs/formats.md, "synthetic clips' meta_json").
 """
 
+from remos_sim.synth.chain import CHAINS
 from remos_sim.synth.generate import (
     FAMILIES,
     SPLIT_FRACTIONS,
@@ -22,6 +24,7 @@ from remos_sim.synth.generate import (
 )
 
 __all__ = [
+    "CHAINS",
     "FAMILIES",
     "SPLIT_FRACTIONS",
     "SPLIT_SEEDS",

@@ -1,7 +1,8 @@
 """The generator's entry points: one clip from (family, seed), and a data set with splits.
 
 Determinism: a clip depends only on (family, seed, config); its random stream is
-``numpy.random.default_rng([seed, family index, attempt])``. Data-set splits draw seeds from
+``numpy.random.default_rng([seed, family index, attempt])`` (a chained scene's index is 100 + its
+place in :data:`~remos_sim.synth.chain.CHAINS`). Data-set splits draw seeds from
 disjoint ranges (``SPLIT_SEEDS``), so no clip of the test set appears in training.
 """
 
@@ -20,6 +21,8 @@ from remos_sim.errors import InputError, did_you_mean
 from remos_sim.fileio import check_output, write_text_atomic
 from remos_sim.motion.clip import PairClip, save_pair
 from remos_sim.skeleton import SMPLH52
+from remos_sim.synth import chain as chains
+from remos_sim.synth.chain import CHAIN_INDEX_BASE, CHAINS, build_chain
 from remos_sim.synth.checks import (
     G,
     contact_distance,
@@ -78,25 +81,31 @@ class SynthConfig:
 
     @property
     def families(self) -> tuple[str, ...]:
-        """The families a data set of this setup draws from by default."""
-        return V4_FAMILIES if self.setup == "v4" else FAMILIES
+        """The families a data set of this setup draws from by default: in the real setup the ten,
+        and the chained scenes (:data:`CHAINS`) that fit into clips of this length (8 s or more)."""
+        if self.setup == "v4":
+            return V4_FAMILIES
+        return FAMILIES + tuple(c for c in CHAINS if chains.min_seconds(c) <= self.seconds)
 
 
 def check_families(families: Sequence[str]) -> tuple[str, ...]:
-    """`families` checked against :data:`FAMILIES` (the error lists the known ones)."""
+    """`families` checked against :data:`FAMILIES` and the chains :data:`CHAINS` (the error lists the
+    known ones)."""
     fams = tuple(families)
+    known = FAMILIES + CHAINS
     if not fams:
-        raise InputError(f"no families given; known: {', '.join(FAMILIES)}")
-    bad = [f for f in fams if f not in FAMILIES]
+        raise InputError(f"no families given; known: {', '.join(known)}")
+    bad = [f for f in fams if f not in known]
     if bad:
         raise InputError(f"unknown famil{'y' if len(bad) == 1 else 'ies'} {bad}"
-                         f"{did_you_mean(bad[0], FAMILIES)}; known: {', '.join(FAMILIES)}")
+                         f"{did_you_mean(bad[0], known)}; known: {', '.join(known)}")
     return fams
 
 
 def min_seconds(family: str) -> float:
-    """The shortest clip [s] `family` can be generated for."""
-    return float(family_module(check_families([family])[0]).MIN_SECONDS)
+    """The shortest clip [s] `family` (or chain) can be generated for."""
+    name = check_families([family])[0]
+    return chains.min_seconds(name) if name in CHAINS else float(family_module(name).MIN_SECONDS)
 
 
 def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -> PairClip:
@@ -106,42 +115,55 @@ def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -
       InputError: for an unknown family, a negative seed, or `config.seconds` too short for `family`.
     """
     check_families([family])
-    mod = family_module(family)
-    if config.seconds < mod.MIN_SECONDS:
-        raise InputError(f"family {family!r} needs clips of at least {mod.MIN_SECONDS} s, got {config.seconds} s")
+    is_chain = family in CHAINS
+    if is_chain and config.setup != "real":
+        raise InputError(f"the chained scene {family!r} exists in the real setup only, not in {config.setup!r}")
+    if config.seconds < min_seconds(family):
+        raise InputError(f"family {family!r} needs clips of at least {min_seconds(family)} s, got {config.seconds} s")
     if int(seed) != seed or seed < 0:
         raise InputError(f"seed must be a non-negative integer, got {seed!r}")
-    fam_idx = FAMILIES.index(family)
+    mods = [family_module(f) for f in (chains.split(family) if is_chain else (family,))]
+    fam_idx = CHAIN_INDEX_BASE + CHAINS.index(family) if is_chain else FAMILIES.index(family)
     best = None
-    staged = config.setup == "real" and getattr(mod, "STAGED", False)
+    staged = config.setup == "real" and getattr(mods[0], "STAGED", False)
+    clearance = min(getattr(m, "HAND_CLEARANCE", TOUCH) for m in mods)
     for attempt in range(_MAX_ATTEMPTS_STAGED if staged else _MAX_ATTEMPTS):
         rng = np.random.default_rng([int(seed), fam_idx, attempt])
-        staging_rng = np.random.default_rng([int(seed), fam_idx, attempt, 1]) if staged else None
-        ctx = new_ctx(rng, config.fps, config.n_frames, staging_rng=staging_rng,
-                      core_min=getattr(mod, "CORE_SECONDS", 2.2), core_lead=getattr(mod, "CORE_LEAD", 0.5))
-        scene = mod.build(ctx)
+        if is_chain:
+            rngs = (rng, *(np.random.default_rng([int(seed), fam_idx, attempt, k]) for k in (1, 2, 3)))
+            built = build_chain(family, rngs=rngs, fps=config.fps, n_frames=config.n_frames)
+            ctx, scene, setup = built.ctx, built.scene, built.setup
+        else:
+            mod = mods[0]
+            staging_rng = np.random.default_rng([int(seed), fam_idx, attempt, 1]) if staged else None
+            ctx = new_ctx(rng, config.fps, config.n_frames, staging_rng=staging_rng,
+                          core_min=getattr(mod, "CORE_SECONDS", 2.2), core_lead=getattr(mod, "CORE_LEAD", 0.5))
+            scene = mod.build(ctx)
+            setup = ctx.staged
         close_hands(scene)
         depth = 0.0
         if config.check_penetration:
             records = [c.record() for c in scene.contacts]
             depth = float(penetration_outside_contacts(scene.actor.joints, scene.reactor.joints, records).max())
-        if staged and not _feasible(scene, config.fps, getattr(mod, "HAND_CLEARANCE", TOUCH)):
+        if staged and not _feasible(scene, config.fps, clearance):
             depth += 1.0  # a staged walk the feet or the floor cannot carry: redraw it
         if best is None or depth < best[0]:
-            best = (depth, attempt, ctx, scene)
+            best = (depth, attempt, ctx, scene, setup)
         if depth <= _MAX_DEPTH:
             break
-    depth, attempt, ctx, scene = best  # the draw that overlaps least where every draw overlaps
+    depth, attempt, ctx, scene, setup = best  # the draw that overlaps least where every draw overlaps
     actor, reactor = scene.actor.joints, scene.reactor.joints
     scene.contacts = [_snap(c, actor, reactor) for c in scene.contacts]
     meta = {
         "source": "synthetic",
         "family": family,
+        **({"families": list(chains.split(family))} if is_chain else {}),
         "seed": int(seed),
         "attempt": attempt,
         "fps": config.fps,
         "contacts": [c.record() for c in scene.contacts],
-        "params": {**ctx.params, family: scene.params, **({"setup": ctx.staged} if ctx.staged else {})},
+        "params": {**ctx.params, **(scene.params if is_chain else {family: scene.params}),
+                   **({"setup": setup} if setup else {})},
         "max_penetration_outside_contacts_m": round(depth, 5),
     }
     clip = PairClip(

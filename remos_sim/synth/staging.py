@@ -147,16 +147,40 @@ def draw_staging(rng: np.random.Generator, seconds: float, core_min: float, lead
             a["arrive_s"] = min(a["start_s"] + float(rng.uniform(0.7, 1.1)), t0 + 0.3)
     core = float(np.clip(seconds - t0 - rng.uniform(0.8, 2.2), core_min, 4.5))
     core = min(core, max(seconds - t0, core_min))
+    leaves = _draw_leaves(rng, t0 + core)
+    return Staging(start_gap_m=gap, walkers=walkers, t0=t0, core_seconds=core,
+                   approach=(Approach(**approaches[0]), Approach(**approaches[1])),
+                   leave=leaves, idle_phase=(float(rng.uniform(0, 6.3)), float(rng.uniform(0, 6.3))))
+
+
+def _draw_leaves(rng: np.random.Generator, end_s: float) -> tuple[Leave, Leave]:
+    """Both persons' leaves after a core that ends at `end_s` [s] (each within 0.3 s of it)."""
     leaves = []
     for _ in range(2):
         mode = str(rng.choice(LEAVES, p=[0.3, 0.25, 0.45]))
-        leaves.append(Leave(mode=mode, start_s=t0 + core + float(rng.uniform(-0.3, 0.3)),
+        leaves.append(Leave(mode=mode, start_s=end_s + float(rng.uniform(-0.3, 0.3)),
                             turn_rad=float(rng.choice([-1.0, 1.0]) * rng.uniform(1.9, np.pi)),
                             turn_s=float(rng.uniform(0.7, 1.1)), distance_m=float(rng.uniform(0.2, 0.5)),
                             speed=float(rng.uniform(*WALK_SPEED))))
-    return Staging(start_gap_m=gap, walkers=walkers, t0=t0, core_seconds=core,
-                   approach=(Approach(**approaches[0]), Approach(**approaches[1])),
-                   leave=(leaves[0], leaves[1]), idle_phase=(float(rng.uniform(0, 6.3)), float(rng.uniform(0, 6.3))))
+    return leaves[0], leaves[1]
+
+
+_STILL = Approach(walk_m=0.0, side_rad=0.0, heading_rad=0.0, start_s=0.0, arrive_s=0.0, speed=WALK_SPEED[0],
+                  ramp_up_s=0.5, ramp_down_s=0.5, pause=0.0)
+
+
+def draw_follow_on(rng: np.random.Generator, t0: float, core_seconds: float) -> Staging:
+    """The staging of a chained scene's second interaction (:mod:`remos_sim.synth.chain`): its core
+    runs from `t0` for `core_seconds` [s]; nobody walks in (the persons are already together, the
+    chain's transition brings them to their places) and afterwards each stays, steps back or walks off."""
+    leaves = _draw_leaves(rng, t0 + core_seconds)
+    return Staging(start_gap_m=0.0, walkers="none", t0=t0, core_seconds=core_seconds, approach=(_STILL, _STILL),
+                   leave=leaves, idle_phase=(float(rng.uniform(0, 6.3)), float(rng.uniform(0, 6.3))))
+
+
+def stay(st: Staging) -> Staging:
+    """`st` with both persons staying after the core (a chained scene's first interaction)."""
+    return dataclasses.replace(st, leave=tuple(dataclasses.replace(lv, mode="stay") for lv in st.leave))
 
 
 def _walk_seconds(a: dict) -> float:

@@ -118,17 +118,20 @@ def new_ctx(
     rng: np.random.Generator, fps: float, n_frames: int, *, staging_rng: np.random.Generator | None = None,
     core_min: float = 2.2,
     core_lead: float = 0.5,
+    staging_seconds: float | None = None,
 ) -> Ctx:
     """The clip's persons, styles and (with `staging_rng`, the real setup) its staging, drawn from it.
 
     The family's stream `rng` gives the same bodies and styles in either setup; the real setup then
     redraws the arm swing (real walkers swing their arms more, bench/bench_realism.py).
+    `staging_seconds` [s] is the time the staging may fill (default the whole clip).
     """
     bodies = [sample_body(rng) for _ in range(2)]
     styles = [sample_style(rng, b) for b in bodies]
     staging = None
     if staging_rng is not None:
-        staging = draw_staging(staging_rng, n_frames / fps, core_min, core_lead)
+        seconds = n_frames / fps if staging_seconds is None else staging_seconds
+        staging = draw_staging(staging_rng, seconds, core_min, core_lead)
         # Walkers of the real setup swing their arms more and step quicker (a brisk walk's stride
         # would outgrow the leg at the v4 swing times and the pelvis would dip to reach the foot).
         # A person's step period follows its walking speed (a step of 55-70 % of the leg length).
@@ -137,6 +140,15 @@ def new_ctx(
     people = [Person(b, n_frames, fps, s.gait, arm_swing=s.arm_swing) for b, s in zip(bodies, styles, strict=True)]
     params = {who: {**b.params(), **s.params()} for who, b, s in zip(("actor", "reactor"), bodies, styles, strict=True)}
     return Ctx(rng, fps, n_frames, people[0], people[1], styles[0], styles[1], params, staging)
+
+
+def same_persons(ctx: Ctx, rng: np.random.Generator, staging: Staging) -> Ctx:
+    """A new clip context with `ctx`'s bodies and styles (fresh, empty plans), the random stream
+    `rng` and `staging` (a chained scene's second interaction: :mod:`remos_sim.synth.chain`)."""
+    people = [Person(p.body, ctx.n_frames, ctx.fps, s.gait, arm_swing=s.arm_swing)
+              for p, s in ((ctx.actor, ctx.actor_style), (ctx.reactor, ctx.reactor_style))]
+    return Ctx(rng, ctx.fps, ctx.n_frames, people[0], people[1], ctx.actor_style, ctx.reactor_style,
+               ctx.params, staging)
 
 
 def frame_axes(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
