@@ -87,7 +87,6 @@ def contact_curl(
     and the first touching sample, so the finger rests on the partner's surface (touching, never
     passing through). A finger never clear of the partner gets `lowest`.
     """
-    M = wrist.shape[0]
     if other_a.shape[1] > nearest:
         # Only the partner capsules nearest the knuckles can be reached by a finger (<= 0.12 m out).
         knuckle = wrist + np.einsum("mij,j->mi", frame, body.finger_base[1])
@@ -97,21 +96,24 @@ def contact_curl(
         other_b = np.take_along_axis(other_b, keep[..., None], 1)
         other_r = other_r[keep][:, None, None, None, :]
 
-    def surface(c: np.ndarray) -> np.ndarray:
-        """(M, K, 5) signed surface distance minus `gap` of each finger at curls `c` (M, K, 5)."""
-        K = c.shape[1]
+    def surface(c: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """(R, K, 5) signed surface distance minus `gap` of each finger at curls `c` (R, K, 5), for the
+        frames `rows` (R,) (default all M)."""
+        R, K = c.shape[:2]
+        w, fr, sp, oa, ob, orr = wrist, frame, spread, other_a, other_b, other_r
+        if rows is not None:
+            w, fr, sp, oa, ob = w[rows], fr[rows], sp[rows], oa[rows], ob[rows]
+            orr = orr[rows] if orr.ndim > 1 else orr
         j = finger_joints(
-            np.broadcast_to(wrist[:, None], (M, K, 3)),
-            np.broadcast_to(frame[:, None], (M, K, 3, 3)),
+            np.broadcast_to(w[:, None], (R, K, 3)),
+            np.broadcast_to(fr[:, None], (R, K, 3, 3)),
             body,
             c,
-            np.broadcast_to(spread[:, None], (M, K)),
+            np.broadcast_to(sp[:, None], (R, K)),
         )
-        s, e, r = finger_segments(j)  # (M, K, 5, 3 segs, 3)
-        d = segment_distance(
-            s[..., None, :], e[..., None, :], other_a[:, None, None, None], other_b[:, None, None, None]
-        )
-        return (d - r[None, None, :, :, None] - other_r).min(axis=(-1, -2)) - gap
+        s, e, r = finger_segments(j)  # (R, K, 5, 3 segs, 3)
+        d = segment_distance(s[..., None, :], e[..., None, :], oa[:, None, None, None], ob[:, None, None, None])
+        return (d - r[None, None, :, :, None] - orr).min(axis=(-1, -2)) - gap
 
     frac = np.linspace(0.0, 1.0, steps)
     cand = lowest + (max_curl[:, None, :] - lowest) * frac[None, :, None]  # (M, K, 5), ascending
@@ -127,11 +129,12 @@ def contact_curl(
     k1 = k_hit[m_idx, f_idx]
     s0, s1 = sd[m_idx, k1 - 1, f_idx], sd[m_idx, k1, f_idx]
     c0, c1 = cand[m_idx, k1 - 1, f_idx], cand[m_idx, k1, f_idx]
+    rows, at = np.unique(m_idx, return_inverse=True)  # only the frames with a finger to place
     for it in range(4):  # bisection, then a secant step, on the bracket [free, touching]
         c = 0.5 * (c0 + c1) if it < 3 else c0 + np.clip(s0 / np.maximum(s0 - s1, 1e-9), 0.0, 1.0) * (c1 - c0)
         trial = out.copy()
         trial[m_idx, f_idx] = c
-        sc = surface(trial[:, None, :])[m_idx, 0, f_idx]
+        sc = surface(trial[rows][:, None, :], rows)[at, 0, f_idx]
         hit = sc < 0.0
         c1, s1 = np.where(hit, c, c1), np.where(hit, sc, s1)
         c0, s0 = np.where(hit, c0, c), np.where(hit, s0, sc)
