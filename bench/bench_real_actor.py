@@ -1,0 +1,224 @@
+"""The real-actor evaluation of issue 20: the CMU pair, each person as the actor in turn, rigidly moved.
+
+    python bench/bench_real_actor.py                                   # the shipped model, guidance all, 3 samples
+    python bench/bench_real_actor.py --guidance spatial --out bench/results/real_actor_spatial
+    python bench/bench_real_actor.py --checkpoint models/remos-synth --checkpoint runs/next   # old and new
+
+Converts 18_01.bvh and 19_01.bvh (from ``--cmu-dir``: ``$REMOS_CMU_DIR``, else ../shared/data/cmu_pairs;
+read at run time, never copied) as ``remos-sim convert --fps 20`` does, onto the body joints of the model's
+skeleton. For each direction (A: subject 18 acts, B: subject 19 acts) and each of ``--samples`` seeded rigid
+moves of both persons (a yaw about +Z and a floor translation), every ``--checkpoint`` samples the reactor
+with the same move and seed and the defaults of ``remos-sim sample`` (DDIM 20 steps, eta 0, fused windows,
+overlap 5; ``--guidance`` all with the predicted touch plan unless told). Measured
+(:mod:`remos_sim.eval.real_actor`): MPJPE over the 22 body joints and all frames [mm], the pelvis error over
+the meeting frames [m], the heading error toward the actor over the meeting frames [deg] (and the real
+reactor's own), each a mean with a 95 % bootstrap interval over the samples; the pooled both-direction
+means against issue 20's bar. Prints a Markdown table and writes ``--out PREFIX`` .md and .json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from remos_sim.errors import RemosError  # noqa: E402
+from remos_sim.eval.real_actor import (  # noqa: E402
+    DIRECTIONS,
+    METRICS,
+    RealActorBar,
+    RealActorConfig,
+    draw_moves,
+    evaluate_direction,
+    summarize,
+)
+from remos_sim.fileio import check_output, write_text_atomic  # noqa: E402
+
+GUIDANCE = ("none", "spatial", "all")
+LABELS = {"mpjpe_mm": "MPJPE [mm]", "pelvis_m": "pelvis at meeting [m]", "heading_deg": "heading [deg]",
+          "heading_real_deg": "real reactor's heading [deg]"}
+WHO = {"A": "A acts (18_01), B sampled", "B": "B acts (19_01), A sampled"}
+
+
+def default_cmu_dir() -> Path:
+    env = os.environ.get("REMOS_CMU_DIR")
+    return Path(env) if env else REPO.parent / "shared" / "data" / "cmu_pairs"
+
+
+def load_cmu(cmu_dir: Path):
+    """The CMU pair at 20 fps on smplh22 (what ``remos-sim convert A.bvh B.bvh --fps 20`` writes)."""
+    from remos_sim.errors import InputError
+    from remos_sim.motion.convert import ConvertConfig, convert_bvh
+
+    files = [cmu_dir / "18_01.bvh", cmu_dir / "19_01.bvh"]
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise InputError(f"missing {', '.join(missing)}: download subjects 18 and 19, trial 01 (BVH) from "
+                         "mocap.cs.cmu.edu and pass --cmu-dir (or set REMOS_CMU_DIR)")
+    return convert_bvh(*files, config=ConvertConfig(fps=20.0))
+
+
+def make_sampler(model, *, guidance: str, steps: int):
+    """sample(pair, seed) -> (N, J, 3): one reaction to the pair's actor, sampled as ``remos-sim sample`` does
+    by default (through :func:`remos_sim.eval.evaluate.model_samples`; the touch plan predicted)."""
+    from remos_sim.eval.evaluate import EvalConfig, model_samples
+    from remos_sim.sampling import fit_to_model
+
+    base = EvalConfig(samples=1, steps=steps, guidance=guidance, baselines=False)
+
+    def sample(pair, seed: int) -> np.ndarray:
+        clip = fit_to_model(pair, model)
+        return model_samples(model, [clip], dataclasses.replace(base, seed=seed))[0][0][0]
+
+    return sample
+
+
+def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance: list[str], steps: int,
+        quiet: bool = False) -> dict:
+    """{settings, runs: {guidance: {checkpoint label: {directions, pooled, passes, seconds_per_sample}}}}."""
+    from remos_sim.nn.checkpoint import load_model
+
+    moves = draw_moves(config)
+    bar = RealActorBar()
+    out: dict = {"settings": {**dataclasses.asdict(config), "steps": steps, "sampler": "ddim", "eta": 0.0,
+                              "windows": "fuse", "overlap": 5, "touch": "predicted", "fps": clip.fps,
+                              "frames": clip.num_frames, "bootstrap_resamples": 2000,
+                              "moves": [dataclasses.asdict(m) for m in moves], "bar": dataclasses.asdict(bar)},
+                 "runs": {g: {} for g in guidance}}
+    for ckpt, path in checkpoints.items():  # label (as given) -> folder
+        model, _ = load_model(path)
+        for g in guidance:
+            sample = make_sampler(model, guidance=g, steps=steps)
+            res: dict = {"directions": {}}
+            pooled = []
+            t0 = time.perf_counter()
+            for d in config.directions:
+                rows = evaluate_direction(clip, d, sample, config, moves)
+                pooled += rows
+                res["directions"][d] = {"summary": summarize(rows), "per_sample": [dataclasses.asdict(r) for r in rows]}
+                if not quiet:
+                    s = res["directions"][d]["summary"]
+                    print(f"{ckpt} {g} {d}: " + ", ".join(f"{k} {s[k]['mean']:.3g}" for k in METRICS), file=sys.stderr)
+            res["seconds_per_sample"] = (time.perf_counter() - t0) / len(pooled)
+            res["pooled"] = summarize(pooled)
+            res["passes"] = bar.check({k: v["mean"] for k, v in res["pooled"].items()})
+            out["runs"][g][ckpt] = res
+    return out
+
+
+def _cell(s: dict, digits: int) -> str:
+    return f"{s['mean']:.{digits}f} [{s['low']:.{digits}f}, {s['high']:.{digits}f}]"
+
+
+def _table(rows: list[tuple[str, dict]], first: str) -> list[str]:
+    digits = {"mpjpe_mm": 0, "pelvis_m": 2, "heading_deg": 1, "heading_real_deg": 1}
+    out = [f"| {first} | n | " + " | ".join(LABELS[k] for k in METRICS) + " |", "|---|---|" + "---|" * len(METRICS)]
+    for name, s in rows:
+        out.append(f"| {name} | {s['mpjpe_mm']['n']} | " + " | ".join(_cell(s[k], digits[k]) for k in METRICS) + " |")
+    return out
+
+
+def _verdict(passes: dict) -> str:
+    return "PASS" if all(passes.values()) else "FAIL (" + ", ".join(k for k, ok in passes.items() if not ok) + ")"
+
+
+def markdown(result: dict, command: str) -> str:
+    st = result["settings"]
+    lines = [
+        "# Real actors: the CMU pair (18_01 / 19_01), rigidly moved",
+        "",
+        f"`{command}`",
+        "",
+        f"{st['frames']} frames at {st['fps']:g} fps. {st['samples']} rigid moves per direction (yaw uniform in "
+        f"[-180, 180) deg about +Z through the origin, then a floor shift uniform in +-{st['max_shift_m']:g} m per "
+        f"axis; seed {st['seed']}; sample i: move i and sampling seed {st['seed']} + i, the same for every "
+        f"checkpoint and guidance). DDIM {st['steps']} steps, eta 0, fused windows, overlap 5; contact guidance "
+        f"(in `all`) with the predicted touch plan. Meeting: the frames whose real root gap is within "
+        f"{st['margin_m']:g} m of its minimum. MPJPE over the 22 body joints and all frames; pelvis: the 3-D root "
+        "distance over the meeting; heading: the angle between the sampled reactor's hip-line facing and the "
+        "direction to the actor's pelvis over the meeting (the real reactor's own beside it). Each cell: the mean "
+        f"over the samples [95 % bootstrap interval over them, {st['bootstrap_resamples']} resamples]; with "
+        f"{st['samples']} samples per direction the intervals are coarse. Bar (issue 20, on the pooled means): "
+        f"MPJPE <= {st['bar']['mpjpe_mm']:g} mm, pelvis <= {st['bar']['pelvis_m']:g} m, heading <= "
+        f"{st['bar']['heading_deg']:g} deg.",
+        "",
+        "## Pooled over both directions",
+        "",
+    ]
+    head = [(f"`{c}`, guidance `{g}`", r) for g, by in result["runs"].items() for c, r in by.items()]
+    lines += _table([(n, r["pooled"]) for n, r in head], "checkpoint, guidance")
+    lines += [""] + [f"- {n}: **{_verdict(r['passes'])}**; {r['seconds_per_sample']:.1f} s per sampled reaction"
+                     for n, r in head] + [""]
+    for n, r in head:
+        lines += [f"## {n}", ""]
+        lines += _table([(WHO[d], x["summary"]) for d, x in r["directions"].items()] + [("pooled", r["pooled"])],
+                        "direction")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--checkpoint", action="append", default=None, metavar="DIR",
+                    help="model directory; repeat to measure several side by side (default models/remos-synth)")
+    ap.add_argument("--cmu-dir", type=Path, default=None,
+                    help="folder of 18_01.bvh and 19_01.bvh (default $REMOS_CMU_DIR, else ../shared/data/cmu_pairs)")
+    ap.add_argument("--samples", type=int, default=3, help="rigid moves (samples) per direction (default 3)")
+    ap.add_argument("--directions", choices=("both", *DIRECTIONS), default="both",
+                    help="A: 18_01 acts; B: 19_01 acts (default both)")
+    ap.add_argument("--guidance", choices=GUIDANCE, nargs="+", default=["all"],
+                    help="as remos-sim sample; several: one table each (default all: spatial and contact guidance, "
+                         "MuJoCo in the loop)")
+    ap.add_argument("--steps", type=int, default=20, help="DDIM steps (default 20, as remos-sim sample)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the moves and the sampling (default 0)")
+    ap.add_argument("--max-shift", type=float, default=2.0, help="floor shift per axis [m] (default 2)")
+    ap.add_argument("--margin", type=float, default=0.1, help="meeting: root gap within this of its minimum [m] "
+                                                              "(default 0.1)")
+    ap.add_argument("--out", default="bench/results/real_actor", metavar="PREFIX",
+                    help="writes PREFIX.md and PREFIX.json (default bench/results/real_actor)")
+    ap.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    ap.add_argument("-q", "--quiet", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        if args.steps < 1:
+            raise RemosError(f"--steps must be >= 1, got {args.steps}")
+        md, js = Path(f"{args.out}.md"), Path(f"{args.out}.json")
+        for p in (md, js):
+            check_output(p, overwrite=args.overwrite)
+        config = RealActorConfig(samples=args.samples, seed=args.seed, max_shift_m=args.max_shift,
+                                 margin_m=args.margin,
+                                 directions=DIRECTIONS if args.directions == "both" else (args.directions,))
+        checkpoints = {}  # as given (the tables' label) -> the folder (else relative to the repository)
+        for c in args.checkpoint or [str(Path("models") / "remos-synth")]:
+            where = Path(c) if Path(c).is_dir() else REPO / c
+            if c in checkpoints:
+                raise RemosError(f"--checkpoint {c} is given twice")
+            if not where.is_dir():
+                raise RemosError(f"--checkpoint {c}: no such folder")
+            checkpoints[c] = str(where)
+        clip = load_cmu(args.cmu_dir or default_cmu_dir())
+        result = run(clip, checkpoints, config, guidance=args.guidance, steps=args.steps, quiet=args.quiet)
+    except RemosError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    command = "python bench/bench_real_actor.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    text = markdown(result, command.strip())
+    write_text_atomic(js, json.dumps(result, indent=1) + "\n", overwrite=args.overwrite)
+    write_text_atomic(md, text + "\n", overwrite=args.overwrite)
+    if not args.quiet:
+        print(text)
+        print(f"wrote {md} and {js}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""The real-actor evaluation (issue 20): the geometry of its metrics on hand-made persons, and the bench on the
+real CMU pair."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from conftest import REPO
+
+from remos_sim.errors import InputError
+from remos_sim.eval.metrics import bootstrap_mean
+from remos_sim.eval.real_actor import (
+    RealActorBar,
+    RealActorConfig,
+    RigidMove,
+    draw_moves,
+    evaluate_direction,
+    heading_error_deg,
+    measure,
+    meeting_frames,
+    move_pair,
+    pelvis_error_m,
+)
+from remos_sim.motion.clip import PairClip
+from remos_sim.skeleton import SMPLH22, SMPLH52
+
+TOL = 1e-9  # float64 geometry; the clip stores float32, so metrics through a PairClip hold to 1e-4
+
+
+def person(root_xy, yaw_rad: float, n: int = 5) -> np.ndarray:
+    """(n, 22, 3) a smplh22 stand-in: joints spread around the root, hips on the side axis, so the person
+    faces `yaw_rad` (0 = +X) and stands at `root_xy` [m] (the same pose every frame)."""
+    rng = np.random.default_rng(0)
+    local = rng.normal(0, 0.3, (22, 3))
+    local[0] = 0.0
+    L, R = 1, 2  # left_hip, right_hip of smplh22
+    local[L], local[R] = (0.0, 0.1, 0.0), (0.0, -0.1, 0.0)  # facing +X: left hip at +Y
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    w = local @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
+    w[:, :2] += root_xy
+    w[:, 2] += 0.9
+    return np.repeat(w[None], n, 0)
+
+
+def pair(actor_xy=(2.0, 0.0), reactor_yaw=0.0, n=5) -> PairClip:
+    return PairClip(actor=person(actor_xy, math.pi, n), reactor=person((0.0, 0.0), reactor_yaw, n),
+                    skeleton=SMPLH22, fps=20.0, body_only=True)
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 30.0, -50.0, 170.0])
+def test_known_yaw_gives_known_heading(yaw_deg):
+    """A reactor at the origin turned by yaw, the actor on +X: the heading error is |yaw| (to 1e-9 deg)."""
+    r, a = person((0, 0), math.radians(yaw_deg)), person((2, 0), math.pi)
+    assert heading_error_deg(r, a, SMPLH22, np.ones(5, bool)) == pytest.approx(abs(yaw_deg), abs=TOL)
+    # the actor on +Y instead: the reactor facing +X is 90 degrees off, facing +Y 0
+    a = person((0, 3), 0.0)
+    assert heading_error_deg(person((0, 0), 0.0), a, SMPLH22, np.ones(5, bool)) == pytest.approx(90.0, abs=TOL)
+    assert heading_error_deg(person((0, 0), math.pi / 2), a, SMPLH22, np.ones(5, bool)) == pytest.approx(0, abs=TOL)
+
+
+def test_heading_averages_only_the_meeting_frames():
+    r = np.concatenate([person((0, 0), 0.0, 3), person((0, 0), math.radians(40), 2)])
+    a = person((2, 0), math.pi, 5)
+    meet = np.array([False, False, False, True, True])
+    assert heading_error_deg(r, a, SMPLH22, meet) == pytest.approx(40.0, abs=TOL)
+    assert heading_error_deg(r, a, SMPLH22, ~meet) == pytest.approx(0.0, abs=TOL)
+
+
+def test_pelvis_error_is_the_root_distance_over_the_meeting():
+    real = person((0, 0), 0.0, 4)
+    pred = real.copy()
+    pred[2:] += (0.3, 0.4, 0.0)  # 0.5 m off on frames 2, 3
+    assert pelvis_error_m(pred, real, np.array([0, 0, 1, 1], bool)) == pytest.approx(0.5, abs=TOL)
+    assert pelvis_error_m(pred, real, np.array([1, 1, 1, 1], bool)) == pytest.approx(0.25, abs=TOL)
+
+
+def test_meeting_frames_are_within_the_margin_of_the_minimum_gap():
+    gaps = np.array([2.0, 1.0, 0.75, 0.7, 0.79, 0.81, 1.5])
+    a = np.zeros((7, 22, 3))
+    r = np.zeros((7, 22, 3))
+    r[:, 0, 0] = gaps
+    r[:, 0, 2] = 5.0  # height is left out: the gap is horizontal
+    assert meeting_frames(a, r, margin_m=0.1).tolist() == [False, False, True, True, True, False, False]
+    assert meeting_frames(a, r, margin_m=0.0).tolist() == [False, False, False, True, False, False, False]
+
+
+def test_rigid_move_is_rigid_seeded_and_within_its_ranges():
+    cfg = RealActorConfig(samples=20, seed=3, max_shift_m=1.5)
+    moves = draw_moves(cfg)
+    assert moves == draw_moves(cfg) and moves != draw_moves(RealActorConfig(samples=20, seed=4))
+    assert all(-math.pi <= m.yaw_rad < math.pi and max(map(abs, m.shift_xy_m)) <= 1.5 for m in moves)
+    x = np.random.default_rng(1).normal(size=(6, 22, 3))
+    y = moves[0].apply(x)
+    d = lambda p: np.linalg.norm(p.reshape(-1, 3)[:, None] - p.reshape(-1, 3)[None], axis=-1)  # noqa: E731
+    np.testing.assert_allclose(d(y), d(x), atol=TOL)
+    np.testing.assert_allclose(y[..., 2], x[..., 2], atol=0)  # a floor move: heights unchanged
+    quarter = RigidMove(yaw_rad=math.pi / 2, shift_xy_m=(1.0, 2.0)).apply(np.array([1.0, 0.0, 0.5]))
+    np.testing.assert_allclose(quarter, [1.0, 3.0, 0.5], atol=TOL)  # turned about the origin, then shifted
+
+
+def test_the_real_reactor_scores_zero_and_its_reference_under_any_move():
+    """Measured against itself, the real reactor has MPJPE 0, pelvis error 0 and its own heading; a rigid move
+    of the pair changes none of the three (to 1e-4: the clip holds float32)."""
+    clip = pair(reactor_yaw=math.radians(25))
+    base = measure(clip.reactor, clip)
+    assert base.mpjpe_mm == 0 and base.pelvis_m == 0
+    assert base.heading_deg == pytest.approx(25.0, abs=1e-4) and base.heading_real_deg == base.heading_deg
+    for move in draw_moves(RealActorConfig(samples=4, seed=7)):
+        moved = move_pair(clip, move)
+        m = measure(moved.reactor, moved)
+        assert m.mpjpe_mm < 1e-4 and m.pelvis_m < 1e-7
+        assert m.heading_deg == pytest.approx(25.0, abs=1e-4) and m.heading_real_deg == pytest.approx(25, abs=1e-4)
+
+
+def test_measure_reads_the_body_joints_of_a_hand_sample():
+    """A 52-joint sample (fingers after the body) is measured on its 22 body joints; a 0.1 m shift of the whole
+    body gives MPJPE 100 mm and pelvis error 0.1 m."""
+    clip = pair()
+    pred = np.zeros((5, SMPLH52.num_joints, 3))
+    pred[:, SMPLH52.body_indices] = clip.reactor + (0.0, 0.1, 0.0)
+    pred[:, SMPLH52.hand_indices] = 50.0  # fingers far off: not counted
+    m = measure(pred, clip)
+    assert m.mpjpe_mm == pytest.approx(100.0, abs=1e-3) and m.pelvis_m == pytest.approx(0.1, abs=1e-6)
+
+
+def test_evaluate_direction_moves_the_pair_and_swaps_the_roles():
+    """Direction B samples the clip's actor; each call sees the pair moved by move i with seed + i; a sampler
+    returning the real reactor scores zero."""
+    clip = pair(reactor_yaw=math.radians(10))
+    cfg = RealActorConfig(samples=2, seed=5)
+    seen = []
+
+    def oracle(moved, seed):
+        seen.append((moved, seed))
+        return moved.reactor
+
+    rows = evaluate_direction(clip, "B", oracle, cfg)
+    assert [s for _, s in seen] == [5, 6] and all(r.mpjpe_mm < 1e-4 for r in rows)
+    m0 = draw_moves(cfg)[0]
+    np.testing.assert_allclose(seen[0][0].reactor, m0.apply(clip.actor), atol=1e-5)  # B: the actor is sampled
+    with pytest.raises(InputError):
+        evaluate_direction(clip, "C", oracle, cfg)
+
+
+def test_bar_and_bootstrap():
+    bar = RealActorBar()
+    assert bar.check({"mpjpe_mm": 400.0, "pelvis_m": 0.3, "heading_deg": float("nan")}) == {
+        "mpjpe_mm": True, "pelvis_m": False, "heading_deg": False}
+    mean, lo, hi = bootstrap_mean(np.array([1.0, 2.0, 3.0, np.nan]))
+    assert mean == 2.0 and 1.0 <= lo < 2.0 < hi <= 3.0
+    assert bootstrap_mean(np.array([4.0])) == (4.0, 4.0, 4.0)
+    assert all(math.isnan(v) for v in bootstrap_mean(np.array([np.nan])))
+
+
+def test_config_refuses_bad_values():
+    for bad in ({"samples": 0}, {"max_shift_m": -1}, {"margin_m": float("nan")}, {"directions": ("A", "X")},
+                {"directions": ()}):
+        with pytest.raises(InputError):
+            RealActorConfig(**bad)
+
+
+def _bench(*args, cwd=REPO):
+    return subprocess.run([sys.executable, str(REPO / "bench" / "bench_real_actor.py"), *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_bench_on_the_cmu_pair(cmu_pair, tmp_path):
+    """One sample, one direction, no guidance, 3 DDIM steps with the shipped model: complete, finite output."""
+    t0 = time.perf_counter()
+    out = tmp_path / "ra"
+    r = _bench("--samples", "1", "--directions", "A", "--guidance", "none", "--steps", "3",
+               "--cmu-dir", str(cmu_pair[0].parent), "--out", str(out), "-q")
+    assert r.returncode == 0, r.stderr
+    assert time.perf_counter() - t0 < 60
+    res = json.loads((tmp_path / "ra.json").read_text())
+    (g, runs), = res["runs"].items()
+    (name, ck), = runs.items()
+    assert g == "none"
+    assert name == "models/remos-synth" and list(ck["directions"]) == ["A"]
+    for s in (ck["directions"]["A"]["summary"], ck["pooled"]):
+        for k in ("mpjpe_mm", "pelvis_m", "heading_deg", "heading_real_deg"):
+            assert s[k]["n"] == 1 and all(math.isfinite(s[k][q]) for q in ("mean", "low", "high")), (k, s[k])
+    assert 0 < ck["pooled"]["mpjpe_mm"]["mean"] < 5000 and 0 <= ck["pooled"]["heading_deg"]["mean"] <= 180
+    assert set(ck["passes"]) == {"mpjpe_mm", "pelvis_m", "heading_deg"}
+    md = (tmp_path / "ra.md").read_text()
+    assert "`models/remos-synth`, guidance `none`" in md and "| pooled | 1 |" in md and "FAIL" in md + "PASS"
+    # the same command again refuses to overwrite, in one error line and exit code 2
+    r = _bench("--samples", "1", "--directions", "A", "--guidance", "none", "--steps", "3",
+               "--cmu-dir", str(cmu_pair[0].parent), "--out", str(out), "-q")
+    assert r.returncode == 2 and r.stderr.startswith("error:") and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_bench_bad_input_is_one_error_line(tmp_path):
+    r = _bench("--cmu-dir", str(tmp_path), "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and r.stderr.startswith("error:") and "18_01.bvh" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not list(tmp_path.iterdir())
+    r = _bench("--checkpoint", str(tmp_path / "nope"), "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "no such folder" in r.stderr
+    r = _bench("--checkpoint", "models/remos-synth", "--checkpoint", "models/remos-synth", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "twice" in r.stderr
+    r = _bench("--samples", "0", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and r.stderr.startswith("error:") and not list(tmp_path.iterdir())
