@@ -23,29 +23,25 @@ import dataclasses
 import json
 import os
 import sys
-import time
 from pathlib import Path
-
-import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from remos_sim.errors import RemosError  # noqa: E402
 from remos_sim.eval.real_actor import (  # noqa: E402
+    BOOTSTRAP_RESAMPLES,
     DIRECTIONS,
     METRICS,
     RealActorBar,
     RealActorConfig,
-    draw_moves,
-    evaluate_direction,
-    summarize,
+    evaluate_real_actor,
+    markdown_report,
+    model_sampler,
 )
 from remos_sim.fileio import check_output, write_text_atomic  # noqa: E402
 
 GUIDANCE = ("none", "spatial", "all")
-LABELS = {"mpjpe_mm": "MPJPE [mm]", "pelvis_m": "pelvis at meeting [m]", "heading_deg": "heading [deg]",
-          "heading_real_deg": "real reactor's heading [deg]"}
 WHO = {"A": "A acts (18_01), B sampled", "B": "B acts (19_01), A sampled"}
 
 
@@ -67,68 +63,32 @@ def load_cmu(cmu_dir: Path):
     return convert_bvh(*files, config=ConvertConfig(fps=20.0))
 
 
-def make_sampler(model, *, guidance: str, steps: int):
-    """sample(pair, seed) -> (N, J, 3): one reaction to the pair's actor, sampled as ``remos-sim sample`` does
-    by default (through :func:`remos_sim.eval.evaluate.model_samples`; the touch plan predicted)."""
-    from remos_sim.eval.evaluate import EvalConfig, model_samples
-    from remos_sim.sampling import fit_to_model
-
-    base = EvalConfig(samples=1, steps=steps, guidance=guidance, baselines=False)
-
-    def sample(pair, seed: int) -> np.ndarray:
-        clip = fit_to_model(pair, model)
-        return model_samples(model, [clip], dataclasses.replace(base, seed=seed))[0][0][0]
-
-    return sample
-
-
 def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance: list[str], steps: int,
         quiet: bool = False) -> dict:
-    """{settings, runs: {guidance: {checkpoint label: {directions, pooled, passes, seconds_per_sample}}}}."""
+    """{settings, moves, results: {label: {checkpoint, guidance, directions, pooled, passes, ...}}}."""
+    from remos_sim.eval.evaluate import EvalConfig
     from remos_sim.nn.checkpoint import load_model
 
-    moves = draw_moves(config)
-    bar = RealActorBar()
-    out: dict = {"settings": {**dataclasses.asdict(config), "steps": steps, "sampler": "ddim", "eta": 0.0,
-                              "windows": "fuse", "overlap": 5, "touch": "predicted", "fps": clip.fps,
-                              "frames": clip.num_frames, "bootstrap_resamples": 2000,
-                              "moves": [dataclasses.asdict(m) for m in moves], "bar": dataclasses.asdict(bar)},
-                 "runs": {g: {} for g in guidance}}
+    samplers, runs = {}, {}
     for ckpt, path in checkpoints.items():  # label (as given) -> folder
         model, _ = load_model(path)
         for g in guidance:
-            sample = make_sampler(model, guidance=g, steps=steps)
-            res: dict = {"directions": {}}
-            pooled = []
-            t0 = time.perf_counter()
-            for d in config.directions:
-                rows = evaluate_direction(clip, d, sample, config, moves)
-                pooled += rows
-                res["directions"][d] = {"summary": summarize(rows), "per_sample": [dataclasses.asdict(r) for r in rows]}
-                if not quiet:
-                    s = res["directions"][d]["summary"]
-                    print(f"{ckpt} {g} {d}: " + ", ".join(f"{k} {s[k]['mean']:.3g}" for k in METRICS), file=sys.stderr)
-            res["seconds_per_sample"] = (time.perf_counter() - t0) / len(pooled)
-            res["pooled"] = summarize(pooled)
-            res["passes"] = bar.check({k: v["mean"] for k, v in res["pooled"].items()})
-            out["runs"][g][ckpt] = res
-    return out
+            label = f"`{ckpt}`, guidance `{g}`"
+            samplers[label] = model_sampler(model, EvalConfig(samples=1, steps=steps, guidance=g, baselines=False))
+            runs[label] = {"checkpoint": ckpt, "guidance": g}
 
+    def progress(label: str, d: str, s: dict) -> None:
+        if not quiet:
+            print(f"{label} {d}: " + ", ".join(f"{k} {s[k]['mean']:.3g}" for k in METRICS), file=sys.stderr)
 
-def _cell(s: dict, digits: int) -> str:
-    return f"{s['mean']:.{digits}f} [{s['low']:.{digits}f}, {s['high']:.{digits}f}]"
-
-
-def _table(rows: list[tuple[str, dict]], first: str) -> list[str]:
-    digits = {"mpjpe_mm": 0, "pelvis_m": 2, "heading_deg": 1, "heading_real_deg": 1}
-    out = [f"| {first} | n | " + " | ".join(LABELS[k] for k in METRICS) + " |", "|---|---|" + "---|" * len(METRICS)]
-    for name, s in rows:
-        out.append(f"| {name} | {s['mpjpe_mm']['n']} | " + " | ".join(_cell(s[k], digits[k]) for k in METRICS) + " |")
-    return out
-
-
-def _verdict(passes: dict) -> str:
-    return "PASS" if all(passes.values()) else "FAIL (" + ", ".join(k for k, ok in passes.items() if not ok) + ")"
+    bar = RealActorBar()
+    out = evaluate_real_actor(clip, samplers, config, bar=bar, progress=progress)
+    for label, r in out["results"].items():
+        r.update(runs[label])
+    settings = {**dataclasses.asdict(config), "steps": steps, "sampler": "ddim", "eta": 0.0, "windows": "fuse",
+                "overlap": 5, "touch": "predicted", "fps": clip.fps, "frames": clip.num_frames,
+                "bootstrap_resamples": BOOTSTRAP_RESAMPLES, "bar": dataclasses.asdict(bar)}
+    return {"settings": settings, **out}
 
 
 def markdown(result: dict, command: str) -> str:
@@ -146,24 +106,13 @@ def markdown(result: dict, command: str) -> str:
         f"{st['margin_m']:g} m of its minimum. MPJPE over the 22 body joints and all frames; pelvis: the 3-D root "
         "distance over the meeting; heading: the angle between the sampled reactor's hip-line facing and the "
         "direction to the actor's pelvis over the meeting (the real reactor's own beside it). Each cell: the mean "
-        f"over the samples [95 % bootstrap interval over them, {st['bootstrap_resamples']} resamples]; with "
+        f"over the samples [95 % bootstrap interval over them, {BOOTSTRAP_RESAMPLES} resamples]; with "
         f"{st['samples']} samples per direction the intervals are coarse. Bar (issue 20, on the pooled means): "
         f"MPJPE <= {st['bar']['mpjpe_mm']:g} mm, pelvis <= {st['bar']['pelvis_m']:g} m, heading <= "
         f"{st['bar']['heading_deg']:g} deg.",
         "",
-        "## Pooled over both directions",
-        "",
     ]
-    head = [(f"`{c}`, guidance `{g}`", r) for g, by in result["runs"].items() for c, r in by.items()]
-    lines += _table([(n, r["pooled"]) for n, r in head], "checkpoint, guidance")
-    lines += [""] + [f"- {n}: **{_verdict(r['passes'])}**; {r['seconds_per_sample']:.1f} s per sampled reaction"
-                     for n, r in head] + [""]
-    for n, r in head:
-        lines += [f"## {n}", ""]
-        lines += _table([(WHO[d], x["summary"]) for d, x in r["directions"].items()] + [("pooled", r["pooled"])],
-                        "direction")
-        lines.append("")
-    return "\n".join(lines)
+    return "\n".join(lines) + "\n" + markdown_report(result["results"], who=WHO)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -170,8 +170,9 @@ def _bench(*args, cwd=REPO):
                           capture_output=True, text=True, timeout=120)
 
 
-def test_bench_on_the_cmu_pair(cmu_pair, tmp_path):
-    """One sample, one direction, no guidance, 3 DDIM steps with the shipped model: complete, finite output."""
+def test_bench_on_the_cmu_pair(cmu_pair, tmp_path, cli):
+    """One sample, one direction, no guidance, 3 DDIM steps with the shipped model: complete, finite output;
+    ``remos-sim eval --real-actor`` on the two BVH files gives the same numbers (the same moves and seeds)."""
     t0 = time.perf_counter()
     out = tmp_path / "ra"
     r = _bench("--samples", "1", "--directions", "A", "--guidance", "none", "--steps", "3",
@@ -179,10 +180,9 @@ def test_bench_on_the_cmu_pair(cmu_pair, tmp_path):
     assert r.returncode == 0, r.stderr
     assert time.perf_counter() - t0 < 60
     res = json.loads((tmp_path / "ra.json").read_text())
-    (g, runs), = res["runs"].items()
-    (name, ck), = runs.items()
-    assert g == "none"
-    assert name == "models/remos-synth" and list(ck["directions"]) == ["A"]
+    (name, ck), = res["results"].items()
+    assert name == "`models/remos-synth`, guidance `none`" and ck["checkpoint"] == "models/remos-synth"
+    assert ck["guidance"] == "none" and list(ck["directions"]) == ["A"] and len(res["moves"]) == 1
     for s in (ck["directions"]["A"]["summary"], ck["pooled"]):
         for k in ("mpjpe_mm", "pelvis_m", "heading_deg", "heading_real_deg"):
             assert s[k]["n"] == 1 and all(math.isfinite(s[k][q]) for q in ("mean", "low", "high")), (k, s[k])
@@ -194,6 +194,22 @@ def test_bench_on_the_cmu_pair(cmu_pair, tmp_path):
     r = _bench("--samples", "1", "--directions", "A", "--guidance", "none", "--steps", "3",
                "--cmu-dir", str(cmu_pair[0].parent), "--out", str(out), "-q")
     assert r.returncode == 2 and r.stderr.startswith("error:") and len(r.stderr.strip().splitlines()) == 1
+
+    code, stdout, err = cli("eval", "--real-actor", *cmu_pair, "--samples", "1", "--guidance", "none", "--steps", "3",
+                            "-o", tmp_path / "cli.json", "-q")
+    assert code == 0, err
+    got = json.loads((tmp_path / "cli.json").read_text())["results"]["guidance none"]
+    assert list(got["directions"]) == ["A", "B"] and "| pooled | 2 |" in stdout
+    for k, v in ck["directions"]["A"]["per_sample"][0].items():
+        assert got["directions"]["A"]["per_sample"][0][k] == pytest.approx(v, abs=1e-6), k
+
+
+def test_eval_real_actor_bad_input(cli, tmp_path):
+    for argv, words in ((["x.bvh"], "two BVH files"), (["a.bvh", "b.bvh", "c.bvh"], "two BVH files"),
+                        (["a.npz", "--data", str(tmp_path)], "leave out --data"),
+                        (["a.npz", "--physics"], "leave out --physics")):
+        code, out, err = cli("eval", "--real-actor", *argv)
+        assert code == 2 and err.startswith("error:") and words in err and len(err.strip().splitlines()) == 1, err
 
 
 def test_bench_bad_input_is_one_error_line(tmp_path):

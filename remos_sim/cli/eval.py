@@ -33,7 +33,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pairs", nargs="+", default=None, metavar="PAIR",
                    help="evaluate these pair files (or folders of them) with reactor_samples instead of sampling; "
                         "the ground truth is the same-named clip in --data/--split, else the file's reactor_reference")
-    p.add_argument("--samples", type=positive_int, default=5, help="reactors per actor (default 5)")
+    p.add_argument("--real-actor", nargs="+", default=None, metavar="FILE",
+                   help="the real-actor evaluation instead of a data set: a pair file, or two synchronized BVH files "
+                        "(actor, reactor; converted as `remos-sim convert --fps 20` does). Each person acts in turn "
+                        "after seeded rigid moves of both (a yaw and a floor shift); prints the MPJPE, the reactor's "
+                        "pelvis error over the meeting and its heading toward the actor with 95 %% bootstrap "
+                        "intervals over the samples, against issue 20's bar")
+    p.add_argument("--samples", type=positive_int, default=None,
+                   help="reactors per actor (default 5; with --real-actor: rigid moves per direction, default 3)")
     p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim",
                    help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")
     p.add_argument("--steps", type=positive_int, default=DDIM_STEPS, help=f"DDIM steps (default {DDIM_STEPS})")
@@ -110,7 +117,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.output is not None:
         check_output(args.output, overwrite=args.overwrite)
-    cfg = EvalConfig(samples=args.samples, sampler=args.sampler, steps=args.steps, windows=args.windows,
+    if args.real_actor:
+        return _real_actor(args)
+    cfg = EvalConfig(samples=args.samples or 5, sampler=args.sampler, steps=args.steps, windows=args.windows,
                      guidance=args.guidance[0], touch=args.touch,
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
     if args.physics_hands and not args.physics:
@@ -181,6 +190,71 @@ def run(args: argparse.Namespace) -> int:
     print(text_table(results))
     if args.output is not None:
         write_text_atomic(args.output, json.dumps(results, indent=2) + "\n", overwrite=args.overwrite)
+        if not args.quiet:
+            print(f"wrote {args.output}")
+    return 0
+
+
+def _real_actor_pair(files: list[str]):
+    """The real pair of ``--real-actor``: a pair file, or two BVH files converted at 20 fps."""
+    from remos_sim.errors import InputError
+    from remos_sim.motion.clip import load_pair
+
+    if len(files) == 2 and all(f.lower().endswith(".bvh") for f in files):
+        from remos_sim.motion.convert import ConvertConfig, convert_bvh
+
+        return convert_bvh(files[0], files[1], config=ConvertConfig(fps=20.0))
+    if len(files) == 1 and not files[0].lower().endswith(".bvh"):
+        pair = load_pair(files[0])
+        if pair.reactor is None:
+            raise InputError(f"{files[0]}: --real-actor needs a pair (actor and reactor); the file is actor only")
+        return pair
+    raise InputError(f"--real-actor takes one pair file or two BVH files (actor, reactor), got {' '.join(files)}")
+
+
+def _real_actor(args: argparse.Namespace) -> int:
+    """``eval --real-actor``: remos_sim.eval.real_actor on the given pair, one table per --guidance."""
+    import dataclasses
+    import sys
+
+    from remos_sim.cli._common import args_record, contact_config
+    from remos_sim.errors import InputError
+    from remos_sim.eval.evaluate import EvalConfig
+    from remos_sim.eval.real_actor import (
+        RealActorBar,
+        RealActorConfig,
+        evaluate_real_actor,
+        markdown_report,
+        model_sampler,
+    )
+    from remos_sim.fileio import write_text_atomic
+    from remos_sim.nn import load_model
+
+    given = [f"--{k}" for k in ("data", "pairs", "physics", "physics_hands", "ray", "max_clips") if getattr(args, k)]
+    if given:
+        raise InputError(f"--real-actor evaluates its own pair; leave out {', '.join(given).replace('_', '-')}")
+    clip = _real_actor_pair(args.real_actor)
+    checkpoint = Path(args.checkpoint) if args.checkpoint else _MODELS / "remos-synth"
+    model, _ = load_model(checkpoint)
+    samplers = {}
+    for g in args.guidance:
+        contact = contact_config(args, model.config.mask_threshold) if g in ("contact", "all") else None
+        cfg = EvalConfig(samples=1, sampler=args.sampler, steps=args.steps, windows=args.windows, guidance=g,
+                         touch=args.touch, gamma=args.gamma, contact=contact, seed=args.seed, baselines=False)
+        samplers[f"guidance {g}"] = model_sampler(model, cfg)
+    config = RealActorConfig(samples=args.samples or 3, seed=args.seed)
+    bar = RealActorBar()
+
+    def progress(label: str, d: str, s: dict) -> None:
+        if not args.quiet:
+            print(f"{label}, {d} acts: MPJPE {s['mpjpe_mm']['mean']:.0f} mm", file=sys.stderr)
+
+    result = evaluate_real_actor(clip, samplers, config, bar=bar, progress=progress)
+    print(markdown_report(result["results"]))
+    if args.output is not None:
+        result.update(checkpoint=str(args.checkpoint or "models/remos-synth"), real_actor=list(args.real_actor),
+                      config=dataclasses.asdict(config), bar=dataclasses.asdict(bar), args=args_record(args))
+        write_text_atomic(args.output, json.dumps(result, indent=2) + "\n", overwrite=args.overwrite)
         if not args.quiet:
             print(f"wrote {args.output}")
     return 0

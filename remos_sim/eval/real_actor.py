@@ -21,7 +21,9 @@ All positions are world-frame joints [m], Z up, (N, J, 3) per person (N frames).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -34,10 +36,12 @@ from remos_sim.skeleton import Skeleton
 
 __all__ = ["RigidMove", "RealActorConfig", "RealActorBar", "RealActorMetrics", "draw_moves", "move_pair",
            "meeting_frames", "pelvis_error_m", "heading_error_deg", "measure", "evaluate_direction",
-           "summarize", "DIRECTIONS"]
+           "summarize", "model_sampler", "evaluate_real_actor", "markdown_report", "DIRECTIONS", "SampleFn"]
 
 METRICS = ("mpjpe_mm", "pelvis_m", "heading_deg", "heading_real_deg")
 DIRECTIONS = ("A", "B")  # A: the clip's actor acts (its reactor is sampled); B: the roles swapped
+BOOTSTRAP_RESAMPLES = 2000
+SampleFn = Callable[[PairClip, int], np.ndarray]  # (moved pair, seed) -> (N, J', 3) one sampled reactor [m]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -174,7 +178,7 @@ def measure(pred_w: np.ndarray, pair: PairClip, *, margin_m: float = 0.1) -> Rea
     )
 
 
-def evaluate_direction(clip: PairClip, direction: str, sample: Callable[[PairClip, int], np.ndarray],
+def evaluate_direction(clip: PairClip, direction: str, sample: SampleFn,
                        config: RealActorConfig, moves: Sequence[RigidMove] | None = None) -> list[RealActorMetrics]:
     """Per rigid move i, `sample(moved_pair, seed + i)` -> (N, J', 3) reactor [m], measured against the moved
     real reactor. `direction` ``A`` keeps the roles of `clip`, ``B`` swaps them."""
@@ -188,10 +192,89 @@ def evaluate_direction(clip: PairClip, direction: str, sample: Callable[[PairCli
     return out
 
 
-def summarize(rows: Sequence[RealActorMetrics], *, resamples: int = 2000) -> dict[str, dict[str, float]]:
+def summarize(rows: Sequence[RealActorMetrics], *, resamples: int = BOOTSTRAP_RESAMPLES) -> dict[str, dict[str, float]]:
     """{metric: {mean, low, high, n}}: the mean over `rows` with its 95 % bootstrap interval over them."""
     out = {}
     for k in METRICS:
         mean, lo, hi = bootstrap_mean(np.asarray([getattr(r, k) for r in rows]), resamples=resamples)
         out[k] = {"mean": mean, "low": lo, "high": hi, "n": len(rows)}
     return out
+
+
+def model_sampler(model, eval_config: Any) -> SampleFn:
+    """A :data:`SampleFn` drawing one reaction with `model` as :func:`remos_sim.eval.evaluate.model_samples`
+    does under `eval_config` (an ``EvalConfig``: sampler, steps, windows, guidance, touch plan; its `samples`
+    and `seed` are replaced by 1 and the given seed). A body-only pair is fitted to a hand checkpoint first
+    (:func:`remos_sim.sampling.fit_to_model`)."""
+    from remos_sim.eval.evaluate import model_samples
+    from remos_sim.sampling import fit_to_model
+
+    def sample(pair: PairClip, seed: int) -> np.ndarray:
+        clip = fit_to_model(pair, model)
+        cfg = dataclasses.replace(eval_config, samples=1, seed=seed)
+        return model_samples(model, [clip], cfg)[0][0][0]
+
+    return sample
+
+
+def evaluate_real_actor(clip: PairClip, samplers: Mapping[str, SampleFn], config: RealActorConfig, *,
+                        bar: RealActorBar = RealActorBar(),
+                        progress: Callable[[str, str, dict], None] | None = None) -> dict[str, Any]:
+    """Every sampler (by label) on every direction of `config`, with the same moves and seeds.
+
+    Returns {"moves": [...], "results": {label: {"directions": {d: {"summary", "per_sample"}}, "pooled",
+    "passes", "seconds_per_sample"}}}: summaries as :func:`summarize`, ``pooled`` over both directions,
+    ``passes`` the `bar` on the pooled means. `progress(label, direction, summary)` after each direction.
+    """
+    moves = draw_moves(config)
+    out: dict[str, Any] = {"moves": [dataclasses.asdict(m) for m in moves], "results": {}}
+    for label, sample in samplers.items():
+        res: dict[str, Any] = {"directions": {}}
+        pooled: list[RealActorMetrics] = []
+        t0 = time.perf_counter()
+        for d in config.directions:
+            rows = evaluate_direction(clip, d, sample, config, moves)
+            pooled += rows
+            res["directions"][d] = {"summary": summarize(rows), "per_sample": [dataclasses.asdict(r) for r in rows]}
+            if progress is not None:
+                progress(label, d, res["directions"][d]["summary"])
+        res["seconds_per_sample"] = (time.perf_counter() - t0) / len(pooled)
+        res["pooled"] = summarize(pooled)
+        res["passes"] = bar.check({k: v["mean"] for k, v in res["pooled"].items()})
+        out["results"][label] = res
+    return out
+
+
+LABELS = {"mpjpe_mm": "MPJPE [mm]", "pelvis_m": "pelvis at meeting [m]", "heading_deg": "heading [deg]",
+          "heading_real_deg": "real reactor's heading [deg]"}
+_DIGITS = {"mpjpe_mm": 0, "pelvis_m": 2, "heading_deg": 1, "heading_real_deg": 1}
+
+
+def _table(rows: Sequence[tuple[str, dict]], first: str) -> list[str]:
+    out = [f"| {first} | n | " + " | ".join(LABELS[k] for k in METRICS) + " |", "|---|---|" + "---|" * len(METRICS)]
+    for name, s in rows:
+        cells = [f"{s[k]['mean']:.{_DIGITS[k]}f} [{s[k]['low']:.{_DIGITS[k]}f}, {s[k]['high']:.{_DIGITS[k]}f}]"
+                 for k in METRICS]
+        out.append(f"| {name} | {s['mpjpe_mm']['n']} | " + " | ".join(cells) + " |")
+    return out
+
+
+def _verdict(passes: Mapping[str, bool]) -> str:
+    return "PASS" if all(passes.values()) else "FAIL (" + ", ".join(k for k, ok in passes.items() if not ok) + ")"
+
+
+def markdown_report(results: Mapping[str, dict], *, who: Mapping[str, str] | None = None) -> str:
+    """Markdown tables of :func:`evaluate_real_actor`'s ``results`` ({label: result}): the pooled values of
+    every label with its verdict, then one table per label with a row per direction. `who`: each direction
+    in words (default ``A acts, B sampled`` / ``B acts, A sampled``)."""
+    who = who or {"A": "A acts, B sampled", "B": "B acts, A sampled"}
+    lines = ["### Pooled over the directions", ""]
+    lines += _table([(n, r["pooled"]) for n, r in results.items()], "run")
+    lines += [""] + [f"- {n}: **{_verdict(r['passes'])}**; {r['seconds_per_sample']:.1f} s per sampled reaction"
+                     for n, r in results.items()] + [""]
+    for n, r in results.items():
+        lines += [f"### {n}", ""]
+        lines += _table([(who[d], x["summary"]) for d, x in r["directions"].items()] + [("pooled", r["pooled"])],
+                        "direction")
+        lines.append("")
+    return "\n".join(lines)
