@@ -159,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     except RemosError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    command = "python bench/bench_real_actor.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    shown = [a for a in (argv if argv is not None else sys.argv[1:]) if a not in ("--overwrite", "-q", "--quiet")]
+    command = "python bench/bench_real_actor.py " + " ".join(shown)
     text = markdown(result, command.strip())
     write_text_atomic(js, json.dumps(result, indent=1) + "\n", overwrite=args.overwrite)
     write_text_atomic(md, text + "\n", overwrite=args.overwrite)
