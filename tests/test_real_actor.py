@@ -222,3 +222,20 @@ def test_bench_bad_input_is_one_error_line(tmp_path):
     assert r.returncode == 2 and "twice" in r.stderr
     r = _bench("--samples", "0", "--out", str(tmp_path / "x"))
     assert r.returncode == 2 and r.stderr.startswith("error:") and not list(tmp_path.iterdir())
+
+
+def test_shipped_reaction_moves_with_the_pair(cmu_pair):
+    """Issue 20: a rigid move of the input pair moves the sampled reactor by the same move (to 1e-4 m, same
+    seed); the shipped model (actor-facing window frames) holds it on the real pair, so its real-actor figures
+    vary with the sampling seed, not with the move."""
+    from remos_sim.eval.evaluate import EvalConfig
+    from remos_sim.eval.real_actor import model_sampler
+    from remos_sim.motion.convert import ConvertConfig, convert_bvh
+    from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT, load_model
+
+    clip = convert_bvh(*cmu_pair, config=ConvertConfig(fps=20.0))
+    model, _ = load_model(SHIPPED_CHECKPOINT)
+    sample = model_sampler(model, EvalConfig(samples=1, steps=3, guidance="spatial", baselines=False))
+    base = sample(clip, 0)
+    for move in draw_moves(RealActorConfig(samples=2, seed=1)):
+        np.testing.assert_allclose(sample(move_pair(clip, move), 0), move.apply(base), atol=1e-4)
