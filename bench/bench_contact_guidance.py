@@ -10,7 +10,9 @@
       For every test clip (and the real CMU actor), samples the reactor each way --modes names (guidance
       none, spatial, contact, all; -nosim: contact guidance without the simulation; -noplan: without a
       touch plan; -planned: the clip's planned contacts as the plan, an oracle), tracks each result in
-      MuJoCo and reports: inter-person penetration, ground penetration, floating, skating [mm], residual
+      MuJoCo, contact-aware on the touch plan its sampling used (physics.retarget.close_touches, as
+      `remos-sim run` tracks; rows sampled without a plan, and the reference, on the --touch plan; a
+      -noplan row plainly) and reports: inter-person penetration, ground penetration, floating, skating [mm], residual
       force [N] and torque [N m],
       tracking error [mm], MPJPE [mm] (against the clip's reactor), the contact fidelity
       (physics.fidelity: recall and precision of MuJoCo ("touch") and near contacts against the clip's
@@ -106,6 +108,9 @@ def bench_kernels(args) -> None:
 
 
 def _terms(mode: str, model, args, clip):
+    """(guidance terms, touch plan) of one row: the plan its sampling seeks with (contact and all) and its
+    reaction is tracked with (contact-aware retargeting, as the pipeline tracks; a row that samples
+    without a plan, none and spatial, is tracked on the --touch plan, as the pipeline's unguided run)."""
     from remos_sim.guidance import guidance_terms
     from remos_sim.sampling import touch_plan
 
@@ -119,19 +124,22 @@ def _terms(mode: str, model, args, clip):
     contact = ContactGuidanceConfig.from_weights(weights, start_t=args.start_t, sim_at=tuple(args.sim_at),
                                                  smooth=args.smooth, simulate=variant != "nosim")
     source = {"noplan": "none", "planned": "planned"}.get(variant, args.touch)
-    plan = touch_plan(clip, source) if kind in ("contact", "all") else None
-    return guidance_terms(kind, mask_threshold=model.config.mask_threshold, gamma=args.gamma, contact=contact,
-                          plan=plan)
+    plan = touch_plan(clip, source)
+    terms = guidance_terms(kind, mask_threshold=model.config.mask_threshold, gamma=args.gamma, contact=contact,
+                           plan=plan if kind in ("contact", "all") else None)
+    return terms, plan
 
 
-def _metrics(actor, reactor, ref, skeleton, fps, soles_from=None, planned=None, hands=False):
+def _metrics(actor, reactor, ref, skeleton, fps, soles_from=None, planned=None, hands=False, touch=None):
     """(metrics, (simulated, kinematic) FidelityResult) of one sample: the physical metrics and the contact
-    fidelity against `planned` (physics.plausibility.reaction_physics; ground metrics on the soles of
-    `soles_from`: the reference reactor on synthetic clips, the actor on CMU) and its MPJPE [mm]."""
+    fidelity against `planned` (physics.plausibility.reaction_physics, tracked contact-aware on the touch
+    plan `touch`; ground metrics on the soles of `soles_from`: the reference reactor on synthetic clips,
+    the actor on CMU) and its MPJPE [mm]."""
     from remos_sim.eval.metrics import mpjpe
     from remos_sim.physics.plausibility import reaction_physics
 
-    rp = reaction_physics(actor, reactor, skeleton, fps, soles_from=soles_from, planned=planned, hands=hands)
+    rp = reaction_physics(actor, reactor, skeleton, fps, soles_from=soles_from, planned=planned, hands=hands,
+                          touch=touch)
     out = dict(rp.report)
     out["mpjpe_mm"] = mpjpe(reactor, ref) if ref is not None else float("nan")
     return out, (rp.fidelity, rp.kinematic_fidelity)
@@ -192,13 +200,15 @@ def bench_compare(args) -> None:
         print(f"(no FID: {e})")
     from remos_sim.eval.features import clip_family
     from remos_sim.physics.plausibility import reference_contacts
+    from remos_sim.sampling import touch_plan
 
     cfg = SampleConfig(steps=args.steps, samples=args.samples)
     modes = tuple(args.modes)
     results: dict = {}
     for set_name, clips in sets.items():
         synthetic = set_name.startswith("synthetic")
-        cols = (("reference",) if synthetic else ()) + modes
+        plain_cols = tuple(f"{m}:plain" for m in modes) if args.plain_rows else ()
+        cols = (("reference",) if synthetic else ()) + modes + plain_cols
         rows: dict = {m: [] for m in cols}
         fid: dict = {m: [] for m in cols}
         emb: dict = {m: [] for m in modes}
@@ -211,16 +221,16 @@ def bench_compare(args) -> None:
             family = clip_family(clip) or set_name
             if synthetic:  # the tracked reference reactor: what the contacts score when the motion is right
                 m, f = _metrics(clip.actor, clip.reactor, ref, clip.skeleton, clip.fps, soles_from, planned,
-                                args.track_hands)
+                                args.track_hands, touch_plan(clip, args.touch))
                 rows["reference"].append({**m, "seconds": 0.0})
                 fid["reference"].append((family, f))
             for mode in modes:
-                terms = _terms(mode, model, args, clip)
+                terms, plan = _terms(mode, model, args, clip)
                 t0 = time.perf_counter()
                 samples = synthesize_clip(clip, model, cfg, guidance=terms, seed=args.seed)
                 dt = time.perf_counter() - t0
-                per = [_metrics(clip.actor, s, ref, clip.skeleton, clip.fps, soles_from, planned, args.track_hands)
-                       for s in samples]
+                per = [_metrics(clip.actor, s, ref, clip.skeleton, clip.fps, soles_from, planned, args.track_hands,
+                                plan) for s in samples]
                 fid[mode] += [(family, f) for _, f in per]
                 m = {k: _nanmean([p[k] for p, _ in per]) for k in per[0][0]}
                 m["seconds"] = dt
@@ -230,6 +240,12 @@ def bench_compare(args) -> None:
                         emb[mode].append(extractor.embed(clip.actor, s, "body"))
                 print(f"{set_name} clip {i}: {mode:>8} " + " ".join(f"{k}={v:.2f}" for k, v in m.items()),
                       flush=True)
+                if args.plain_rows:  # the same samples tracked plainly: contact-aware retargeting's own share
+                    per = [_metrics(clip.actor, s, ref, clip.skeleton, clip.fps, soles_from, planned,
+                                    args.track_hands) for s in samples]
+                    fid[mode + ":plain"] += [(family, f) for _, f in per]
+                    rows[mode + ":plain"].append({**{k: _nanmean([p[k] for p, _ in per]) for k in per[0][0]},
+                                                  "seconds": dt})
             if extractor is not None and ref is not None and clip.skeleton.joint_names == \
                     extractor.skeleton.joint_names:
                 emb_real.append(extractor.embed(clip.actor, ref, "body"))
@@ -277,7 +293,9 @@ def _write(results: dict, args) -> None:
              f"gamma={args.gamma}. Ratio = mode / none. Ground metrics on the soles of the reference "
              "person (synthetic: the clip's reference reactor; CMU: the actor 18_01, whose soles "
              "the guidance uses too); tracked on the "
-             f"{'humanoids with fingers' if args.track_hands else 'body humanoids'}; seconds = wall time of "
+             f"{'humanoids with fingers' if args.track_hands else 'body humanoids'}, contact-aware on each row's "
+             f"touch plan (the one its sampling used; rows sampled without one, and the reference, on the "
+             f"--touch plan: {args.touch}); seconds = wall time of "
              "sampling one clip (all samples), not the metrics.", ""]
     for set_name, r in results.items():
         if set_name.startswith("_"):
@@ -292,7 +310,7 @@ def _write(results: dict, args) -> None:
         for k in keys:
             base = r["modes"][base_mode][k]
             vals = [r["modes"][m].get(k, float("nan")) for m in cols]
-            ratios = [(r["modes"][m][k] / base if base else float("nan")) for m in others]
+            ratios = [(r["modes"][m].get(k, float("nan")) / base if base else float("nan")) for m in others]
             lines.append("| " + " | ".join([k, *(f"{v:.2f}" for v in vals + ratios)]) + " |")
         lines += ["", "Contact fidelity, pooled over clips and samples (recall: planned frames; precision: touch "
                   "frames; +-0.15 s; touch = MuJoCo contacts, near = within 1 cm or MuJoCo; kin. = the sampled "
@@ -351,7 +369,11 @@ def main() -> None:
     c.add_argument("--no-cmu", dest="cmu", action="store_const", const=None)
     c.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES), help="guidance rows (default: all)")
     c.add_argument("--touch", choices=("predicted", "planned", "none"), default="predicted",
-                   help="the touch plan of contact seeking where a mode names none (default: predicted)")
+                   help="the touch plan of contact seeking where a mode names none, and of the contact-aware "
+                        "tracking of every row that samples without one (default: predicted; none: plain tracking)")
+    c.add_argument("--plain-rows", action="store_true",
+                   help="also track every row's samples plainly (rows MODE:plain), so that contact-aware "
+                        "retargeting's own share is measured on the same samples")
     c.add_argument("--track-hands", action="store_true",
                    help="track on humanoids with fingers (a grasp needs them; default: the body humanoids)")
     args = p.parse_args()

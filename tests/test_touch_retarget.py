@@ -185,3 +185,25 @@ def test_a_swapped_clip_plans_its_contacts_in_its_own_roles():
         assert (a.hand.split(":")[0], b.hand.split(":")[0]) in (("actor", "reactor"), ("reactor", "actor"))
         assert a.hand.split(":")[1] == b.hand.split(":")[1] and a.other.split(":")[1] == b.other.split(":")[1]
         assert (a.start, a.end) == (b.start, b.end)
+
+
+def test_eval_physics_tracks_contact_aware_on_the_touch_plan_as_the_pipeline():
+    """``remos-sim eval --physics`` (cli.eval._reaction_physics) tracks each reaction on the --touch plan,
+    through the tracker the pipeline uses (track_to_sim): the same reactor targets, bit for bit; a hand
+    that misses by 10 cm then meets the partner (+-0.15 s: plain 0.51, contact-aware 1.0), and --touch none
+    tracks plainly."""
+    from remos_sim.cli.eval import _reaction_physics
+    from remos_sim.physics.simfile import track_to_sim
+    from remos_sim.sampling import touch_plan
+
+    clip = synth.generate_clip("pull", 1)
+    reactor = _moved_back(clip, 0.10)
+    aware = _reaction_physics(True, "planned")(clip, reactor)
+    plain = _reaction_physics(True, "none")(clip, reactor)
+    assert aware["contact_recall_touch"] >= 0.9 and plain["contact_recall_touch"] <= 0.7
+    assert aware["fell"] == 0.0 and aware["unstable"] == 0.0
+    plan = touch_plan(clip, "planned")
+    moved = clip.replace(reactor=reactor.astype(np.float32))
+    sim, _ = track_to_sim(moved, touch=plan)
+    direct = track_arrays([clip.actor, reactor.astype(np.float32)], clip.skeleton, clip.fps, touch=plan)
+    assert np.array_equal(sim.extras["reactor_target_qpos"], direct.target_qpos[1])

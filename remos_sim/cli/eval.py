@@ -43,7 +43,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--physics", action="store_true",
                    help="also track every reaction with its actor in MuJoCo and report the physical metrics "
                         "(inter-person and ground penetration, floating, skating, residual force and torque, "
-                        "tracking error) and the contact fidelity (recall and precision of the planned contacts)")
+                        "tracking error) and the contact fidelity (recall and precision of the planned contacts), "
+                        "tracked contact-aware on the --touch plan, as `remos-sim run` tracks (--touch none: plain)")
     p.add_argument("--physics-hands", action="store_true",
                    help="with --physics: track on humanoids with fingers where the clips have them (a grasp needs "
                         "them; default: the body humanoids, whose hand is one capsule)")
@@ -81,19 +82,24 @@ def _pair_files(items: list[str]) -> list[Path]:
     return files
 
 
-def _reaction_physics(hands: bool = False):
+def _reaction_physics(hands: bool = False, touch: str = "predicted"):
     """physics(clip, reactor): the physical metrics and the contact fidelity of one reaction to `clip`'s
     actor (ground measures on the true reactor's soles; reference contacts found once per clip; `hands`:
-    tracked with fingers)."""
+    tracked with fingers), tracked contact-aware on the touch plan `touch` names (sampling.touch_plan: the
+    plan contact seeking samples with, found once per clip), as the pipeline tracks; every row of the
+    table (the ground truth and the baselines too) is tracked so."""
     from remos_sim.physics.plausibility import reaction_report, reference_contacts
+    from remos_sim.sampling import touch_plan
 
-    refs: dict[int, tuple] = {}  # id(clip) -> (clip, its reference contacts); the clip kept so its id stays
+    # id(clip) -> (clip, its reference contacts, its touch plan); the clip kept so that its id stays
+    refs: dict[int, tuple] = {}
 
     def physics(clip, reactor):
         if id(clip) not in refs:
-            refs[id(clip)] = (clip, reference_contacts(clip, hands=hands))
+            refs[id(clip)] = (clip, reference_contacts(clip, hands=hands), touch_plan(clip, touch))
+        _, planned, plan = refs[id(clip)]
         return reaction_report(clip.actor, reactor, clip.skeleton, clip.fps, soles_from=clip.reactor,
-                               planned=refs[id(clip)][1], hands=hands)
+                               planned=planned, hands=hands, touch=plan)
 
     return physics
 
@@ -115,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
     if args.physics_hands and not args.physics:
         raise InputError("--physics-hands chooses the humanoids of --physics; add --physics or leave it out")
-    physics = _reaction_physics(args.physics_hands) if args.physics else None
+    physics = _reaction_physics(args.physics_hands, args.touch) if args.physics else None
     if args.data is None and not args.pairs:
         raise InputError("evaluating a checkpoint needs --data DIR with the ground-truth clips")
     if args.address is not None and not args.ray:

@@ -179,7 +179,7 @@ class ReactionPhysics:
 
 def reaction_physics(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, fps: float, *,
                      soles_from: np.ndarray | None = None, config=None, planned=None,
-                     fidelity=None, hands: bool = False) -> ReactionPhysics:
+                     fidelity=None, hands: bool = False, touch=None) -> ReactionPhysics:
     """The physical metrics of one reaction, kinematic and simulated (means over frames; SPEC names),
     and whether the simulation went unstable or the reactor fell (1.0 or 0.0: a fall dominates the
     mean tracking error, so read the two together).
@@ -196,6 +196,11 @@ def reaction_physics(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton,
     :func:`reference_contacts`); with them the report adds :data:`FIDELITY_KEYS` (the simulation on the
     body humanoids) and the same keys prefixed ``kin_`` (the input joints, fingers included), NaN
     where undefined (nothing planned, no touch); `fidelity`: a FidelityConfig.
+
+    `touch`: the reactor's touch plan for contact-aware retargeting (a
+    :class:`~remos_sim.guidance.seek.TouchPlan` over the clip's frames, e.g. the one its sampling was guided
+    with, or planned contacts; see :func:`~remos_sim.physics.tracker.track_arrays`), as the pipeline tracks
+    (``physics.simfile.track_to_sim``); None: plain retargeting.
     """
     from remos_sim.physics.ground import sole_model
     from remos_sim.physics.mjcf import person_geometry
@@ -211,7 +216,7 @@ def reaction_physics(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton,
     full = hands and skeleton.has_hands
     sk_sim = skeleton if full else sk
     res = track_arrays([np.asarray(actor, np.float64), np.asarray(reactor, np.float64)] if full else [a, r],
-                       sk_sim, fps, config)
+                       sk_sim, fps, config, touch=touch)
     on_body = res.sim_positions[1][:, body] if full else res.sim_positions[1]
     out = {
         "inter_person_penetration_mm": float(inter_person_penetration_mm(a, r, sk).mean()),
@@ -241,10 +246,10 @@ def reaction_physics(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton,
 
 def reaction_report(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, fps: float, *,
                     soles_from: np.ndarray | None = None, config=None, planned=None,
-                    hands: bool = False) -> dict[str, float]:
+                    hands: bool = False, touch=None) -> dict[str, float]:
     """The metrics of :func:`reaction_physics` (same arguments) as a flat dict."""
     return reaction_physics(actor, reactor, skeleton, fps, soles_from=soles_from, config=config,
-                            planned=planned, hands=hands).report
+                            planned=planned, hands=hands, touch=touch).report
 
 
 def reference_contacts(clip, config=None, *, hands: bool = False) -> list:
