@@ -26,7 +26,8 @@ from remos_sim.fileio import write_text_atomic  # noqa: E402
 
 COUNTS = ("planned_frames", "recalled_near", "recalled_touch", "touch_events_near", "touch_events_touch",
           "matched_near", "matched_touch")
-KEYS = ("inter_person_penetration_mm", "ground_penetration_mm", "foot_skating_mm", "residual_force_N",
+KEYS = ("inter_person_penetration_mm", "inter_person_penetration_unplanned_mm", "ground_penetration_mm",
+        "foot_skating_mm", "residual_force_N",
         "residual_torque_Nm", "tracking_error_mm", "fell", "contact_recall_touch", "contact_recall_near",
         "contact_precision_touch", "kin_contact_recall_touch", "mpjpe_mm", "seconds")
 

@@ -155,3 +155,37 @@ def test_kinematic_touches_on_capsule_surface_distances():
     plan = [fd.PlannedContact(hand="reactor:right_hand", other="actor:right_hand", start=10, end=20)]
     r = fd.contact_fidelity(t, plan, num_frames=30, fps=20.0, skeleton=SMPLH22)
     assert r.recalled_near == 10 and r.recalled_touch == 8  # the overlap 12..14, +-3 frames: 10..17
+
+
+def test_penetration_off_the_planned_touches_leaves_out_only_their_own_capsules():
+    """A synthetic handshake's reference overlaps the partner's hand capsules (the grasp) and nothing else:
+    its penetration off the planned touches is 0 while the plain one is not; the same pair pushed 0.3 m
+    into each other passes through elsewhere too, and that counts. The mask covers the planned hands'
+    capsules on the planned frames +-3 (0.15 s at 20 fps), nothing else."""
+    from remos_sim.physics.plausibility import inter_person_penetration_mm
+    from remos_sim.skeleton import body_skeleton
+    from remos_sim.synth import SynthConfig, generate_clip
+
+    clip = generate_clip("handshake", 12345, SynthConfig(seconds=4, setup="v4"))
+    sk = body_skeleton(clip.skeleton)
+    b = clip.skeleton.body_indices
+    a, r = (np.asarray(x, np.float64)[:, b] for x in (clip.actor, clip.reactor))
+    planned = fd.clip_planned_contacts(clip)
+    mask = fd.planned_pairs_mask(planned, num_frames=clip.num_frames, fps=clip.fps, skeleton=sk)
+    caps = body_capsules(sk)
+    side = planned[0].hand.split(":")[1]
+    assert all(p.hand.split(":")[1] == p.other.split(":")[1] == side for p in planned)  # one hand in the other
+    hands = sorted(caps.names.index(n) for n in fd.part_capsules(side, sk))
+    on = np.zeros(clip.num_frames, bool)
+    on[min(p.start for p in planned) - 3:max(p.end for p in planned) + 3] = True
+    expect = np.zeros_like(mask)
+    expect[np.ix_(on, hands, hands)] = True
+    np.testing.assert_array_equal(mask, expect)
+    plain = inter_person_penetration_mm(a, r, sk)
+    assert plain.max() > 5.0 and inter_person_penetration_mm(a, r, sk, exclude=mask).max() == 0.0
+    d = np.zeros(3)
+    d[:2] = (a[:, 0, :2] - r[:, 0, :2]).mean(0)
+    into = r + 0.3 * d / np.linalg.norm(d)
+    assert inter_person_penetration_mm(a, into, sk, exclude=mask).mean() > 20.0
+    with pytest.raises(InputError, match="exclude"):
+        inter_person_penetration_mm(a, r, sk, exclude=mask[:, :1])

@@ -85,6 +85,37 @@ def test_seek_step_closes_the_share_w_of_the_gap(handshake):
         np.testing.assert_allclose(gap1, (1 - w) * gap0, atol=0.002)
 
 
+def test_seek_step_closes_the_share_w_of_a_chest_gap_by_stepping_in():
+    """A push's pair (the actor's hand on the reactor's chest) is met by the reactor stepping in: one step of
+    weight w moves every frame's reactor rigidly (horizontally) so that it closes the share w of the gap, as
+    a hand's pull does (the rigid translation's Gauss-Newton scale: each joint carries its frame's whole
+    gradient), to 2 mm on gaps of 20 cm; the pose within the frame stays."""
+    push = generate_clip("push", 2, SynthConfig(seconds=4, setup="v4"))
+    sk = body_skeleton(push.skeleton)
+    J = sk.num_joints
+    plan = TouchPlan.from_contacts(push.meta["contacts"], push.num_frames)
+    assert all(p.startswith("reactor:chest|actor:") for p in plan.pairs)
+    on = plan.weight[:, 0] > 0
+    actor = torch.as_tensor(push.actor[None, on, :J], dtype=torch.float64)
+    away = torch.tensor([0.0, 0.0, 0.0], dtype=torch.float64)
+    away[:2] = torch.as_tensor(push.reactor[on, 0, :2] - push.actor[on, 0, :2]).mean(0)
+    reactor = torch.as_tensor(push.reactor[None, on, :J], dtype=torch.float64) + 0.3 * away / away.norm()
+    sub = TouchPlan(plan.pairs[:1], plan.weight[on][:, :1])
+    gap0 = _group_gap(actor, reactor, sk, sub)[0]
+    assert gap0.min() > 0.15
+    for w in (0.5, 1.0):
+        cfg = ContactGuidanceConfig(**{**ZERO, "w_seek": w}, smooth=0.0, seek_smooth=0.0, simulate=False,
+                                    seek_tol_coarse=0.0, backend="torch")
+        g = ContactGuidance(cfg, plan=sub)
+        pw = g.plan_window(0, int(on.sum()), "cpu")
+        x = g._descend(reactor, lambda z, g=g, pw=pw: g.energy_parts(z, actor, sk, plan=pw))
+        gap1 = _group_gap(actor, x, sk, sub)[0]
+        np.testing.assert_allclose(gap1, (1 - w) * gap0, atol=0.002)
+        shift = (x - reactor)[0]  # (F, J, 3): the same horizontal shift of every joint of a frame
+        torch.testing.assert_close(shift, shift[:, :1].expand_as(shift), rtol=0, atol=1e-9)
+        assert float(shift[..., 2].abs().max()) < 1e-12
+
+
 def test_guidance_raises_touch_recall_where_hands_miss_by_5cm(handshake):
     """The reference reactor stepped back so that its hand misses the actor's by 5 cm or more in every
     planned frame: six guided steps with the plan (DDIM 10 takes six at t <= seek_start_t = 300) bring

@@ -22,6 +22,7 @@ COLUMNS = (
 # (key in a row's "physics" dict, column header): physics.plausibility.reaction_report
 PHYSICS_COLUMNS = (
     ("inter_person_penetration_mm", "Inter-person pen. (mm) ↓"),
+    ("inter_person_penetration_unplanned_mm", "Pen. off planned touches (mm) ↓"),
     ("ground_penetration_mm", "Ground pen. (mm) ↓"),
     ("floating_mm", "Floating (mm) ↓"),
     ("foot_skating_mm", "Skating (mm) ↓"),

@@ -133,7 +133,8 @@ def seek_energy(sd: Tensor, weight: Tensor, groups: SeekGroups, *, tol: float, p
     Dividing by the squared gradient norm of each frame's distance (taken with respect to `wrt`, the
     reactor's (B, W, J, 3) joints, held fixed) makes a step of size w a Gauss-Newton step: it closes
     the share w of the gap whatever the capsules' geometry (a point past a capsule's child joint moves
-    up to 1.8 times as far as its joints; a plain gradient step overshoots there). Without `wrt` (or
+    up to 1.8 times as far as its joints; a plain gradient step overshoots there), and for a pair met by
+    stepping in (`sd_body`) whatever the number of joints that move together. Without `wrt` (or
     on the hand stage's per-capsule seeks) the plain ``1/2 w max(0, d - tol)^2``.
 
     Args:
@@ -153,7 +154,8 @@ def seek_energy(sd: Tensor, weight: Tensor, groups: SeekGroups, *, tol: float, p
         w = weight[..., k]
         if not bool((w > 0).any()):
             continue
-        src = sd if sd_body is None or groups.reactor_hand[k] >= 0 else sd_body
+        rigid = sd_body is not None and groups.reactor_hand[k] < 0
+        src = sd_body if rigid else sd
         d = src[..., ai, :][..., ri]  # (B, W, C_a, C_r)
         own = groups.reach[k]
         if per_capsule and len(own):
@@ -165,7 +167,10 @@ def seek_energy(sd: Tensor, weight: Tensor, groups: SeekGroups, *, tol: float, p
             if wrt is not None and dmin.requires_grad:
                 (gd,) = torch.autograd.grad(dmin.sum(), wrt, retain_graph=True, allow_unused=True)
                 if gd is not None:  # each frame's distance depends on that frame's joints alone
-                    v = v / (gd.detach() ** 2).sum((-1, -2)).clamp(min=0.25)
+                    g2 = (gd.detach() ** 2).sum(-1)  # (B, W, J)
+                    # Stepping in (`sd_body`), every joint carries its frame's whole translation gradient G
+                    # and the step moves the body by it, so the scale is |G|^2 (one joint's), not J |G|^2.
+                    v = v / (g2.mean(-1) if rigid else g2.sum(-1)).clamp(min=0.25)
         total = total + (w * v).sum()
     return total
 

@@ -154,6 +154,27 @@ def part_capsules(part: str, skeleton: Skeleton) -> set[str]:
     raise InputError(f"unknown contact part {part!r}: expected one of {', '.join(CONTACT_PARTS)} or a capsule name")
 
 
+def planned_pairs_mask(planned: Sequence[PlannedContact], *, num_frames: int, fps: float, skeleton: Skeleton,
+                       config: FidelityConfig | None = None) -> np.ndarray:
+    """(N, C, C) bool over actor x reactor capsules (:func:`~remos_sim.capsules.body_capsules` of
+    `skeleton`): True where a reference contact calls for the pair to touch, the contact's hand against its
+    part (:func:`part_capsules`), on its frames widened by the recall's ``+-tol`` (module doc)."""
+    cfg = config or FidelityConfig()
+    caps = body_capsules(skeleton)
+    index = {n: i for i, n in enumerate(caps.names)}
+    out = np.zeros((num_frames, len(caps), len(caps)), bool)
+    tol = cfg.tolerance_frames(fps)
+    for c in planned:
+        (ph, hand), part = c.hand.split(":", 1), c.other.split(":", 1)[1]
+        mine = sorted(index[n] for n in part_capsules(hand, skeleton))
+        theirs = sorted(index[n] for n in part_capsules(part, skeleton))
+        rows, cols = (mine, theirs) if ph == "actor" else (theirs, mine)
+        lo, hi = max(c.start - tol, 0), min(c.end + tol, num_frames)
+        if lo < hi:
+            out[lo:hi, np.asarray(rows)[:, None], np.asarray(cols)[None, :]] = True
+    return out
+
+
 def _dilate(x: np.ndarray, tol: int) -> np.ndarray:
     """(N,) bool: True within `tol` frames of a True of `x`."""
     if tol <= 0 or not x.any():

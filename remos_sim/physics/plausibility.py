@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from remos_sim.capsules import body_capsules
+from remos_sim.errors import InputError
 from remos_sim.physics.ground import GroundHeights, SoleModel, kinematic_heights
 from remos_sim.skeleton import Skeleton
 
@@ -101,13 +102,22 @@ def _segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.nda
     return np.linalg.norm(cp - cq, axis=-1)
 
 
-def inter_person_penetration_mm(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton) -> np.ndarray:
-    """(N,) deepest capsule overlap between the two persons per frame [mm] (0 where apart)."""
+def inter_person_penetration_mm(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, *,
+                                exclude: np.ndarray | None = None) -> np.ndarray:
+    """(N,) deepest capsule overlap between the two persons per frame [mm] (0 where apart).
+
+    `exclude`: (N, C, C) bool actor x reactor capsule pairs left out (e.g. the pairs a planned touch
+    calls for, :func:`~remos_sim.physics.fidelity.planned_pairs_mask`: what passes through the other
+    person apart from the touches the interaction calls for)."""
     caps = body_capsules(skeleton)
     a0, a1 = caps.segments(np.asarray(actor, dtype=np.float64))
     b0, b1 = caps.segments(np.asarray(reactor, dtype=np.float64))
     dist = _segment_distance(a0[:, :, None], a1[:, :, None], b0[:, None], b1[:, None])  # (N, C, C)
     depth = caps.radius[:, None] + caps.radius[None, :] - dist
+    if exclude is not None:
+        if exclude.shape != depth.shape:
+            raise InputError(f"exclude must be {depth.shape} (frames, capsules, capsules), got {exclude.shape}")
+        depth = np.where(exclude, 0.0, depth)
     return np.maximum(0.0, depth.max(axis=(1, 2))) * 1000.0
 
 
@@ -193,7 +203,9 @@ def reaction_physics(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton,
     that a reaction sinking or floating as a whole is seen; None: the reactor's own soles.
 
     `planned`: reference contacts (:class:`~remos_sim.physics.fidelity.PlannedContact`, e.g.
-    :func:`reference_contacts`); with them the report adds :data:`FIDELITY_KEYS` (the simulation on the
+    :func:`reference_contacts`); with them the report adds ``inter_person_penetration_unplanned_mm`` (the
+    inter-person penetration apart from the planned touches' own capsule pairs, within the recall's
+    +-0.15 s) and :data:`FIDELITY_KEYS` (the simulation on the
     body humanoids) and the same keys prefixed ``kin_`` (the input joints, fingers included), NaN
     where undefined (nothing planned, no touch); `fidelity`: a FidelityConfig.
 
@@ -234,6 +246,10 @@ def reaction_physics(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton,
     from remos_sim.physics import fidelity as fd
 
     N = a.shape[0]
+    # Penetration apart from the planned touches' own parts (a grasp's or push's overlap of the capsules,
+    # which the references themselves have: 7-14 mm on the synthetic handshakes), within the recall's window.
+    outside = fd.planned_pairs_mask(planned, num_frames=N, fps=fps, skeleton=sk, config=fidelity)
+    out["inter_person_penetration_unplanned_mm"] = float(inter_person_penetration_mm(a, r, sk, exclude=outside).mean())
     sim = fd.contact_fidelity(res.contacts, planned, num_frames=N, fps=fps, skeleton=sk_sim, config=fidelity)
     kin_touches = fd.kinematic_touches(actor, reactor, skeleton, fidelity)
     kin = fd.contact_fidelity(kin_touches, planned, num_frames=N, fps=fps, skeleton=skeleton, config=fidelity)
