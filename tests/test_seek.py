@@ -60,28 +60,38 @@ def test_plan_from_planned_contacts_is_exact(handshake):
         TouchPlan(("actor:right_hand|reactor:chest",), np.zeros((3, 1)))
 
 
+def _moved_away(clip, metres: float, pairs: int | None = None):
+    """(actor, reactor, skeleton, plan) over the frames of the clip's first planned pair: the body joints
+    (float64, batch 1), the reactor moved `metres` horizontally away from the actor; the plan of the first
+    `pairs` pairs (None: all) on those frames."""
+    sk = body_skeleton(clip.skeleton)
+    J = sk.num_joints
+    plan = TouchPlan.from_contacts(clip.meta["contacts"], clip.num_frames)
+    on = plan.weight[:, 0] > 0
+    actor = torch.as_tensor(clip.actor[None, on, :J], dtype=torch.float64)
+    away = torch.tensor([0.0, 0.0, 0.0], dtype=torch.float64)
+    away[:2] = torch.as_tensor(clip.reactor[on, 0, :2] - clip.actor[on, 0, :2]).mean(0)
+    reactor = torch.as_tensor(clip.reactor[None, on, :J], dtype=torch.float64) + metres * away / away.norm()
+    return actor, reactor, sk, TouchPlan(plan.pairs[:pairs], plan.weight[on][:, :pairs])
+
+
+def _one_step(actor, reactor, sk, plan: TouchPlan, w: float):
+    """The reactor after one seek step of weight w alone (no smoothing, the torch terms)."""
+    cfg = ContactGuidanceConfig(**{**ZERO, "w_seek": w}, smooth=0.0, seek_smooth=0.0, simulate=False,
+                                seek_tol_coarse=0.0, backend="torch")
+    g = ContactGuidance(cfg, plan=plan)
+    pw = g.plan_window(0, plan.num_frames, "cpu")
+    return g._descend(reactor, lambda z: g.energy_parts(z, actor, sk, plan=pw))
+
+
 def test_seek_step_closes_the_share_w_of_the_gap(handshake):
     """Gauss-Newton: one step of weight w closes the share w of a pair's gap (plain gradient steps
     overshoot past a capsule's child joint); to 2 mm on gaps of 10-20 cm."""
-    sk = body_skeleton(handshake.skeleton)
-    J = sk.num_joints
-    plan = TouchPlan.from_contacts(handshake.meta["contacts"], handshake.num_frames)
-    on = plan.weight[:, 0] > 0
-    actor = torch.as_tensor(handshake.actor[None, on, :J], dtype=torch.float64)
-    away = torch.tensor([0.0, 0.0, 0.0], dtype=torch.float64)
-    away[:2] = torch.as_tensor(handshake.reactor[on, 0, :2] - handshake.actor[on, 0, :2]).mean(0)
-    away = 0.2 * away / away.norm()
-    reactor = torch.as_tensor(handshake.reactor[None, on, :J], dtype=torch.float64) + away
-    sub = TouchPlan(plan.pairs, plan.weight[on])
+    actor, reactor, sk, sub = _moved_away(handshake, 0.2)
     gap0 = _group_gap(actor, reactor, sk, sub)[0]
     assert gap0.min() > 0.1
     for w in (0.5, 1.0):
-        cfg = ContactGuidanceConfig(**{**ZERO, "w_seek": w}, smooth=0.0, seek_smooth=0.0, simulate=False,
-                                    seek_tol_coarse=0.0, backend="torch")
-        g = ContactGuidance(cfg, plan=sub)
-        pw = g.plan_window(0, int(on.sum()), "cpu")
-        x = g._descend(reactor, lambda z, g=g, pw=pw: g.energy_parts(z, actor, sk, plan=pw))
-        gap1 = _group_gap(actor, x, sk, sub)[0]
+        gap1 = _group_gap(actor, _one_step(actor, reactor, sk, sub, w), sk, sub)[0]
         np.testing.assert_allclose(gap1, (1 - w) * gap0, atol=0.002)
 
 
@@ -91,26 +101,13 @@ def test_seek_step_closes_the_share_w_of_a_chest_gap_by_stepping_in():
     a hand's pull does (the rigid translation's Gauss-Newton scale: each joint carries its frame's whole
     gradient), to 2 mm on gaps of 20 cm; the pose within the frame stays."""
     push = generate_clip("push", 2, SynthConfig(seconds=4, setup="v4"))
-    sk = body_skeleton(push.skeleton)
-    J = sk.num_joints
-    plan = TouchPlan.from_contacts(push.meta["contacts"], push.num_frames)
-    assert all(p.startswith("reactor:chest|actor:") for p in plan.pairs)
-    on = plan.weight[:, 0] > 0
-    actor = torch.as_tensor(push.actor[None, on, :J], dtype=torch.float64)
-    away = torch.tensor([0.0, 0.0, 0.0], dtype=torch.float64)
-    away[:2] = torch.as_tensor(push.reactor[on, 0, :2] - push.actor[on, 0, :2]).mean(0)
-    reactor = torch.as_tensor(push.reactor[None, on, :J], dtype=torch.float64) + 0.3 * away / away.norm()
-    sub = TouchPlan(plan.pairs[:1], plan.weight[on][:, :1])
+    actor, reactor, sk, sub = _moved_away(push, 0.3, pairs=1)
+    assert sub.pairs[0].startswith("reactor:chest|actor:")
     gap0 = _group_gap(actor, reactor, sk, sub)[0]
     assert gap0.min() > 0.15
     for w in (0.5, 1.0):
-        cfg = ContactGuidanceConfig(**{**ZERO, "w_seek": w}, smooth=0.0, seek_smooth=0.0, simulate=False,
-                                    seek_tol_coarse=0.0, backend="torch")
-        g = ContactGuidance(cfg, plan=sub)
-        pw = g.plan_window(0, int(on.sum()), "cpu")
-        x = g._descend(reactor, lambda z, g=g, pw=pw: g.energy_parts(z, actor, sk, plan=pw))
-        gap1 = _group_gap(actor, x, sk, sub)[0]
-        np.testing.assert_allclose(gap1, (1 - w) * gap0, atol=0.002)
+        x = _one_step(actor, reactor, sk, sub, w)
+        np.testing.assert_allclose(_group_gap(actor, x, sk, sub)[0], (1 - w) * gap0, atol=0.002)
         shift = (x - reactor)[0]  # (F, J, 3): the same horizontal shift of every joint of a frame
         torch.testing.assert_close(shift, shift[:, :1].expand_as(shift), rtol=0, atol=1e-9)
         assert float(shift[..., 2].abs().max()) < 1e-12
