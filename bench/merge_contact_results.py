@@ -82,6 +82,8 @@ def table(merged: dict, sources: list[str]) -> str:
         lines += [f"## {name} ({r['clips']} clips x {r['samples']} samples)", "",
                   "| metric | " + " | ".join(cols) + " |", "|---" * (1 + len(cols)) + "|"]
         for k in KEYS:
+            if not any(k in r["modes"][m] for m in cols):  # a key newer than the runs merged
+                continue
             cells = []
             for m in cols:
                 v = r["modes"][m].get(k)
