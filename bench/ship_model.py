@@ -22,35 +22,25 @@ REPO = Path(__file__).resolve().parents[1]
 # The card's section on the next model (issue 20): the options, the commands, what a session must measure.
 NEXT_MODEL = """## How to train the next model
 
-The code has what issue 20 asks of the next model; none of it is on in this checkpoint (which samples exactly as
-before the options existed: `tests/test_nn_options.py` holds it to a sample stored before them).
-
-- Options of `remos-sim train`, recorded in the checkpoint: `--conditioning adaln` (the step shifts, scales and
-  gates every norm before each attention, zero-initialized), `--positions rope` (rotary frame positions and joint
-  embeddings on every attention's queries and keys), `--context 40` (the body stage also sees the actor 2 s before
-  and after each 1 s window, every 4th frame, as memory tokens: 5 s in all), `--lr-schedule cosine --warmup-steps 200`
-  (decays to 0.1x within `--max-steps`; the paper's StepLR never fires in a short run), `--no-swap` (no
-  actor/reactor swap augmentation, which the paper does not have). The weight EMA is kept and shipped as before.
+- Options of `remos-sim train`, recorded in the checkpoint (the configuration above says which are on here):
+  `--conditioning adaln`, `--positions rope`, `--context 40 --context-stride 4`, `--lr-schedule cosine
+  --warmup-steps 200` (decays to 0.1x within `--max-steps`), `--no-swap`, `--zero-snr`; left out, each gives the
+  paper's setting. The weight EMA (decay 0.999) is what the export ships.
 - On a CUDA device, one command trains the paper's size (d 256, 6 layers, 4 heads, batch 64, 18.4 M parameters
-  with these options, 11.8 M without) in 9 minutes with bf16 autocast, exports, scores on the validation split and
-  runs the MuJoCo Warp benchmark:
+  with the options, 11.8 M without) in 9 minutes with bf16 autocast, exports, scores on the validation split and
+  runs the MuJoCo Warp benchmark (the fp32 weights are 45-70 MB: store them in bf16 or take a smaller d_model to
+  stay under the 20 MB the repository allows):
 
   ```
-  bash bench/train_gpu.sh data/synth runs/gpu          # OUT: run/, model/, val.json, mjwarp.json, summary.json
+  bash bench/train_gpu.sh data/synth_real runs/gpu     # OUT: run/, model/, val.json, mjwarp.json, summary.json
   ```
 
-- On this CPU, a resumable background run (the same command continues from the last checkpoint):
-
-  ```
-  remos-sim train --data data/synth -o runs/next --max-steps 20000 --time-limit 80m --threads 2 \\
-      --conditioning adaln --positions rope --context 40 --lr-schedule cosine --warmup-steps 200 --no-swap \\
-      --window-frame --checkpoint-every 200 --keep 10 --quiet
-  python bench/ship_model.py --run runs/next --data data/synth --out models/remos-synth
-  ```
-
-- Before shipping, decide on the validation split with intervals (the issue's bar): the new options against the
-  defaults at one budget, CoST-XA against `--ablation no-costxa`, swap on against off. At the paper's size the fp32
-  weights are 45-70 MB; the shipped folder must stay under 20 MB (a smaller d_model, or weights stored in bf16).
+- On this CPU, a training continues where it stopped when its command is run again (the cosine schedule's
+  `--max-steps` is part of the run: to train on past it, start a new run with `--init-from` its last checkpoint),
+  then re-run `bench/ship_model.py`.
+  bf16 autocast is about 5x slower than fp32 at d_model 64 on this CPU (measured: 14 s against 2.9 s a step, one
+  thread), so CPU trainings run in fp32.
+- Decide on the validation split with intervals, never on the test split.
 """
 
 
