@@ -137,7 +137,8 @@ class Scene:
 
     def resolve(self, path: str) -> Path:
         """`path` with its ``${NAME}`` environment variables put in, relative to the scene file's folder
-        (absolute paths unchanged).
+        (absolute paths unchanged). A path that starts with a variable whose value is a relative folder is
+        taken from the current directory (``REMOS_CMU_DIR=data/cmu`` set in the shell means ./data/cmu).
 
         Raises:
           InputError: `path` names an environment variable that is not set.
@@ -147,7 +148,10 @@ class Scene:
             raise InputError(f"{self.source or 'scene'}: {path!r} names the environment variable {unset[0]}, which "
                              f"is not set: export {unset[0]}=DIR, the folder that holds {Path(path).name} (see the "
                              f"scene file's comment)")
-        p = Path(_VARIABLE.sub(lambda m: os.environ[m.group(1)], path)).expanduser()
+        head, rest = "", path
+        if lead := _VARIABLE.match(path):  # a folder set in the shell: a relative one is the current directory's
+            head, rest = str(Path(os.environ[lead.group(1)]).expanduser().absolute()), path[lead.end():]
+        p = Path(head + _VARIABLE.sub(lambda m: os.environ[m.group(1)], rest)).expanduser()
         return p if p.is_absolute() or not self.source else Path(self.source).parent / p
 
 

@@ -142,6 +142,10 @@ def test_cmu_scene_takes_its_files_from_remos_cmu_dir(tmp_path, cli, monkeypatch
     monkeypatch.setenv("REMOS_CMU_DIR", str(tmp_path / "cmu"))
     scene = load_scene(path)
     assert scene.resolve(scene.actor.file) == tmp_path / "cmu" / "18_01.bvh"
+    # a relative folder in the variable is the shell's: taken from the current directory, not the scene's
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("REMOS_CMU_DIR", "cmu")
+    assert scene.resolve(scene.actor.file) == tmp_path / "cmu" / "18_01.bvh"
 
 
 def test_shipped_scenes_name_no_path_outside_the_repository():
