@@ -58,8 +58,6 @@ _MESH_CAP_RINGS = 3  # rings from a pole to the equator
 # The paper's colours (Figs. 1-3): actor red, reactor blue.
 COLORS = {"actor": (0.80, 0.12, 0.10), "reactor": (0.10, 0.30, 0.85), "ground": (0.55, 0.55, 0.52),
           "contact_touch": (1.0, 0.85, 0.0), "contact_ground": (0.1, 0.8, 0.3), "contact_near": (0.65, 0.25, 0.95)}
-# The repository (or the installed package's parent): recorded paths inside it are kept relative to it.
-_ROOT = Path(__file__).resolve().parents[2]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
