@@ -36,6 +36,7 @@ from remos_sim.eval.real_actor import (  # noqa: E402
     RealActorBar,
     RealActorConfig,
     evaluate_real_actor,
+    load_real_pair,
     markdown_report,
     model_sampler,
 )
@@ -53,14 +54,13 @@ def default_cmu_dir() -> Path:
 def load_cmu(cmu_dir: Path):
     """The CMU pair at 20 fps on smplh22 (what ``remos-sim convert A.bvh B.bvh --fps 20`` writes)."""
     from remos_sim.errors import InputError
-    from remos_sim.motion.convert import ConvertConfig, convert_bvh
 
     files = [cmu_dir / "18_01.bvh", cmu_dir / "19_01.bvh"]
     missing = [str(f) for f in files if not f.is_file()]
     if missing:
         raise InputError(f"missing {', '.join(missing)}: download subjects 18 and 19, trial 01 (BVH) from "
                          "mocap.cs.cmu.edu and pass --cmu-dir (or set REMOS_CMU_DIR)")
-    return convert_bvh(*files, config=ConvertConfig(fps=20.0))
+    return load_real_pair(files)
 
 
 def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance: list[str], steps: int,

@@ -201,23 +201,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _real_actor_pair(files: list[str]):
-    """The real pair of ``--real-actor``: a pair file, or two BVH files converted at 20 fps."""
-    from remos_sim.errors import InputError
-    from remos_sim.motion.clip import load_pair
-
-    if len(files) == 2 and all(f.lower().endswith(".bvh") for f in files):
-        from remos_sim.motion.convert import ConvertConfig, convert_bvh
-
-        return convert_bvh(files[0], files[1], config=ConvertConfig(fps=20.0))
-    if len(files) == 1 and not files[0].lower().endswith(".bvh"):
-        pair = load_pair(files[0])
-        if pair.reactor is None:
-            raise InputError(f"{files[0]}: --real-actor needs a pair (actor and reactor); the file is actor only")
-        return pair
-    raise InputError(f"--real-actor takes one pair file or two BVH files (actor, reactor), got {' '.join(files)}")
-
-
 def _real_actor(args: argparse.Namespace) -> int:
     """``eval --real-actor``: remos_sim.eval.real_actor on the given pair, one table per --guidance."""
     import dataclasses
@@ -230,6 +213,7 @@ def _real_actor(args: argparse.Namespace) -> int:
         RealActorBar,
         RealActorConfig,
         evaluate_real_actor,
+        load_real_pair,
         markdown_report,
         model_sampler,
     )
@@ -239,7 +223,7 @@ def _real_actor(args: argparse.Namespace) -> int:
     given = [f"--{k}" for k in ("data", "pairs", "physics", "physics_hands", "ray", "max_clips") if getattr(args, k)]
     if given:
         raise InputError(f"--real-actor evaluates its own pair; leave out {', '.join(given).replace('_', '-')}")
-    clip = _real_actor_pair(args.real_actor)
+    clip = load_real_pair(args.real_actor)
     checkpoint = Path(args.checkpoint) if args.checkpoint else _MODELS / "remos-synth"
     model, _ = load_model(checkpoint)
     samplers = {}

@@ -36,12 +36,35 @@ from remos_sim.skeleton import Skeleton
 
 __all__ = ["RigidMove", "RealActorConfig", "RealActorBar", "RealActorMetrics", "draw_moves", "move_pair",
            "meeting_frames", "pelvis_error_m", "heading_error_deg", "measure", "evaluate_direction",
-           "summarize", "model_sampler", "evaluate_real_actor", "markdown_report", "DIRECTIONS", "SampleFn"]
+           "summarize", "model_sampler", "evaluate_real_actor", "markdown_report", "load_real_pair", "DIRECTIONS",
+           "SampleFn"]
 
 METRICS = ("mpjpe_mm", "pelvis_m", "heading_deg", "heading_real_deg")
 DIRECTIONS = ("A", "B")  # A: the clip's actor acts (its reactor is sampled); B: the roles swapped
 BOOTSTRAP_RESAMPLES = 2000
 SampleFn = Callable[[PairClip, int], np.ndarray]  # (moved pair, seed) -> (N, J', 3) one sampled reactor [m]
+
+
+def load_real_pair(files: Sequence[str]) -> PairClip:
+    """The real pair to evaluate: one pair file, or two synchronized BVH files (actor, reactor) converted as
+    ``remos-sim convert A.bvh B.bvh --fps 20`` does.
+
+    Raises:
+      InputError: another number or kind of files, or a pair file without a reactor.
+    """
+    from remos_sim.motion.clip import load_pair
+
+    files = [str(f) for f in files]
+    if len(files) == 2 and all(f.lower().endswith(".bvh") for f in files):
+        from remos_sim.motion.convert import ConvertConfig, convert_bvh
+
+        return convert_bvh(files[0], files[1], config=ConvertConfig(fps=20.0))
+    if len(files) == 1 and not files[0].lower().endswith(".bvh"):
+        pair = load_pair(files[0])
+        if pair.reactor is None:
+            raise InputError(f"{files[0]}: --real-actor needs a pair (actor and reactor); the file is actor only")
+        return pair
+    raise InputError(f"--real-actor takes one pair file or two BVH files (actor, reactor), got {' '.join(files)}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
