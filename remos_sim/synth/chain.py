@@ -30,7 +30,7 @@ import dataclasses
 import numpy as np
 
 from remos_sim.synth.families import family_module
-from remos_sim.synth.families._common import Ctx, ease, new_ctx, same_persons
+from remos_sim.synth.families._common import Ctx, ease, new_ctx, same_persons, to_world
 from remos_sim.synth.geometry import normalize, smoothstep
 from remos_sim.synth.person import Person
 from remos_sim.synth.scene import Scene
@@ -146,22 +146,17 @@ def _fit(s1: Scene, ia: int, s2: Scene, ib: int) -> tuple[float, np.ndarray]:
     q = np.stack([s2.actor.root_xy[ib], s2.reactor.root_xy[ib]])
     dp, dq = p[1] - p[0], q[1] - q[0]
     yaw = float(np.arctan2(dp[1], dp[0]) - np.arctan2(dq[1], dq[0]))
-    return yaw, p.mean(0) - _rot(q.mean(0), yaw)
-
-
-def _rot(xy: np.ndarray, yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.asarray(xy) @ np.array([[c, -s], [s, c]]).T
+    return yaw, p.mean(0) - to_world(np.zeros(2), yaw, q.mean(0))
 
 
 def _move(p: Person, yaw: float, shift: np.ndarray) -> None:
     """Turns person `p`'s plan (paths, headings, arm targets and directions) by `yaw` [rad] about
     the world origin and shifts it by `shift` (2,) [m]."""
-    p.root_xy[:] = _rot(p.root_xy, yaw) + shift
+    p.root_xy[:] = to_world(shift, yaw, p.root_xy)
     p.heading += yaw
-    p.wrist_w[..., :2] = _rot(p.wrist_w[..., :2], yaw) + shift
+    p.wrist_w[..., :2] = to_world(shift, yaw, p.wrist_w[..., :2])
     for v in (p.elbow_pole_w, p.palm_w, p.hand_dir_w):
-        v[..., :2] = _rot(v[..., :2], yaw)
+        v[..., :2] = to_world(np.zeros(2), yaw, v[..., :2])
 
 
 def _arms(p: Person, p1: Person, p2: Person, t: np.ndarray, ta: float, t0_2: float, w: np.ndarray) -> None:
