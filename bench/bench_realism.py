@@ -7,7 +7,8 @@ Converts the CMU pair with the project's BVH converter (read at run time from ..
 never copied) and generates `--clips` handshake clips (test seeds), then measures both the same way
 (:mod:`remos_sim.synth.realism`): per walking person the peak walking speed, step length, cadence, pelvis
 height oscillation and arm swing; per pair the start gap, the approach (both persons' paths to the
-meeting), the time from arrival to the hands meeting, and how each person leaves. Prints and writes a
+meeting), where the partner stands at the meeting (ahead of the actor and aside), the time from arrival
+to the hands meeting, and how each person leaves. Prints and writes a
 Markdown table with each CMU value, the synthetic 5-95 % range, and whether the CMU value is inside it
 (for the leaving mode: whether at least 5 % of the synthetic persons leave the same way).
 """
@@ -37,7 +38,8 @@ def measures(clip) -> tuple[list[dict], dict]:
     gaits = [realism.person_gait(x, clip.fps, names) for x in (clip.actor, clip.reactor)]
     m = realism.meeting(clip.actor, clip.reactor, clip.fps, names)
     walkers = [vars(g) for g in gaits if g.speed > realism.WALKING]
-    pair = {"start_gap": m.start_gap, "approach": sum(m.approach), "arrival_to_contact": m.arrival_to_contact_s}
+    pair = {"start_gap": m.start_gap, "approach": sum(m.approach), "arrival_to_contact": m.arrival_to_contact_s,
+            "meet_ahead": m.meet_ahead, "meet_side": abs(m.meet_side)}
     return walkers, {**pair, "leave": list(m.leave)}
 
 
@@ -72,6 +74,8 @@ def main() -> None:
         row(label, [(who, g[key]) for who, g in cmu_people], [g[key] for g in syn_walk])
     row("start gap [m]", [("pair", cmu_pair["start_gap"])], [p["start_gap"] for p in syn_pair])
     row("approach, both paths to the meeting [m]", [("pair", cmu_pair["approach"])], [p["approach"] for p in syn_pair])
+    row("partner ahead at the meeting [m]", [("pair", cmu_pair["meet_ahead"])], [p["meet_ahead"] for p in syn_pair])
+    row("partner aside at the meeting [m]", [("pair", cmu_pair["meet_side"])], [p["meet_side"] for p in syn_pair])
     row("arrival to hands meeting [s]", [("pair", cmu_pair["arrival_to_contact"])],
         [p["arrival_to_contact"] for p in syn_pair], "{:+.2f}")
     leaves = [m for p in syn_pair for m in p["leave"]]

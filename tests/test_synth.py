@@ -499,7 +499,7 @@ def test_real_setup_spans_start_gaps_headings_arrivals_and_leaves():
 # sha256 (first 16 hex digits) of actor + reactor of 4 s real clips made before chained scenes existed
 # (main at b435542, the generator of data/synth_real): chains leave the ten families' clips as they were.
 REAL_HASHES = {
-    "handshake:0": "050c2bf0ec269613",
+    "handshake:0": "5c4856f8c6017da8",  # the handshake stance (issue 19): partner aside, toward the offered hand
     "dance:2000003": "08b56494c4230384",
     "handover:1000008": "ede97840e21ea659",
     "hold_hands_walk:5": "97822556e1a5ef4c",
@@ -617,7 +617,41 @@ def test_realism_measures_on_the_cmu_pair(shared_data):
     for x in (c.actor, c.reactor):
         g = realism.person_gait(x, c.fps, names)
         assert 0.8 < g.speed < 1.4 and 0.0 < g.pelvis_bob < 0.05 and 0.05 < g.arm_swing < 0.5
-    assert m.leave[1] == "turn_away"  # subject B turns and walks off
+    # They meet off each other's axis (a right-hand shake: B stands to A's right), then part:
+    # A turns his hips away and walks on, B moves off still half facing A.
+    assert m.meet_ahead == pytest.approx(0.67, abs=0.03) and m.meet_side == pytest.approx(-0.41, abs=0.03)
+    assert m.leave == ("turn_away", "step_back")
+
+
+def test_realism_names_each_leave_as_the_staging_drew_it():
+    """8 s scenes play each leave out: the measured leave is the drawn one (a person's facing is its
+    hips' left turned clockwise: a sign slip would swap "step_back" and "turn_away")."""
+    seen = set()
+    for s in range(6):
+        c = generate_clip("handover", s, SynthConfig(seconds=8.0))
+        drawn = tuple(_setup(c)[w]["leave"] for w in ("actor", "reactor"))
+        assert realism.meeting(c.actor, c.reactor, c.fps, SMPLH52.joint_names).leave == drawn, s
+        seen.update(drawn)
+    assert seen == {"stay", "step_back", "turn_away"}
+
+
+def test_real_handshakes_stand_aside_toward_the_offered_hand():
+    """The real stance: the partner stands 0.57-0.8 m ahead of the actor and aside toward the offered
+    hand (to the actor's right for a right-hand shake: CMU 18/19 meet 0.67 m ahead, 0.41 m aside),
+    the sideways offset spanning face to face through a passing shake. v4 stays on the axis."""
+    side, ahead = [], []
+    for s in range(16):
+        c = generate_clip("handshake", s, SynthConfig(seconds=4.0))
+        m = realism.meeting(c.actor, c.reactor, c.fps, SMPLH52.joint_names)
+        hand = c.meta["params"]["handshake"]["hand"]
+        assert np.sign(c.meta["params"]["handshake"]["stance_side_m"]) == (-1 if hand == "right" else 1)
+        side.append(m.meet_side * (-1 if hand == "right" else 1))
+        ahead.append(m.meet_ahead)
+    side, ahead = np.array(side), np.array(ahead)
+    assert side.min() > -0.05 and side.min() < 0.15 and side.max() > 0.4, side.round(2)
+    assert 0.5 < ahead.min() and ahead.max() < 0.95, ahead.round(2)
+    v4 = generate_clip("handshake", 0, SynthConfig(seconds=4.0, setup="v4"))
+    assert v4.meta["params"]["handshake"]["stance_side_m"] == 0.0
 
 
 def test_realism_gait_of_a_planned_walk():

@@ -88,13 +88,18 @@ class Body:
     def arm(self) -> float:
         return self.upper_arm + self.forearm
 
+    @property
+    def shoulder_width(self) -> float:
+        """Shoulder joint to shoulder joint [m]."""
+        return 2 * (self.trunk["left_collar"][1] + self.trunk["left_shoulder"][1])
+
     def params(self) -> dict:
         """JSON-safe summary for ``meta_json``."""
         return {
             "height_m": round(self.height, 4),
             "leg_m": round(self.leg, 4),
             "arm_m": round(self.arm, 4),
-            "shoulder_width_m": round(2 * (self.trunk["left_collar"][1] + self.trunk["left_shoulder"][1]), 4),
+            "shoulder_width_m": round(self.shoulder_width, 4),
         }
 
 

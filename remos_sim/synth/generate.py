@@ -191,9 +191,11 @@ def _feasible(scene, fps: float, clearance: float) -> bool:
             return False  # a hand that cannot reach its planned part (a partner still too far)
         if c.kind == "grasp" and c.end > c.start and _fingers_resting(scene, c) < 3:
             return False
+        # Hands closing on each other meet fingers first: their last 0.4 s of reach is theirs too.
+        m = int(round(0.4 * fps)) if c.kind == "grasp" and c.part.endswith("_hand") else 4
         for who, hand in ((c.who, c.hand), ("reactor" if c.who == "actor" else "actor", c.part)):
             if hand.endswith("_hand"):
-                near[max(0, c.start - 4) : c.end + 4, ("actor", "reactor").index(who), SIDES.index(hand[:-5])] = True
+                near[max(0, c.start - m) : c.end + m, ("actor", "reactor").index(who), SIDES.index(hand[:-5])] = True
     if not _hands_clear(actor, reactor, [c.record() for c in scene.contacts], near, clearance):
         return False
     for x in (scene.actor.joints, scene.reactor.joints):

@@ -14,7 +14,7 @@ import numpy as np
 
 WALKING = 0.5  # [m/s] smoothed pelvis speed above which a frame counts as walking
 STANCE = 0.25  # [m/s] an ankle slower than this (horizontally) stands on the ground
-LEAVE_MODES = ("stay", "step_back", "turn_away")
+LEAVE_MODES = ("stay", "step_back", "turn_away", "walk_past")
 HAND_REACH = 0.5  # [m] the two persons' nearest wrists must come this close for their hands to meet
 HAND_MEET = 0.03  # [m] the hands meet while the nearest wrists are within this of their closest
 
@@ -118,8 +118,12 @@ class Meeting:
       the two are within :data:`HAND_MEET` of their closest approach (which must be under
       :data:`HAND_REACH`; NaN if it is not): the same for a capture without fingers (whose wrists
       stay a hand's length apart) and for a generated grasp; release_s: the last such time [s];
-      leave: (2,) how each leaves after the release: "stay", "step_back" (moves off > 0.1 m) or
-      "turn_away" (also turns its hips more than 90 degrees from facing the partner).
+      meet_ahead, meet_side: where the reactor's pelvis stands at the arrival, in the actor's hip frame
+      [m]: ahead along the actor's facing, and sideways off it (+ toward the actor's left);
+      leave: (2,) how each leaves after the release: "stay", "walk_past" (moves on > 0.1 m toward
+      where the partner stood at the release, passing it), "step_back" (moves off > 0.1 m, still
+      facing the partner at the end) or "turn_away" (moves off, its hips turned more than 90
+      degrees from facing the partner).
     """
 
     start_gap: float
@@ -128,11 +132,20 @@ class Meeting:
     arrival_s: float
     contact_s: float
     release_s: float
+    meet_ahead: float
+    meet_side: float
     leave: tuple[str, str]
 
     @property
     def arrival_to_contact_s(self) -> float:
         return self.contact_s - self.arrival_s
+
+
+def _forward(x: np.ndarray, names) -> np.ndarray:
+    """(..., 2) horizontal facing of joints `x` (..., J, 3): the left-hip direction turned 90 degrees clockwise."""
+    hips = x[..., names.index("left_hip"), :2] - x[..., names.index("right_hip"), :2]
+    fwd = np.stack([hips[..., 1], -hips[..., 0]], -1)
+    return fwd / np.maximum(np.linalg.norm(fwd, axis=-1, keepdims=True), 1e-9)
 
 
 def meeting(actor: np.ndarray, reactor: np.ndarray, fps: float, names) -> Meeting:
@@ -151,11 +164,14 @@ def meeting(actor: np.ndarray, reactor: np.ndarray, fps: float, names) -> Meetin
     leave = []
     for p, x in enumerate(xs):
         me, other = pel[p], pel[1 - p]
-        moved = float(np.linalg.norm(me[-1] - me[i_rel]))
-        hips = x[-1, names.index("left_hip")] - x[-1, names.index("right_hip")]
-        fwd = np.array([-hips[1], hips[0]])
+        moved = me[-1] - me[i_rel]
         to_other = other[-1] - me[-1]
-        cos = float(fwd @ to_other / max(np.linalg.norm(fwd) * np.linalg.norm(to_other), 1e-9))
-        leave.append("turn_away" if cos < 0.0 and moved > 0.1 else "step_back" if moved > 0.1 else "stay")
+        cos = float(_forward(x[-1], names) @ to_other / max(np.linalg.norm(to_other), 1e-9))
+        onward = float(moved @ (other[i_rel] - me[i_rel])) > 0.0
+        leave.append("stay" if np.linalg.norm(moved) <= 0.1 else "walk_past" if onward
+                     else "turn_away" if cos < 0.0 else "step_back")
+    fa = _forward(xs[0][i_arr], names)
+    rel = pel[1][i_arr] - pel[0][i_arr]
+    ahead, side = float(rel @ fa), float(fa[0] * rel[1] - fa[1] * rel[0])
     return Meeting(float(gap[0]), float(gap.min()), approach, i_arr / fps, contact_s,
-                   i_rel / fps if len(touch) else nan, (leave[0], leave[1]))
+                   i_rel / fps if len(touch) else nan, ahead, side, (leave[0], leave[1]))

@@ -11,8 +11,9 @@ person stays, steps back, or turns away and walks off. Idle weight shifts, trunk
 fill the standing time. Everything is added onto the family's plan (displacements and heading
 offsets that are zero during the core), so the core's contacts are unchanged.
 
-The staging draws from its own random stream, so a ``real`` clip's core parameters are those the
-``v4`` setup draws for the same seed.
+The staging draws from its own random stream, so a ``real`` clip's bodies, styles and core parameters
+are those the ``v4`` setup draws for the same seed (but for what the core draws in the real setup only:
+the handshake's stance).
 """
 
 from __future__ import annotations

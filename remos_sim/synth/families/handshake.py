@@ -1,6 +1,7 @@
 """Handshake: the actor walks up and offers a hand; the reactor answers it after a lag, the hands
 close around each other, shake with the actor's rhythm, and release. The reactor steps in by part
-of the remaining distance and uses the hand the actor offers."""
+of the remaining distance and uses the hand the actor offers. In the real setup the two stand off
+each other's facing axis toward the offered hand (up to a passing shake) and face partly along it."""
 
 from __future__ import annotations
 
@@ -57,9 +58,18 @@ def build(ctx: Ctx) -> Scene:
     xa = -0.5 * d_meet - walk + (walk - b_step) * ease(t, t_walk, dur_walk)
     xb = np.full_like(t, 0.5 * d_meet) - b_step * ease(t, t_walk + sb.lag + 0.2, 0.8)
     side_off = float(rng.uniform(-0.08, 0.08))
+    # The real stance: the partner stands off the actor's facing axis toward the offered hand, the
+    # offering shoulders closer (CMU 18/19 meet 0.67 m ahead, 0.41 m aside), and each faces partly
+    # along the axis, partly toward the other. v4 (stance 0): face to face on the axis.
+    stance = SIGN[k] * float(rng.uniform(0.1, 0.6)) if ctx.real else 0.0
     A.root_xy[:] = to_world(origin, yaw, np.stack([xa, np.full_like(t, side_off)], -1))
-    B.root_xy[:] = to_world(origin, yaw, np.stack([xb, np.zeros_like(t)], -1))
+    B.root_xy[:] = to_world(origin, yaw, np.stack([xb, np.full_like(t, stance)], -1))
     face_each_other(A, B)
+    axis = to_world(origin, yaw, np.array([[0.0, stance]])) - to_world(origin, yaw, np.zeros((1, 2)))
+    if stance:
+        off = np.arctan2(stance - side_off, xb - xa)  # (N,) the partner's angle off the axis [rad]
+        for p in (A, B):
+            p.heading[:] = p.heading - float(rng.uniform(0.6, 1.0)) * off
     # After the shake the actor either stays, steps back, or turns away.
     t_raise_a = t_arrive - rng.uniform(0.2, 0.5)
     dur_a = rng.uniform(0.45, 0.7) / sa.tempo
@@ -89,7 +99,7 @@ def build(ctx: Ctx) -> Scene:
     )
     M[:, 2] += shake
     u = np.zeros_like(M)
-    u[:, :2] = B.root_xy - A.root_xy
+    u[:, :2] = B.root_xy - A.root_xy - axis  # along the facing axis: the stance is sideways
     u = normalize(u)
     e1 = normalize(u + np.array([0.0, 0.0, -0.25]))
     # Palm normals: a right hand faces its owner's left (z x forward); a left hand its right.
@@ -131,5 +141,6 @@ def build(ctx: Ctx) -> Scene:
             "shake_hz": round(float(f_shake), 4),
             "shake_amplitude_m": round(float(amp), 4),
             "approach_m": round(walk, 4),
+            "stance_side_m": round(float(stance), 4),
         },
     )
