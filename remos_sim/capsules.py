@@ -4,7 +4,8 @@ Each capsule spans a segment between two points placed along a bone, ``p(s) = x[
 for s in [s0, s1], with a radius [m]. ``s1 > 1`` extends past the child joint where the skeleton has no
 joint at the end of a body part (the top of the head, a fingertip, a hand without fingers).
 The MJCF builder, the synthetic generator's penetration checks and the differentiable contact terms
-all read this table, so "penetration between body capsules" means the same thing everywhere.
+all read this table, so "penetration between body capsules" means the same thing everywhere; they
+measure it with the one segment distance here (:func:`segment_distance`, :func:`segment_closest_points`).
 """
 
 from __future__ import annotations
@@ -163,3 +164,74 @@ def _generic_rows(skeleton: Skeleton) -> list[tuple[str, int, int, float, float,
             part, r = "torso", 0.09
         rows.append((skeleton.joint_names[c], int(p), int(c), 0.0, 1.0, r, part))
     return rows
+
+
+def _dot3(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(...) x . y over the last axis of (..., 3) arrays (broadcast), summed in index order.
+
+    Elementwise products and sums round the same whatever the arrays' layout (einsum's do not:
+    it picks fused kernels by stride), so a subset of rows gives the same bits as the whole."""
+    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
+
+
+def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """(...) closest distance [m] between segments p0-p1 and q0-q1 (all (..., 3), broadcast).
+
+    Exact for every configuration, parallel and degenerate segments included: the clamped
+    closed form of Ericson (Real-Time Collision Detection, 5.1.9), vectorized. The squared
+    lengths are taken at each segment set's own shape before broadcasting (this is the
+    generator's hot spot: fingers against a partner's capsules, bench/bench_synth.py). Where the closest
+    points themselves are wanted: :func:`segment_closest_points`.
+    """
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a, e = _dot3(d1, d1), _dot3(d2, d2)  # at each segment set's own shape, before broadcasting
+    f, c, b = _dot3(d2, r), _dot3(d1, r), _dot3(d1, d2)
+    eps = 1e-12
+    a_ok, e_ok = a > eps, e > eps
+    # Degenerate (point-like) segments need their own cases; where there are none (the body
+    # capsules: the masks are all true) those passes would select what they are given.
+    a_all, e_all = bool(a_ok.all()), bool(e_ok.all())
+    a, e = np.broadcast_to(a, b.shape), np.broadcast_to(e, b.shape)
+    a_safe = a if a_all else np.where(a_ok, a, 1.0)
+    denom = a * e - b * b
+    d_ok = denom > eps
+    s = np.where(d_ok, np.clip((b * f - c * e) / np.where(d_ok, denom, 1.0), 0.0, 1.0), 0.0)
+    if not a_all:
+        s = np.where(a_ok, s, 0.0)
+    t = (b * s + f) / e if e_all else np.where(e_ok, (b * s + f) / np.where(e_ok, e, 1.0), 0.0)
+    # t outside [0, 1]: clamp it and recompute s for the clamped t.
+    t_c = np.clip(t, 0.0, 1.0)
+    s = np.where(t != t_c, np.clip((t_c * b - c) / a_safe, 0.0, 1.0), s)
+    if not e_all:  # a point-like q: t = 0 and s from projecting q0 on p.
+        s = np.where(e_ok, s, np.clip(-c / a_safe, 0.0, 1.0))
+    if not a_all:
+        s = np.where(a_ok, s, 0.0)
+    t = t_c if e_all else np.where(e_ok, t_c, 0.0)
+    # |r + s d1 - t d2|, one coordinate at a time.
+    out = None
+    for i in range(3):
+        di = r[..., i] + s * d1[..., i] - t * d2[..., i]
+        out = di * di if out is None else out + di * di
+    return np.sqrt(out)
+
+
+def segment_closest_points(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
+                           q1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The closest points of segments [p0, p1] and [q0, q1] (broadcast over leading axes, last axis 3):
+    (s, t, cp, cq) with ``cp = p0 + s (p1 - p0)``, ``cq = q0 + t (q1 - q0)``, s and t in [0, 1]."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a = np.einsum("...i,...i", d1, d1)
+    e = np.einsum("...i,...i", d2, d2)
+    f = np.einsum("...i,...i", d2, r)
+    c = np.einsum("...i,...i", d1, r)
+    b = np.einsum("...i,...i", d1, d2)
+    eps = 1e-12
+    denom = a * e - b * b
+    s = np.where(denom > eps, np.clip((b * f - c * e) / np.maximum(denom, eps), 0.0, 1.0), 0.0)
+    s = np.where(a > eps, s, 0.0)
+    t = np.where(e > eps, (b * s + f) / np.maximum(e, eps), 0.0)
+    # clamp t and recompute s where needed
+    t_c = np.clip(t, 0.0, 1.0)
+    s = np.where(t != t_c, np.where(a > eps, np.clip((b * t_c - c) / np.maximum(a, eps), 0.0, 1.0), 0.0), s)
+    t = t_c
+    return s, t, p0 + s[..., None] * d1, q0 + t[..., None] * d2

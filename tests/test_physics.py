@@ -178,10 +178,18 @@ def test_contact_statistics_match_mujoco_contact_list():
     assert pl.inter_person_penetration_mm(x[None], y[None], SMPLH22)[0] == pytest.approx(10.0, abs=2.0)
 
 
-def test_segment_distance_against_brute_force():
+def test_segment_closest_points_against_brute_force():
+    """The closest points lie on their segments, are as close as dense sampling finds, and their gap is
+    capsules.segment_distance (float64, 1e-12)."""
+    from remos_sim.capsules import segment_closest_points, segment_distance
+
     rng = np.random.default_rng(3)
     p0, p1, q0, q1 = (rng.normal(size=(50, 3)) for _ in range(4))
-    d = pl._segment_distance(p0, p1, q0, q1)
+    s_, t_, cp, cq = segment_closest_points(p0, p1, q0, q1)
+    np.testing.assert_allclose(cp, p0 + s_[:, None] * (p1 - p0), atol=1e-12)
+    np.testing.assert_allclose(cq, q0 + t_[:, None] * (q1 - q0), atol=1e-12)
+    d = np.linalg.norm(cp - cq, axis=-1)
+    np.testing.assert_allclose(d, segment_distance(p0, p1, q0, q1), atol=1e-12)
     s = np.linspace(0, 1, 401)
     for k in range(50):
         a = p0[k] + s[:, None] * (p1[k] - p0[k])

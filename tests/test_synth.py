@@ -8,13 +8,12 @@ import json
 import numpy as np
 import pytest
 
-from remos_sim.capsules import body_capsules
+from remos_sim.capsules import body_capsules, segment_distance
 from remos_sim.motion.clip import load_pair
 from remos_sim.skeleton import SMPLH52
 from remos_sim.synth import CHAINS, FAMILIES, V4_FAMILIES, SynthConfig, checks, generate_clip, realism, split_plan
 from remos_sim.synth.body import sample_body
 from remos_sim.synth.fingers import contact_curl, finger_joints, finger_segments
-from remos_sim.synth.geometry import segment_distance
 from remos_sim.synth.ik import two_bone_ik
 from remos_sim.synth.scene import CONTACT_PARTS
 

@@ -95,8 +95,7 @@ def test_retargeting_outside_the_plan_is_bit_identical(retargeted):
 def _capsule_gaps(clip, actor: np.ndarray, reactor: np.ndarray, plan) -> np.ndarray:
     """(F, H) surface distance [m] of each palm and finger capsule of the planned reactor hands to the
     nearest capsule of the planned actor part, over the planned frames."""
-    from remos_sim.capsules import body_capsules, contact_part_indices
-    from remos_sim.physics.plausibility import _segment_distance
+    from remos_sim.capsules import body_capsules, contact_part_indices, segment_distance
 
     caps = body_capsules(clip.skeleton)
     out = []
@@ -105,7 +104,7 @@ def _capsule_gaps(clip, actor: np.ndarray, reactor: np.ndarray, plan) -> np.ndar
         o = contact_part_indices(caps, part)
         (a0, a1), (r0, r1) = caps.segments(actor), caps.segments(reactor)
         on = w > 0
-        d = _segment_distance(r0[on][:, h, None], r1[on][:, h, None], a0[on][:, None, o], a1[on][:, None, o])
+        d = segment_distance(r0[on][:, h, None], r1[on][:, h, None], a0[on][:, None, o], a1[on][:, None, o])
         out.append((d - caps.radius[h][None, :, None] - caps.radius[o][None, None, :]).min(-1))
     return np.concatenate(out)
 

@@ -362,7 +362,7 @@ def kinematic_touches(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton
     touch (what MuJoCo would give a contact), palm and finger capsules within ``near_margin`` are
     near contacts (the tracker's near-contact rule; a wrist only counts where it overlaps).
     """
-    from remos_sim.physics.plausibility import _segment_distance
+    from remos_sim.capsules import segment_distance
 
     cfg = config or FidelityConfig()
     x = [np.asarray(p, np.float64) for p in (actor, reactor)]
@@ -379,7 +379,7 @@ def kinematic_touches(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton
     for i, who in enumerate(PERSONS):
         a0, a1 = caps.segments(x[i])
         b0, b1 = caps.segments(x[1 - i])
-        dist = _segment_distance(a0[:, h_idx, None], a1[:, h_idx, None], b0[:, None], b1[:, None])  # (N, H, C)
+        dist = segment_distance(a0[:, h_idx, None], a1[:, h_idx, None], b0[:, None], b1[:, None])  # (N, H, C)
         gap = dist - caps.radius[h_idx][None, :, None] - caps.radius[None, None, :]
         is_touch = gap <= 0.0
         is_near = ~is_touch & (gap < cfg.near_margin) & may_near[None, :, None]

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from remos_sim.capsules import body_capsules
+from remos_sim.capsules import body_capsules, segment_distance
 from remos_sim.errors import InputError
 from remos_sim.physics.ground import GroundHeights, SoleModel, kinematic_heights
 from remos_sim.skeleton import Skeleton
@@ -74,34 +74,6 @@ def foot_skating_mm(positions: np.ndarray, skeleton: Skeleton, *, contact_height
     return np.concatenate(out) * 1000.0
 
 
-def segment_closest_points(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray,
-                           q1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The closest points of segments [p0, p1] and [q0, q1] (broadcast over leading axes, last axis 3):
-    (s, t, cp, cq) with ``cp = p0 + s (p1 - p0)``, ``cq = q0 + t (q1 - q0)``, s and t in [0, 1]."""
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a = np.einsum("...i,...i", d1, d1)
-    e = np.einsum("...i,...i", d2, d2)
-    f = np.einsum("...i,...i", d2, r)
-    c = np.einsum("...i,...i", d1, r)
-    b = np.einsum("...i,...i", d1, d2)
-    eps = 1e-12
-    denom = a * e - b * b
-    s = np.where(denom > eps, np.clip((b * f - c * e) / np.maximum(denom, eps), 0.0, 1.0), 0.0)
-    s = np.where(a > eps, s, 0.0)
-    t = np.where(e > eps, (b * s + f) / np.maximum(e, eps), 0.0)
-    # clamp t and recompute s where needed
-    t_c = np.clip(t, 0.0, 1.0)
-    s = np.where(t != t_c, np.where(a > eps, np.clip((b * t_c - c) / np.maximum(a, eps), 0.0, 1.0), 0.0), s)
-    t = t_c
-    return s, t, p0 + s[..., None] * d1, q0 + t[..., None] * d2
-
-
-def _segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    """Distance between segments [p0, p1] and [q0, q1] (broadcast over leading axes, last axis 3)."""
-    _, _, cp, cq = segment_closest_points(p0, p1, q0, q1)
-    return np.linalg.norm(cp - cq, axis=-1)
-
-
 def inter_person_penetration_mm(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton, *,
                                 exclude: np.ndarray | None = None) -> np.ndarray:
     """(N,) deepest capsule overlap between the two persons per frame [mm] (0 where apart).
@@ -112,7 +84,7 @@ def inter_person_penetration_mm(actor: np.ndarray, reactor: np.ndarray, skeleton
     caps = body_capsules(skeleton)
     a0, a1 = caps.segments(np.asarray(actor, dtype=np.float64))
     b0, b1 = caps.segments(np.asarray(reactor, dtype=np.float64))
-    dist = _segment_distance(a0[:, :, None], a1[:, :, None], b0[:, None], b1[:, None])  # (N, C, C)
+    dist = segment_distance(a0[:, :, None], a1[:, :, None], b0[:, None], b1[:, None])  # (N, C, C)
     depth = caps.radius[:, None] + caps.radius[None, :] - dist
     if exclude is not None:
         if exclude.shape != depth.shape:

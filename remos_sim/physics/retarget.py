@@ -451,7 +451,7 @@ def close_touches(kin: PersonKinematics, result: RetargetResult, targets: np.nda
 
 def _close_touches(kin: PersonKinematics, result: RetargetResult, targets: np.ndarray, partner: np.ndarray,
                    touch, config: RetargetConfig) -> RetargetResult:
-    from remos_sim.physics.plausibility import segment_closest_points
+    from remos_sim.capsules import segment_closest_points
 
     sk = kin.geom.skeleton
     N = result.qpos.shape[0]

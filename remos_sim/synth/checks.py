@@ -11,9 +11,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from remos_sim.capsules import CONTACT_PARTS, HAND_CAPSULES, body_capsules
+from remos_sim.capsules import CONTACT_PARTS, HAND_CAPSULES, body_capsules, segment_distance
 from remos_sim.skeleton import SMPLH52
-from remos_sim.synth.geometry import segment_distance
 
 
 def _names_idx(names: Sequence[str]) -> np.ndarray:

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from remos_sim.capsules import segment_distance
 from remos_sim.synth.body import Body
-from remos_sim.synth.geometry import normalize, segment_distance
+from remos_sim.synth.geometry import normalize
 
 # Flexion at full curl [rad]: knuckle (MCP) and middle joint (PIP); spread: abduction per unit [rad].
 _MCP, _PIP = np.deg2rad(80.0), np.deg2rad(95.0)

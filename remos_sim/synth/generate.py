@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from remos_sim.capsules import HAND_CAPSULES, body_capsules
+from remos_sim.capsules import HAND_CAPSULES, body_capsules, segment_distance
 from remos_sim.errors import InputError, did_you_mean
 from remos_sim.fileio import check_output, write_text_atomic
 from remos_sim.motion.clip import PairClip, save_pair
@@ -33,7 +33,6 @@ from remos_sim.synth.checks import (
 )
 from remos_sim.synth.families import FAMILY_MODULES, family_module
 from remos_sim.synth.families._common import new_ctx
-from remos_sim.synth.geometry import segment_distance
 from remos_sim.synth.person import SIDES
 from remos_sim.synth.scene import capsule_segments, close_hands, part_capsules
 from remos_sim.synth.staging import SETUPS

@@ -1,4 +1,5 @@
-"""Small vectorized geometry for the generator: rotations, smooth ramps, segment distances.
+"""Small vectorized geometry for the generator: rotations and smooth ramps (segment distances:
+:func:`remos_sim.capsules.segment_distance`).
 
 Frames: world is Z up. A person's local frame has x forward, y to the person's left, z up;
 its heading is the yaw [rad] of local x in the world.
@@ -63,51 +64,3 @@ def yaw_toward(src_xy: np.ndarray, dst_xy: np.ndarray) -> np.ndarray:
     """(N,) heading [rad] from `src_xy` (N, 2) toward `dst_xy` (N, 2), continuous over frames."""
     d = dst_xy - src_xy
     return np.unwrap(np.arctan2(d[..., 1], d[..., 0]), axis=-1)
-
-
-def _dot3(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """(...) x . y over the last axis of (..., 3) arrays (broadcast), summed in index order.
-
-    Elementwise products and sums round the same whatever the arrays' layout (einsum's do not:
-    it picks fused kernels by stride), so a subset of rows gives the same bits as the whole."""
-    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1] + x[..., 2] * y[..., 2]
-
-
-def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    """(...) closest distance [m] between segments p0-p1 and q0-q1 (all (..., 3), broadcast).
-
-    Exact for every configuration, parallel and degenerate segments included: the clamped
-    closed form of Ericson (Real-Time Collision Detection, 5.1.9), vectorized. The squared
-    lengths are taken at each segment set's own shape before broadcasting (this is the
-    generator's hot spot: fingers against a partner's capsules, bench/bench_synth.py).
-    """
-    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
-    a, e = _dot3(d1, d1), _dot3(d2, d2)  # at each segment set's own shape, before broadcasting
-    f, c, b = _dot3(d2, r), _dot3(d1, r), _dot3(d1, d2)
-    eps = 1e-12
-    a_ok, e_ok = a > eps, e > eps
-    # Degenerate (point-like) segments need their own cases; where there are none (the body
-    # capsules: the masks are all true) those passes would select what they are given.
-    a_all, e_all = bool(a_ok.all()), bool(e_ok.all())
-    a, e = np.broadcast_to(a, b.shape), np.broadcast_to(e, b.shape)
-    a_safe = a if a_all else np.where(a_ok, a, 1.0)
-    denom = a * e - b * b
-    d_ok = denom > eps
-    s = np.where(d_ok, np.clip((b * f - c * e) / np.where(d_ok, denom, 1.0), 0.0, 1.0), 0.0)
-    if not a_all:
-        s = np.where(a_ok, s, 0.0)
-    t = (b * s + f) / e if e_all else np.where(e_ok, (b * s + f) / np.where(e_ok, e, 1.0), 0.0)
-    # t outside [0, 1]: clamp it and recompute s for the clamped t.
-    t_c = np.clip(t, 0.0, 1.0)
-    s = np.where(t != t_c, np.clip((t_c * b - c) / a_safe, 0.0, 1.0), s)
-    if not e_all:  # a point-like q: t = 0 and s from projecting q0 on p.
-        s = np.where(e_ok, s, np.clip(-c / a_safe, 0.0, 1.0))
-    if not a_all:
-        s = np.where(a_ok, s, 0.0)
-    t = t_c if e_all else np.where(e_ok, t_c, 0.0)
-    # |r + s d1 - t d2|, one coordinate at a time.
-    out = None
-    for i in range(3):
-        di = r[..., i] + s * d1[..., i] - t * d2[..., i]
-        out = di * di if out is None else out + di * di
-    return np.sqrt(out)

@@ -12,10 +12,9 @@ from functools import cache
 
 import numpy as np
 
-from remos_sim.capsules import CONTACT_PARTS, body_capsules
+from remos_sim.capsules import CONTACT_PARTS, body_capsules, segment_distance
 from remos_sim.skeleton import SMPLH52
 from remos_sim.synth.fingers import contact_curl
-from remos_sim.synth.geometry import segment_distance
 from remos_sim.synth.person import FINGER_IDX, SIDES, Person
 
 

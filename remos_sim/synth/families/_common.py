@@ -238,9 +238,8 @@ def touch_offset(
     """(N, 3) `center` (N, 3) moved along `normal` (N, 3) until a capsule of `radius` [m] there
     (a sphere, or a segment of `half_length` [m] each way along `axis` (N, 3)) sits `gap` [m] off
     the partner's capsules of contact part `part` (negative: a slight press)."""
-    from remos_sim.capsules import body_capsules
+    from remos_sim.capsules import body_capsules, segment_distance
     from remos_sim.skeleton import SMPLH52
-    from remos_sim.synth.geometry import segment_distance
     from remos_sim.synth.scene import part_capsules
 
     caps = body_capsules(SMPLH52)
