@@ -194,7 +194,9 @@ def main() -> int:
            "noise, as in training)" if mc.get("zero_snr") else "") + "; x0 prediction.",
         "- Weights: " + (f"the uniform average of the last {a.average} checkpoints ("
                          f"{', '.join(meta.get('averaged_checkpoints', []))}; stochastic weight averaging, a "
-                         "stand-in for a weight EMA)." if a.average > 1 else "the last checkpoint's."),
+                         "stand-in for a weight EMA)." if a.average > 1 else
+                         "the weight EMA (decay 0.999) at the last checkpoint." if meta.get("weights") == "ema"
+                         else "the last checkpoint's."),
         "- Normalization: " + _normalization(mc),
         f"- Loss (Eq. 8-10): lambda_c = lambda_r = lambda_v = 10, lambda_a = lambda_k = lambda_b = 1, lambda_f = 20 "
         f"from epoch {tc['foot_after_epoch']}; Adam lr {tc['lr']}, batch {tc['batch_size']}, "
@@ -204,8 +206,8 @@ def main() -> int:
         + f"; grad clip {tc['grad_clip']} per stage; seed {tc['seed']}.", "",
         "## Training cost",
         f"- {summary['steps']} optimizer steps ({summary['steps'] / summary['config']['steps_per_epoch']:.2f} epochs) "
-        f"in {summary['train_seconds'] / 60:.1f} min wall time on {machine}, a 2-core machine shared with other "
-        "jobs (so throughput varied).",
+        f"in {summary['train_seconds'] / 60:.1f} min wall time on {platform.machine()} CPU (the torch threads: "
+        "the command below), a 2-core machine shared with other jobs (so throughput varied).",
         f"- Last logged losses: total {last.get('loss', nan):.4g}, body {last.get('body/loss', nan):.4g}, "
         f"hands {last.get('hands/loss', nan):.4g}; "
         f"validation loss by step: {summary['val_losses'][-6:]}.",

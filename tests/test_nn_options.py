@@ -183,8 +183,10 @@ def test_a_rigid_move_of_the_actor_moves_the_sampled_reactor_by_the_same_move(wh
     assert np.abs(moved - out).max() > 1.0  # it did move
 
 
-def test_the_shipped_checkpoint_samples_as_it_did_before_the_options():
-    """A fixed actor, seed and sampler, stored with the code before the options existed (tests/golden)."""
+def test_the_shipped_checkpoint_samples_as_stored():
+    """A fixed actor, seed and sampler, the reaction stored when the checkpoint shipped (tests/golden; the
+    paper's conditioning, positions and window, so the options leave its sampling as it was). A new shipped
+    checkpoint stores its own: ``cd tests && python -c "import test_nn_options as t; t.store_golden()"``."""
     f = np.load(GOLDEN)
     model, _ = load_model(SHIPPED_CHECKPOINT)
     cfg = model.config
@@ -212,3 +214,12 @@ def test_new_options_round_trip_through_the_config_and_an_old_config_reads_with_
         DenoiserConfig(d_model=6, heads=2, positions="rope")
     with pytest.raises(CheckpointError, match="context"):
         ModelConfig.for_skeleton(SMPLH52, context=2, context_stride=4)
+
+
+def store_golden() -> None:
+    """Stores the shipped checkpoint's reaction to the golden actor (when a new checkpoint ships)."""
+    f = dict(np.load(GOLDEN))
+    model, _ = load_model(SHIPPED_CHECKPOINT)
+    f["reactor_w"] = np.asarray(synthesize(f["actor_w"], model, SampleConfig(steps=5, samples=2), seed=3), np.float32)
+    f["torch"] = np.asarray(torch.__version__)
+    np.savez(GOLDEN, **f)
