@@ -125,9 +125,7 @@ def main() -> int:
         cres = evaluate_checkpoint(other, clips, ex, dataclasses.replace(cfg, baselines=False), name=cname)
         res["rows"][cname] = cres["rows"][cname]
     res["eval_seconds"] = time.time() - t0
-    res["checkpoint"] = str(out)
     res["data"] = a.data
-    write_text_atomic(out / "results.json", json.dumps(res, indent=2) + "\n", overwrite=True)
     table = markdown_table(res)
     machine = f"{platform.machine()} CPU, {torch.get_num_threads()} torch thread(s), torch {torch.__version__}"
     tc = summary["config"]["train"]
@@ -135,6 +133,8 @@ def main() -> int:
     info = dataset_info(a.data)
     size_mb = (out / "model.safetensors").stat().st_size / 1e6
     shown = out.resolve().relative_to(REPO) if out.resolve().is_relative_to(REPO) else out
+    res["checkpoint"] = str(shown)
+    write_text_atomic(out / "results.json", json.dumps(res, indent=2) + "\n", overwrite=True)
     eval_cmd = (f"remos-sim eval --checkpoint {shown} --data {a.data} --max-clips {a.max_clips} "
                 f"--samples {a.samples} --steps {a.steps} --windows {a.windows} -o results.json")
     results_md = "\n".join([

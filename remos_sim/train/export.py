@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from remos_sim.errors import CheckpointError
+from remos_sim.resources import portable_paths
 from remos_sim.train.state import EMA_WEIGHTS, last_checkpoint
 
 
@@ -43,7 +44,8 @@ def export_model(run_dir: str | os.PathLike, out_dir: str | os.PathLike, *, aver
 
     Averaging the iterates of a run (stochastic weight averaging, Izmailov et al. 2018) stands in for the
     EMA in runs that kept none: both smooth out the noise of the last steps of a short, high-learning-rate
-    training. The normalization statistics and integer buffers are the last checkpoint's.
+    training. The normalization statistics and integer buffers are the last checkpoint's. Absolute paths
+    in the metadata become repository-relative (or file names: :func:`remos_sim.resources.portable_paths`).
     """
     from safetensors.torch import load_file
 
@@ -69,7 +71,8 @@ def export_model(run_dir: str | os.PathLike, out_dir: str | os.PathLike, *, aver
         cks = cks[-average:]
         average_weights(model, cks)
         meta["averaged_checkpoints"] = [c.name for c in cks]
-    return save_model(out_dir, model, meta=meta, overwrite=overwrite)
+    # A shipped checkpoint names no folder of the machine that trained it (data, --init-from).
+    return save_model(out_dir, model, meta=portable_paths(meta), overwrite=overwrite)
 
 
 def average_weights(model, checkpoints: Sequence[str | os.PathLike]):
