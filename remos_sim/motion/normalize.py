@@ -86,8 +86,12 @@ def facing_yaw(actor_w: Any, skeleton: Skeleton) -> Any:
     left one.
     """
     left, right = hip_joints(skeleton)
-    side = (actor_w[..., left, :] - actor_w[..., right, :]).mean(-2)  # (..., 3)
-    # forward = side x (0, 0, 1) = (side_y, -side_x, 0)
+    return hip_line_yaw((actor_w[..., left, :] - actor_w[..., right, :]).mean(-2))
+
+
+def hip_line_yaw(side: Any) -> Any:
+    """(...,) [rad] the facing about world Z of a person whose hip line, from the right hip to the left one,
+    is `side` (..., 3) (0 = facing +X): forward = side x up = (side_y, -side_x, 0)."""
     if hasattr(side, "atan2"):
         return (-side[..., 0]).atan2(side[..., 1])
     return np.arctan2(-side[..., 0], side[..., 1])

@@ -27,7 +27,7 @@ from torch import Tensor, nn
 
 from remos_sim.capsules import CONTACT_PARTS
 from remos_sim.errors import CheckpointError, InputError
-from remos_sim.motion.normalize import hip_joints, rotate_z
+from remos_sim.motion.normalize import hip_joints, hip_line_yaw, rotate_z
 from remos_sim.skeleton import Skeleton, body_skeleton
 
 HANDS = ("left_hand", "right_hand")
@@ -79,7 +79,7 @@ def touch_features(actor_w: np.ndarray, skeleton: Skeleton) -> np.ndarray:
     x = np.asarray(actor_w, dtype=np.float64)[:, : body.num_joints]
     left, right = hip_joints(body)
     side = x[:, left] - x[:, right]
-    yaw = np.arctan2(-side[:, 0], side[:, 1])  # (N,) facing of each frame (0 = +X)
+    yaw = hip_line_yaw(side)  # (N,) facing of each frame (0 = +X)
     root = x[:, 0]
     # each frame its own batch entry of rotate_z (one turn per frame); the root over the origin
     local = rotate_z((x - root[:, None] * np.array([1.0, 1.0, 0.0]))[:, None], -yaw)[:, 0]

@@ -12,6 +12,8 @@ import dataclasses
 
 import numpy as np
 
+from remos_sim.motion.normalize import hip_line_yaw
+
 WALKING = 0.5  # [m/s] smoothed pelvis speed above which a frame counts as walking
 STANCE = 0.25  # [m/s] an ankle slower than this (horizontally) stands on the ground
 LEAVE_MODES = ("stay", "step_back", "turn_away", "walk_past")
@@ -142,10 +144,10 @@ class Meeting:
 
 
 def _forward(x: np.ndarray, names) -> np.ndarray:
-    """(..., 2) horizontal facing of joints `x` (..., J, 3): the left-hip direction turned 90 degrees clockwise."""
-    hips = x[..., names.index("left_hip"), :2] - x[..., names.index("right_hip"), :2]
-    fwd = np.stack([hips[..., 1], -hips[..., 0]], -1)
-    return fwd / np.maximum(np.linalg.norm(fwd, axis=-1, keepdims=True), 1e-9)
+    """(..., 2) unit horizontal facing of joints `x` (..., J, 3), from the hip line
+    (:func:`remos_sim.motion.normalize.hip_line_yaw`)."""
+    yaw = hip_line_yaw(x[..., names.index("left_hip"), :] - x[..., names.index("right_hip"), :])
+    return np.stack([np.cos(yaw), np.sin(yaw)], -1)
 
 
 def meeting(actor: np.ndarray, reactor: np.ndarray, fps: float, names) -> Meeting:
