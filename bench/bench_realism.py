@@ -6,11 +6,13 @@
 Converts the CMU pair with the project's BVH converter (read at run time from ../shared/data/cmu_pairs,
 never copied) and generates `--clips` handshake clips (test seeds), then measures both the same way
 (:mod:`remos_sim.synth.realism`): per walking person the peak walking speed, step length, cadence, pelvis
-height oscillation and arm swing; per pair the start gap, the approach (both persons' paths to the
-meeting), where the partner stands at the meeting (ahead of the actor and aside), the time from arrival
-to the hands meeting, and how each person leaves. Prints and writes a
-Markdown table with each CMU value, the synthetic 5-95 % range, and whether the CMU value is inside it
-(for the leaving mode: whether at least 5 % of the synthetic persons leave the same way).
+height oscillation and arm swing; per person the offered wrist's height below the shoulder when the hands
+meet and the skeleton's proportions (pelvis height, shoulders over it, arm and leg length); per pair the
+start gap, the approach (both persons' paths to the meeting), where the partner stands at the meeting
+(ahead of the actor and aside), the time from arrival to the hands meeting, and how each person leaves.
+Prints and writes a Markdown table with each CMU value, the synthetic 5-95 % range, and whether the CMU
+value is inside it (for the leaving mode: whether at least 5 % of the synthetic persons leave the same
+way).
 """
 
 from __future__ import annotations
@@ -30,17 +32,23 @@ SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "cmu_pairs"
 GAIT = (("speed", "walking speed (peak) [m/s]"), ("step_length", "step length [m]"),
         ("cadence", "cadence [steps/min]"), ("pelvis_bob", "pelvis height oscillation [m]"),
         ("arm_swing", "arm swing (wrist fore-aft range) [m]"))
+PERSON = (("offer_drop", "offered wrist below the shoulder at the meeting [arm lengths]"),
+          ("pelvis_z", "pelvis height [m]"), ("shoulder_above_pelvis", "shoulders above the pelvis [m]"),
+          ("arm", "arm, shoulder to wrist [m]"), ("leg", "leg, hip to ankle [m]"))
 
 
-def measures(clip) -> tuple[list[dict], dict]:
-    """Per-person gait measures of the persons who walk, and the pair's meeting measures."""
+def measures(clip) -> tuple[list[dict], list[dict], dict]:
+    """Per-person gait measures of the persons who walk, both persons' proportions and offered hand height,
+    and the pair's meeting measures."""
     names = clip.skeleton.joint_names
     gaits = [realism.person_gait(x, clip.fps, names) for x in (clip.actor, clip.reactor)]
     m = realism.meeting(clip.actor, clip.reactor, clip.fps, names)
     walkers = [vars(g) for g in gaits if g.speed > realism.WALKING]
+    people = [{**vars(realism.proportions(x, names)), "offer_drop": d}
+              for x, d in zip((clip.actor, clip.reactor), m.offer_drop, strict=True)]
     pair = {"start_gap": m.start_gap, "approach": sum(m.approach), "arrival_to_contact": m.arrival_to_contact_s,
             "meet_ahead": m.meet_ahead, "meet_side": abs(m.meet_side)}
-    return walkers, {**pair, "leave": list(m.leave)}
+    return walkers, people, {**pair, "leave": list(m.leave)}
 
 
 def main() -> None:
@@ -52,12 +60,13 @@ def main() -> None:
     args = ap.parse_args()
     t0 = time.perf_counter()
     cmu = convert_bvh(SHARED / "18_01.bvh", SHARED / "19_01.bvh", config=ConvertConfig(fps=20.0))
-    cmu_walk, cmu_pair = measures(cmu)
+    cmu_walk, cmu_person, cmu_pair = measures(cmu)
     cfg = SynthConfig(seconds=args.seconds, setup=args.setup)
-    syn_walk, syn_pair = [], []
+    syn_walk, syn_person, syn_pair = [], [], []
     for i in range(args.clips):
-        w, p = measures(generate_clip("handshake", SPLIT_SEEDS["test"][0] + i, cfg))
+        w, q, p = measures(generate_clip("handshake", SPLIT_SEEDS["test"][0] + i, cfg))
         syn_walk += w
+        syn_person += q
         syn_pair.append(p)
     rows = []
 
@@ -72,6 +81,8 @@ def main() -> None:
     cmu_people = [("A" if i == 0 else "B", g) for i, g in enumerate(cmu_walk)]
     for key, label in GAIT:
         row(label, [(who, g[key]) for who, g in cmu_people], [g[key] for g in syn_walk])
+    for key, label in PERSON:
+        row(label, [(who, q[key]) for who, q in zip("AB", cmu_person, strict=True)], [q[key] for q in syn_person])
     row("start gap [m]", [("pair", cmu_pair["start_gap"])], [p["start_gap"] for p in syn_pair])
     row("approach, both paths to the meeting [m]", [("pair", cmu_pair["approach"])], [p["approach"] for p in syn_pair])
     row("partner ahead at the meeting [m]", [("pair", cmu_pair["meet_ahead"])], [p["meet_ahead"] for p in syn_pair])

@@ -11,6 +11,14 @@ changed, to its step count, and scored with the average of the same checkpoints)
     python bench/run_ablations.py --data data/synth_v4 --full-model models/remos-synth --threads 2 \
         --max-clips 28 --samples 2 --out bench/results_ablations_shipped
 
+With the shipped model's recipe (its schedule, augmentation and noise schedule; trained from scratch at a
+short budget), the full model and the closest ablation with two seeds each (their rows pool both seeds'
+samples; a row per seed beside them):
+
+    python bench/run_ablations.py --data data/synth_real --recipe models/remos-synth --steps 250 \
+        --warmup-steps 25 --lr 1e-3 --variants full no-costxa --seeds 0 1 --max-clips 40 \
+        --out bench/results_ablations_real
+
 Re-running resumes the trainings (same run folders) and re-evaluates; `--train-only` only trains, so that
 variants can train side by side in separate processes (`--variants V --threads 1` each). Writes OUT.md
 and OUT.json; an OUT.json made with the same data, budget and evaluation settings keeps the rows of the
@@ -22,11 +30,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import platform
 import sys
 from pathlib import Path
 
+import numpy as np
 import torch
 
 REPO = Path(__file__).resolve().parents[1]
@@ -41,7 +51,7 @@ def main() -> int:
     p.add_argument("--runs", default=str(REPO / "runs" / "ablations"))
     p.add_argument("--steps", type=int, default=200)
     p.add_argument("--batch-size", type=int, default=16)
-    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--lr", type=float, default=None, help="Adam's base LR (default 1e-3; with --recipe: its own)")
     p.add_argument("--max-clips", type=int, default=40)
     p.add_argument("--samples", type=int, default=2)
     p.add_argument("--ddim-steps", type=int, default=10)
@@ -61,6 +71,13 @@ def main() -> int:
                         "is trained with its training configuration (one flag changed) to its step count and "
                         "scored with the average of the same checkpoints its weights average; replaces --steps, "
                         "--average, --batch-size and --lr")
+    p.add_argument("--recipe", default=None, metavar="MODEL_OR_RUN_DIR",
+                   help="train every variant from scratch with this exported model's (or run's) training "
+                        "configuration, to --steps with --warmup-steps (its init_from dropped)")
+    p.add_argument("--warmup-steps", type=int, default=None, help="with --recipe: the cosine warm-up steps")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0],
+                   help="train every named variant with each seed (runs RUNS/V, RUNS/V-seedS for S > 0); "
+                        "with several, the variant's row pools all seeds' samples and a row per seed follows")
     p.add_argument("--train-only", action="store_true", help="train (or resume) the variants, do not evaluate")
     p.add_argument("--fresh", action="store_true",
                    help="replace an OUT.json made with other settings (without it, such a file stops the run)")
@@ -68,7 +85,7 @@ def main() -> int:
     torch.set_num_threads(a.threads)
 
     from remos_sim.eval.baselines import training_means
-    from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint
+    from remos_sim.eval.evaluate import EvalConfig, evaluate_checkpoint, score
     from remos_sim.eval.features import default_extractor_dir, load_extractor
     from remos_sim.eval.table import family_table, markdown_table
     from remos_sim.fileio import write_text_atomic
@@ -77,27 +94,35 @@ def main() -> int:
     from remos_sim.train.export import average_weights, run_summary
     from remos_sim.train.trainer import TrainConfig, train
 
-    if a.full_run is not None and a.full_model is not None:
-        raise SystemExit("--full-run and --full-model both name the full model: give one")
+    if sum(x is not None for x in (a.full_run, a.full_model, a.recipe)) > 1:
+        raise SystemExit("--full-run, --full-model and --recipe each name the configuration: give one")
+    if a.seeds != [0] and (a.full_run is not None or a.full_model is not None):
+        raise SystemExit("--seeds trains the full model too: give --recipe, not --full-run or --full-model")
     averaged = [f"step_{a.steps - i * a.average_every:06d}" for i in reversed(range(a.average))]
-    if a.full_run is not None or a.full_model is not None:  # every ablation: that configuration, one flag changed
-        if a.full_run is not None:
-            saved = json.loads((Path(a.full_run) / "train_config.json").read_text())
+    recipe = a.full_run or a.full_model or a.recipe
+    if recipe is not None:  # every ablation: that configuration, one flag changed
+        if (Path(recipe) / "train_config.json").is_file():  # a run folder
+            saved = json.loads((Path(recipe) / "train_config.json").read_text())
             data, train_dict = saved["data"], saved["train"]
         else:
-            meta = json.loads((Path(a.full_model) / "config.json").read_text())["meta"]
+            meta = json.loads((Path(recipe) / "config.json").read_text())["meta"]
             data, train_dict = meta["data"], meta["train_config"]
-            a.steps, averaged = meta["steps"], meta.get("averaged_checkpoints") or [f"step_{meta['steps']:06d}"]
+            if a.full_model is not None:
+                a.steps, averaged = meta["steps"], meta.get("averaged_checkpoints") or [f"step_{meta['steps']:06d}"]
         # a recorded relative path (the committed model card's data/synth_v4) names the folder by its last parts
         recorded, given = Path(data), Path(a.data).resolve()
         tail = given.parts[-len(recorded.parts):]
         if (recorded.resolve() != given) if recorded.is_absolute() else (tail != recorded.parts):
-            raise SystemExit(f"{a.full_run or a.full_model} was trained on {data}, not on --data {a.data}")
+            raise SystemExit(f"{recipe} was trained on {data}, not on --data {a.data}")
         base = TrainConfig.from_dict(train_dict)
+        if a.recipe is not None:
+            base = dataclasses.replace(base, init_from=None, max_steps=a.steps, lr=a.lr or base.lr,
+                                       warmup_steps=base.warmup_steps if a.warmup_steps is None else a.warmup_steps)
     else:
-        base = TrainConfig(batch_size=a.batch_size, lr=a.lr, foot_after_epoch=1.0, max_steps=a.steps)
+        base = TrainConfig(batch_size=a.batch_size, lr=a.lr or 1e-3, foot_after_epoch=1.0, max_steps=a.steps)
     out = Path(a.out)
-    settings = ("data", "steps", "max_clips", "samples", "ddim_steps", "full_run", "full_model")
+    settings = ("data", "steps", "max_clips", "samples", "ddim_steps", "full_run", "full_model", "recipe",
+                "warmup_steps", "lr")
     before = None  # the OUT.json whose rows of variants not named this time are kept: only with the same settings
     if out.with_suffix(".json").is_file() and not a.train_only:
         before = json.loads(out.with_suffix(".json").read_text())
@@ -114,21 +139,24 @@ def main() -> int:
             costs[v] = {"steps": a.steps, "model": a.full_model, "averaged_checkpoints": averaged,
                         "train_seconds": meta["train_seconds"]}
             continue
-        if v == "full" and a.full_run is not None:
-            run = Path(a.full_run)
-        else:
-            run = Path(a.runs) / v
-            if not (run / "checkpoints" / f"step_{a.steps:06d}").is_dir():  # checkpoints every 50 steps
-                cfg = dataclasses.replace(base, ablation=None if v == "full" else v, max_steps=a.steps,
-                                          time_limit=None, checkpoint_every=50)
-                train(cfg, a.data, run)
-        cks = [run / "checkpoints" / name for name in averaged]
-        missing = [str(c) for c in cks if not c.is_dir()]
-        if missing:
-            raise SystemExit(f"{v}: no checkpoint(s) {', '.join(missing)} to average")
-        costs[v] = {"steps": a.steps, "checkpoints": [str(c) for c in cks], "averaged_checkpoints": averaged}
-        if (run / "log.jsonl").is_file():
-            costs[v]["train_seconds"] = round(run_summary(run, upto_step=a.steps)["train_seconds"], 1)
+        costs[v] = {"steps": a.steps, "averaged_checkpoints": averaged, "seeds": a.seeds, "checkpoints": [],
+                    "train_seconds": []}
+        for seed in a.seeds:
+            if v == "full" and a.full_run is not None:
+                run = Path(a.full_run)
+            else:
+                run = Path(a.runs) / (v if seed == 0 else f"{v}-seed{seed}")
+                if not (run / "checkpoints" / f"step_{a.steps:06d}").is_dir():  # checkpoints every 50 steps
+                    cfg = dataclasses.replace(base, ablation=None if v == "full" else v, max_steps=a.steps,
+                                              time_limit=None, checkpoint_every=50, seed=seed)
+                    train(cfg, a.data, run)
+            cks = [run / "checkpoints" / name for name in averaged]
+            missing = [str(c) for c in cks if not c.is_dir()]
+            if missing:
+                raise SystemExit(f"{v}: no checkpoint(s) {', '.join(missing)} to average")
+            costs[v]["checkpoints"].append([str(c) for c in cks])
+            if (run / "log.jsonl").is_file():
+                costs[v]["train_seconds"].append(round(run_summary(run, upto_step=a.steps)["train_seconds"], 1))
         print(v, costs[v], flush=True)
     if a.train_only:
         return 0
@@ -141,16 +169,25 @@ def main() -> int:
     gt = None
     for v in a.variants:
         if "model" in costs[v]:
-            model, _ = load_model(costs[v]["model"])
+            models = [load_model(costs[v]["model"])[0]]
         else:
-            model, _ = load_model(costs[v]["checkpoints"][-1])
-            average_weights(model, costs[v]["checkpoints"])
+            models = []
+            for cks in costs[v]["checkpoints"]:
+                model, _ = load_model(cks[-1])
+                average_weights(model, cks)
+                models.append(model)
         names = [(v, "spatial")] + ([("no-guidance", "none")] if v == "full" else [])
         for label, guidance in names:
             ecfg = EvalConfig(samples=a.samples, steps=a.ddim_steps, guidance=guidance, max_clips=a.max_clips,
                               baselines=label == "full")
-            r = evaluate_checkpoint(model, clips, ex, ecfg, name=LABELS[label], means=means)
+            kept: dict = {}  # pooled_samples' per-seed samples and the clips they are of
+            r = evaluate_checkpoint(models, clips, ex, ecfg, name=LABELS[label], means=means,
+                                    sampler=functools.partial(pooled_samples, keep=kept))
             gt = r["rows"].pop("GT")
+            if len(models) > 1:
+                r["rows"][LABELS[label]]["seeds"] = costs[v]["seeds"]
+                for seed, samples in zip(costs[v]["seeds"], kept["per_seed"], strict=True):
+                    r["rows"][f"{LABELS[label]}, seed {seed}"] = score(kept["clips"], samples, ex, ecfg)
             rows.update(r["rows"])
             labels.setdefault(v, []).extend(r["rows"])
             print(label, json.dumps(r["rows"][LABELS[label]]), flush=True)
@@ -166,8 +203,12 @@ def main() -> int:
                "commands": commands, "args": vars(a),
                "machine": f"{platform.machine()}, torch {torch.__version__} (torch threads: see each command)"}
     write_text_atomic(out.with_suffix(".json"), json.dumps(results, indent=2) + "\n", overwrite=True)
-    times = ", ".join(f"{LABELS[v]} {c['train_seconds'] / 60:.0f} min" for v, c in results["train"].items()
-                      if "train_seconds" in c) or "not recorded"
+    def minutes(c) -> str:  # one wall time per seed (a number: one run, as older results recorded it)
+        t = c.get("train_seconds")
+        return " + ".join(f"{x / 60:.0f}" for x in (t if isinstance(t, list) else [t])) + " min"
+
+    times = ", ".join(f"{LABELS[v]} {minutes(c)}" for v, c in results["train"].items()
+                      if c.get("train_seconds")) or "not recorded"
     md = [
         f"# Ablations, equal budget ({a.steps} steps of batch {base.batch_size} each)", "",
         *([f"Weights: the uniform average of each variant's checkpoints {', '.join(averaged)}"
@@ -177,7 +218,11 @@ def main() -> int:
         f"samples per actor; each variant trained with the same configuration (d_model {base.d_model}, "
         f"{base.layers} layers, {base.heads} heads, window {base.window}, face_actor {base.face_actor}, "
         f"window_frame {base.window_frame}), "
-        f"seed {base.seed}, lr {base.lr}, batch {base.batch_size}. Machine: {results['machine']}. "
+        f"seed(s) {', '.join(map(str, a.seeds))}, lr {base.lr} ({base.lr_schedule} schedule, {base.warmup_steps} "
+        f"warm-up steps), batch {base.batch_size}, swap {base.swap}, zero_snr {base.zero_snr}. "
+        + ("A variant trained with several seeds: its row pools all seeds' samples (the interval is over clips), "
+           "a row per seed follows it. " if len(a.seeds) > 1 else "")
+        + f"Machine: {results['machine']}. "
         + ("Command:" if len(set(commands.values())) == 1 else "Commands (rows scored as their trainings ended):"), "",
         "```", *dict.fromkeys(commands.values()), "```", "",
         f"Training wall time to step {a.steps}, as each run logged it (runs that trained side by side shared the "
@@ -188,6 +233,17 @@ def main() -> int:
     write_text_atomic(out.with_suffix(".md"), "\n".join(md), overwrite=True)
     print("\n".join(md))
     return 0
+
+
+def pooled_samples(models, clips, cfg, callback=None, *, keep: dict):
+    """eval.evaluate.model_samples for several seeds' models: each samples every clip (the same sampling seeds)
+    and a clip's (S * len(models), N, J, 3) samples pool them; `keep` gets ``per_seed`` (each model's samples
+    per clip) and ``clips`` (the clips they are of)."""
+    from remos_sim.eval.evaluate import model_samples
+
+    runs = [model_samples(m, clips, cfg) for m in models]
+    keep.update(per_seed=[r[0] for r in runs], clips=clips)
+    return [np.concatenate(x) for x in zip(*keep["per_seed"], strict=True)], float(np.mean([r[1] for r in runs]))
 
 
 if __name__ == "__main__":

@@ -44,14 +44,34 @@ def test_clip_layout_and_meta(clips):
         assert c.skeleton is SMPLH52 and not c.body_only and c.fps == 20.0
         assert c.actor.shape == c.reactor.shape == (80, 52, 3)
         assert c.meta["family"] == fam and c.meta["seed"] == seed
-        for who in ("actor", "reactor"):
-            assert 1.50 <= c.meta["params"][who]["height_m"] <= 1.95
+        for who in ("actor", "reactor"):  # heights drawn in [1.50, 1.95] m, then the upper body scaled
+            assert 0.55 <= c.meta["params"][who]["upper_body_scale"] <= 1.05
+            assert 1.20 <= c.meta["params"][who]["height_m"] <= 1.98
         for ct in c.meta["contacts"]:
             assert set(ct) == {"hand", "other", "start", "end", "kind"}
             assert 0 <= ct["start"] < ct["end"] <= 80
             assert ct["hand"].split(":")[0] != ct["other"].split(":")[0]
     with_contacts = {f for (f, _), c in clips.items() if c.meta["contacts"]}
     assert with_contacts == set(FAMILIES) - {"shadow_walk"}
+
+
+def test_real_setup_scales_the_upper_body_and_keeps_legs_and_arms():
+    # Same family stream, same bodies: the real setup's clip is the v4 body with its upper body's height
+    # scaled (real skeletons vary there: CMU's BVH shoulders stand 0.30 m over the pelvis).
+    names = SMPLH52.joint_names
+    scales = []
+    for fam, seed in (("handshake", 3), ("push", 4), ("hold_hands_walk", 5), ("shadow_walk", 6), ("dance", 7)):
+        real, v4 = generate_clip(fam, seed), generate_clip(fam, seed, SynthConfig(setup="v4"))
+        if real.meta["attempt"] != v4.meta["attempt"]:  # a redraw draws other bodies
+            continue
+        for who in ("actor", "reactor"):
+            f = real.meta["params"][who]["upper_body_scale"]
+            pr, pv = (realism.proportions(getattr(c, who), names) for c in (real, v4))
+            assert pr.leg == pytest.approx(pv.leg, rel=1e-3) and pr.arm == pytest.approx(pv.arm, rel=1e-3)
+            assert pr.shoulder_above_pelvis == pytest.approx(f * pv.shoulder_above_pelvis, rel=0.05), (fam, who)
+            assert "upper_body_scale" not in v4.meta["params"][who]
+            scales.append(f)
+    assert len(scales) >= 6 and max(scales) - min(scales) > 0.1  # drawn, not fixed
 
 
 def test_same_seed_same_arrays_different_seed_different_clip():
@@ -495,13 +515,14 @@ def test_real_setup_spans_start_gaps_headings_arrivals_and_leaves():
     assert np.abs(off).max() > 1.5 and off.min() < -0.5 and off.max() > 0.5, off
 
 
-# sha256 (first 16 hex digits) of actor + reactor of 4 s real clips made before chained scenes existed
-# (main at b435542, the generator of data/synth_real): chains leave the ten families' clips as they were.
+# sha256 (first 16 hex digits) of actor + reactor of 4 s real clips: chains leave the ten families' clips as
+# they were. Changed on purpose by the handshake stance (handshake:0) and then by the upper-body scale of the
+# real setup's bodies (all four; issue 19): a change here is a new data set, retrain on it.
 REAL_HASHES = {
-    "handshake:0": "5c4856f8c6017da8",  # the handshake stance (issue 19): partner aside, toward the offered hand
-    "dance:2000003": "08b56494c4230384",
-    "handover:1000008": "ede97840e21ea659",
-    "hold_hands_walk:5": "97822556e1a5ef4c",
+    "handshake:0": "7dc3b848c9f76e7c",
+    "dance:2000003": "3745b50f01489526",
+    "handover:1000008": "0b63ef7743347f30",
+    "hold_hands_walk:5": "257e34517909c95a",
 }
 
 
@@ -516,10 +537,11 @@ def test_real_setup_deterministic_per_seed_and_core_shared_with_v4():
         a, b = generate_clip(fam, 3), generate_clip(fam, 3)
         assert np.array_equal(a.actor, b.actor) and np.array_equal(a.reactor, b.reactor)
         assert a.meta["params"] == b.meta["params"] and a.meta["contacts"] == b.meta["contacts"]
-    # The staging draws from its own stream: the bodies are those v4 draws for the seed.
+    # The staging draws from its own stream: the bodies are those v4 draws for the seed (upper body scaled).
     r, v = generate_clip("push", 5), generate_clip("push", 5, SynthConfig(setup="v4"))
     if r.meta["attempt"] == v.meta["attempt"] == 0:
-        assert r.meta["params"]["actor"]["height_m"] == v.meta["params"]["actor"]["height_m"]
+        for key in ("leg_m", "arm_m", "shoulder_width_m"):
+            assert r.meta["params"]["actor"][key] == v.meta["params"]["actor"][key]
 
 
 def test_long_scenes_fill_the_clip():

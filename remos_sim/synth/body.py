@@ -103,6 +103,23 @@ class Body:
         }
 
 
+# the trunk offsets whose heights make the upper body's
+UPPER_BODY = ("spine1", "spine2", "spine3", "neck", "head", "left_collar", "left_shoulder")
+_HEAD_CHAIN = ("spine1", "spine2", "spine3", "neck", "head")  # pelvis to head joint
+
+
+def with_upper_body_scale(body: Body, f: float) -> Body:
+    """`body` with the heights of its upper body scaled by `f` (the z of the spine, neck, head, collar and
+    shoulder offsets; legs, arms, widths and the skull as they were) and its height to match.
+
+    Captured skeletons differ most here: the CMU pair's BVH conversion stands its shoulders 0.30 m over the
+    pelvis, SMPL-H's reference 0.46 m (bench/bench_realism.py).
+    """
+    trunk = {k: (x, y, f * z) if k in UPPER_BODY else (x, y, z) for k, (x, y, z) in body.trunk.items()}
+    dz = sum(trunk[k][2] - body.trunk[k][2] for k in _HEAD_CHAIN)
+    return dataclasses.replace(body, trunk=trunk, height=body.height + dz)
+
+
 def sample_body(rng: np.random.Generator, *, height_range: tuple[float, float] = (1.50, 1.95)) -> Body:
     """A random person: height uniform in `height_range` [m], limb, width and hand ratios varied."""
     height = float(rng.uniform(*height_range))

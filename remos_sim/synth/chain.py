@@ -92,7 +92,7 @@ def build_chain(chain: str, *, rngs: tuple[np.random.Generator, ...], fps: float
     extra *= min(1.0, 0.5 * max(T - _least_seconds(first, second), 0.0) / max(extra.sum(), 1e-9))
     tr, tail, core2 = TRANSITION_S[0] + extra[0], TAIL_S[0] + extra[1], m2.CORE_SECONDS + extra[2]
     part1 = T - core2 - tail - tr
-    ctx1 = new_ctx(rng1, fps, n_frames, staging_rng=st_rng1, core_min=m1.CORE_SECONDS,
+    ctx1 = new_ctx(rng1, fps, n_frames, staging_rng=st_rng1, body_rng=st_rng1, core_min=m1.CORE_SECONDS,
                    core_lead=getattr(m1, "CORE_LEAD", 0.5), staging_seconds=part1)
     ctx1.staging = stay(ctx1.staging)
     ta = ctx1.staging.t0 + ctx1.staging.core_seconds  # the transition begins as the first core ends

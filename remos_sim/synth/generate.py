@@ -134,8 +134,8 @@ def generate_clip(family: str, seed: int, config: SynthConfig = SynthConfig()) -
             ctx, scene, setup = built.ctx, built.scene, built.setup
         else:
             mod = mods[0]
-            staging_rng = np.random.default_rng([int(seed), fam_idx, attempt, 1]) if staged else None
-            ctx = new_ctx(rng, config.fps, config.n_frames, staging_rng=staging_rng,
+            real_rng = np.random.default_rng([int(seed), fam_idx, attempt, 1]) if config.setup == "real" else None
+            ctx = new_ctx(rng, config.fps, config.n_frames, staging_rng=real_rng if staged else None, body_rng=real_rng,
                           core_min=getattr(mod, "CORE_SECONDS", 2.2), core_lead=getattr(mod, "CORE_LEAD", 0.5))
             scene = mod.build(ctx)
             setup = ctx.staged

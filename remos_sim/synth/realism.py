@@ -2,7 +2,8 @@
 
 Every measure works on joint positions alone (world frame, z up, [m]) of a skeleton that names
 ``pelvis``, ``left_hip``/``right_hip``, ``left_ankle``/``right_ankle`` and ``left_wrist``/
-``right_wrist`` (``smplh52``, ``smplh22``), so a converted BVH pair and a generated clip are measured
+``right_wrist`` (and, for the proportions and the offered hand's height, the shoulders, elbows and
+knees: ``smplh52``, ``smplh22``), so a converted BVH pair and a generated clip are measured
 by the same code. Walking frames are those whose smoothed pelvis speed is over :data:`WALKING`.
 """
 
@@ -110,6 +111,41 @@ def person_gait(joints: np.ndarray, fps: float, names) -> PersonGait:
 
 
 @dataclasses.dataclass(frozen=True)
+class Proportions:
+    """A person's skeleton proportions: medians over the clip [m].
+
+    Attributes:
+      pelvis_z: the pelvis joint's height; shoulder_above_pelvis: the shoulder joints' height over it
+        (the mean of the two sides); arm: shoulder-elbow plus elbow-wrist; leg: hip-knee plus knee-ankle.
+    """
+
+    pelvis_z: float
+    shoulder_above_pelvis: float
+    arm: float
+    leg: float
+
+
+def _bone(x: np.ndarray, names, a: str, b: str) -> np.ndarray:
+    return np.linalg.norm(x[:, names.index(a)] - x[:, names.index(b)], axis=-1)
+
+
+def _arm(x: np.ndarray, names, side: str) -> np.ndarray:
+    """(N,) the shoulder-elbow-wrist length of the `side` arm [m]."""
+    return _bone(x, names, f"{side}_shoulder", f"{side}_elbow") + _bone(x, names, f"{side}_elbow", f"{side}_wrist")
+
+
+def proportions(joints: np.ndarray, names) -> Proportions:
+    x = np.asarray(joints, np.float64)
+    pelvis = x[:, names.index("pelvis"), 2]
+    shoulders = 0.5 * (x[:, names.index("left_shoulder"), 2] + x[:, names.index("right_shoulder"), 2])
+    arm = 0.5 * (_arm(x, names, "left") + _arm(x, names, "right"))
+    leg = 0.5 * sum(_bone(x, names, f"{s}_hip", f"{s}_knee") + _bone(x, names, f"{s}_knee", f"{s}_ankle")
+                    for s in ("left", "right"))
+    return Proportions(float(np.median(pelvis)), float(np.median(shoulders - pelvis)), float(np.median(arm)),
+                       float(np.median(leg)))
+
+
+@dataclasses.dataclass(frozen=True)
 class Meeting:
     """How two persons meet and part.
 
@@ -122,6 +158,9 @@ class Meeting:
       stay a hand's length apart) and for a generated grasp; release_s: the last such time [s];
       meet_ahead, meet_side: where the reactor's pelvis stands at the arrival, in the actor's hip frame
       [m]: ahead along the actor's facing, and sideways off it (+ toward the actor's left);
+      offer_drop: (2,) how far each person's meeting wrist (of the nearest pair) is below its shoulder
+      when the hands first meet, in lengths of that arm (0: at shoulder height, 1: hanging straight
+      down; NaN if the hands do not meet);
       leave: (2,) how each leaves after the release: "stay", "walk_past" (moves on > 0.1 m toward
       where the partner stood at the release, passing it), "step_back" (moves off > 0.1 m, still
       facing the partner at the end) or "turn_away" (moves off, its hips turned more than 90
@@ -136,6 +175,7 @@ class Meeting:
     release_s: float
     meet_ahead: float
     meet_side: float
+    offer_drop: tuple[float, float]
     leave: tuple[str, str]
 
     @property
@@ -158,9 +198,16 @@ def meeting(actor: np.ndarray, reactor: np.ndarray, fps: float, names) -> Meetin
     approach = tuple(float(np.linalg.norm(np.diff(_smooth(p, fps, 0.25)[: i_arr + 1], axis=0), axis=-1).sum())
                      for p in pel)
     w = [names.index("left_wrist"), names.index("right_wrist")]
-    d = np.linalg.norm(xs[0][:, w, None] - xs[1][:, None, w], axis=-1).reshape(len(gap), -1).min(1)
+    pairs = np.linalg.norm(xs[0][:, w, None] - xs[1][:, None, w], axis=-1).reshape(len(gap), -1)  # (N, 4)
+    d = pairs.min(1)
     touch = np.flatnonzero(d <= d.min() + HAND_MEET) if d.min() < HAND_REACH else np.zeros(0, int)
     nan = float("nan")
+    drop = (nan, nan)
+    if len(touch):
+        i, k = int(touch[0]), int(pairs[touch[0]].argmin())
+        sides = ("left", "right")[k // 2], ("left", "right")[k % 2]  # the actor's wrist, the reactor's
+        drop = tuple(float((x[i, names.index(f"{sd}_shoulder"), 2] - x[i, names.index(f"{sd}_wrist"), 2])
+                           / _arm(x[i:i + 1], names, sd)[0]) for x, sd in zip(xs, sides, strict=True))
     contact_s = touch[0] / fps if len(touch) else nan
     i_rel = int(touch[-1]) if len(touch) else i_arr
     leave = []
@@ -176,4 +223,4 @@ def meeting(actor: np.ndarray, reactor: np.ndarray, fps: float, names) -> Meetin
     rel = pel[1][i_arr] - pel[0][i_arr]
     ahead, side = float(rel @ fa), float(fa[0] * rel[1] - fa[1] * rel[0])
     return Meeting(float(gap[0]), float(gap.min()), approach, i_arr / fps, contact_s,
-                   i_rel / fps if len(touch) else nan, ahead, side, (leave[0], leave[1]))
+                   i_rel / fps if len(touch) else nan, ahead, side, drop, (leave[0], leave[1]))

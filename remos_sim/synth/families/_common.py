@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from remos_sim.synth.body import Body, sample_body
+from remos_sim.synth.body import Body, sample_body, with_upper_body_scale
 from remos_sim.synth.gait import GaitStyle
 from remos_sim.synth.geometry import smoothstep
 from remos_sim.synth.person import Person
@@ -14,6 +14,7 @@ from remos_sim.synth.staging import Staging, draw_staging, stage
 
 REAL_ARM_SWING = (0.10, 0.30)  # [m per 0.3 m of foot offset] the real setup's arm swing
 REAL_SWING_S = (0.28, 0.36)  # [s] the real setup's swing time of one foot
+REAL_UPPER_BODY = (0.55, 1.05)  # the real setup's upper-body height scale (body.with_upper_body_scale)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -116,6 +117,7 @@ def _real_style(rng: np.random.Generator, s: Style, body: Body, speed: float) ->
 
 def new_ctx(
     rng: np.random.Generator, fps: float, n_frames: int, *, staging_rng: np.random.Generator | None = None,
+    body_rng: np.random.Generator | None = None,
     core_min: float = 2.2,
     core_lead: float = 0.5,
     staging_seconds: float | None = None,
@@ -123,7 +125,9 @@ def new_ctx(
     """The clip's persons, styles and (with `staging_rng`, the real setup) its staging, drawn from it.
 
     The family's stream `rng` gives the same bodies and styles in either setup; the real setup then
-    redraws the arm swing (real walkers swing their arms more, bench/bench_realism.py).
+    redraws the arm swing (real walkers swing their arms more, bench/bench_realism.py). With `body_rng`
+    (the real setup's: the staging's stream where there is one, drawn after it) each upper body's height
+    is scaled (``params[who]["upper_body_scale"]``).
     `staging_seconds` [s] is the time the staging may fill (default the whole clip).
     """
     bodies = [sample_body(rng) for _ in range(2)]
@@ -137,8 +141,16 @@ def new_ctx(
         # A person's step period follows its walking speed (a step of 55-70 % of the leg length).
         styles = [_real_style(staging_rng, s, b, max(a.speed, lv.speed))
                   for s, b, a, lv in zip(styles, bodies, staging.approach, staging.leave, strict=True)]
+    if body_rng is not None:
+        # Real captures' skeletons vary most in the upper body's height (CMU's BVH shoulders stand 0.30 m
+        # over the pelvis, SMPL-H's 0.46 m): the real setup scales it, legs and arms kept.
+        upper = [float(body_rng.uniform(*REAL_UPPER_BODY)) for _ in bodies]
+        bodies = [with_upper_body_scale(b, f) for b, f in zip(bodies, upper, strict=True)]
     people = [Person(b, n_frames, fps, s.gait, arm_swing=s.arm_swing) for b, s in zip(bodies, styles, strict=True)]
     params = {who: {**b.params(), **s.params()} for who, b, s in zip(("actor", "reactor"), bodies, styles, strict=True)}
+    if body_rng is not None:
+        for who, f in zip(("actor", "reactor"), upper, strict=True):
+            params[who]["upper_body_scale"] = round(f, 4)
     return Ctx(rng, fps, n_frames, people[0], people[1], styles[0], styles[1], params, staging)
 
 
