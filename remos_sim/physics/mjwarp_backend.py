@@ -54,8 +54,9 @@ _ORDER = {"actor": 0, "reactor": 1, "ground": 2}
 # Model fields without a per-world dimension that may differ between clips because MuJoCo Warp reads them
 # only in features these scenes leave off (dof_length: island sleeping; bvh_child, bvh_nodeid: the
 # bounding-volume tree of MuJoCo 4.1, which MuJoCo Warp reads only for flex collisions, and the scenes
-# have no flex).
-_UNBATCHED_UNUSED = frozenset({"dof_length", "bvh_child", "bvh_nodeid"})
+# have no flex; bvh_aabb: that tree's static boxes, put on the device since MuJoCo Warp 4.2, read only by
+# mesh SDF collisions, and the scenes have no mesh).
+_UNBATCHED_UNUSED = frozenset({"dof_length", "bvh_child", "bvh_nodeid", "bvh_aabb"})
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
