@@ -207,6 +207,8 @@ def main() -> int:
         t = c.get("train_seconds")
         return " + ".join(f"{x / 60:.0f}" for x in (t if isinstance(t, list) else [t])) + " min"
 
+    seeds = "; ".join(f"{LABELS[v]} {', '.join(map(str, c.get('seeds', [0])))}" for v, c in results["train"].items())
+    several = any(len(c.get("seeds", [0])) > 1 for c in results["train"].values())
     times = ", ".join(f"{LABELS[v]} {minutes(c)}" for v, c in results["train"].items()
                       if c.get("train_seconds")) or "not recorded"
     md = [
@@ -218,10 +220,10 @@ def main() -> int:
         f"samples per actor; each variant trained with the same configuration (d_model {base.d_model}, "
         f"{base.layers} layers, {base.heads} heads, window {base.window}, face_actor {base.face_actor}, "
         f"window_frame {base.window_frame}), "
-        f"seed(s) {', '.join(map(str, a.seeds))}, lr {base.lr} ({base.lr_schedule} schedule, {base.warmup_steps} "
-        f"warm-up steps), batch {base.batch_size}, swap {base.swap}, zero_snr {base.zero_snr}. "
+        f"lr {base.lr} ({base.lr_schedule} schedule, {base.warmup_steps} warm-up steps), batch {base.batch_size}, "
+        f"swap {base.swap}, zero_snr {base.zero_snr}; training seeds: {seeds}. "
         + ("A variant trained with several seeds: its row pools all seeds' samples (the interval is over clips), "
-           "a row per seed follows it. " if len(a.seeds) > 1 else "")
+           "a row per seed follows it. " if several else "")
         + f"Machine: {results['machine']}. "
         + ("Command:" if len(set(commands.values())) == 1 else "Commands (rows scored as their trainings ended):"), "",
         "```", *dict.fromkeys(commands.values()), "```", "",
