@@ -91,6 +91,7 @@ def main() -> int:
     from remos_sim.fileio import write_text_atomic
     from remos_sim.motion.dataset import load_split
     from remos_sim.nn import load_model
+    from remos_sim.resources import portable_paths
     from remos_sim.train.export import average_weights, run_summary
     from remos_sim.train.trainer import TrainConfig, train
 
@@ -202,6 +203,7 @@ def main() -> int:
                "train": {v: costs[v] for v in order}, "labels": {v: labels[v] for v in order},
                "commands": commands, "args": vars(a),
                "machine": f"{platform.machine()}, torch {torch.__version__} (torch threads: see each command)"}
+    results = portable_paths(results)  # the run folders repository-relative: the file names no machine folder
     write_text_atomic(out.with_suffix(".json"), json.dumps(results, indent=2) + "\n", overwrite=True)
     def minutes(c) -> str:  # one wall time per seed (a number: one run, as older results recorded it)
         t = c.get("train_seconds")
