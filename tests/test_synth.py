@@ -642,6 +642,12 @@ def test_realism_measures_on_the_cmu_pair(shared_data):
     # A turns his hips away and walks on, B moves off still half facing A.
     assert m.meet_ahead == pytest.approx(0.67, abs=0.03) and m.meet_side == pytest.approx(-0.41, abs=0.03)
     assert m.leave == ("turn_away", "step_back")
+    # The hands meet low, the arms hanging steeply; the BVH trunk is short (shoulders 0.30 m over the pelvis,
+    # SMPL-H's 0.46 m: the real setup's upper-body scale reaches it).
+    assert m.offer_drop == pytest.approx((0.76, 0.75), abs=0.02)
+    for x, want in ((c.actor, 0.30), (c.reactor, 0.31)):
+        pr = realism.proportions(x, names)
+        assert pr.shoulder_above_pelvis == pytest.approx(want, abs=0.01) and 0.45 < pr.arm < 0.55 and 0.8 < pr.leg < 0.9
 
 
 def test_realism_names_each_leave_as_the_staging_drew_it():
