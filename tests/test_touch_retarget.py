@@ -1,19 +1,23 @@
 """Contact-aware retargeting and a grasp that holds in MuJoCo (issue 18).
 
-Recall here is strict: the share of planned frames in which the planned reactor hand is in MuJoCo
-contact (not a near contact) with normal force > 0 with the planned actor part in that very frame
+Recall here is strict: the share of planned frames in which the planned hand is in MuJoCo contact (not a
+near contact) with normal force > 0 with the planned part of the partner in that very frame
 (``FidelityConfig(tolerance_s=0)``). Measured on the generated clips of the tests: the handshake,
 seed 3, plain 0.81, contact-aware 0.90; the pull, seed 1, with the reactor moved 4 cm back from the
-actor, plain 0.49, contact-aware 0.97.
+actor, plain 0.49, contact-aware 0.97. The actor's hand on the reactor's body closes the same way: the
+shoulder touch, seed 0, plain 0.06, contact-aware 1.00; the push, seed 0, 0.75 and 1.00.
 """
 
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 pytest.importorskip("mujoco")
 
+from remos_sim.errors import InputError  # noqa: E402
 from remos_sim.physics.fidelity import FidelityConfig, clip_planned_contacts, contact_fidelity  # noqa: E402
 from remos_sim.physics.mjcf import person_geometry  # noqa: E402
 from remos_sim.physics.retarget import PersonKinematics, RetargetConfig, _ramp, hand_calls, retarget  # noqa: E402
@@ -65,6 +69,21 @@ def test_contact_aware_retargeting_raises_recall_of_a_hand_that_misses():
     assert aware.unstable_frame == -1 and (aware.fall_frame == -1).all()
 
 
+@pytest.mark.parametrize("family", ["shoulder_touch", "push"])
+def test_the_actors_hand_lands_on_the_reactor(family):
+    # the actor's hand on the reactor's upper arm or chest: plain retargeting leaves it 3-20 mm short
+    # (strict recall, seed 0: shoulder touch 0.06, push 0.75); closed contact-aware it lands (1.00, 1.00;
+    # the push's mean normal force 14 -> 48 N)
+    clip = synth.generate_clip(family, 0)
+    plan = clip_planned_contacts(clip)
+    assert plan and all(c.hand.startswith("actor:") and not c.other.endswith("_hand") for c in plan)
+    plain, aware = (track(clip, TrackConfig(touch=t)) for t in ("none", "planned"))
+    assert aware.unstable_frame == -1 and (aware.fall_frame == -1).all()
+    (r0, f0), (r1, f1) = _strict_touch(clip, plain), _strict_touch(clip, aware)
+    assert r1 >= 0.95 and r1 >= r0 + 0.2, (r0, r1)
+    assert f1 > f0, (f0, f1)
+
+
 @pytest.fixture(scope="module")
 def retargeted():
     clip = synth.generate_clip("pull", 1)
@@ -80,9 +99,10 @@ def retargeted():
 
 def test_retargeting_outside_the_plan_is_bit_identical(retargeted):
     clip, kin, x, actor, plain, plan, aware = retargeted
+    ramp = RetargetConfig().touch_ramp
     on = np.zeros(clip.num_frames, bool)
-    for c in plan:
-        on[c.start:c.end] = True
+    for c in plan:  # the planned windows and their ramps
+        on[max(c.start - ramp, 0):c.end + ramp] = True
     assert np.array_equal(aware.qpos[~on], plain.qpos[~on])
     assert np.array_equal(aware.positions[~on], plain.positions[~on])
     assert not np.array_equal(aware.qpos[on], plain.qpos[on])
@@ -131,10 +151,22 @@ def test_hand_calls_and_ramp():
     plan = [PlannedContact(hand="actor:left_hand", other="reactor:right_hand", start=2, end=6),
             PlannedContact(hand="actor:right_hand", other="reactor:chest", start=0, end=3)]
     calls = hand_calls(plan, 8)
-    assert [(s, p) for s, _, p in calls] == [("right", "left_hand")]  # the push onto the chest calls no hand
+    assert [(s, p) for s, _, p in calls] == [("right", "left_hand")]  # the push onto the chest is no reactor call
     assert calls[0][1].tolist() == [0, 0, 1, 1, 1, 1, 0, 0]
-    ramp = _ramp(np.array([0, 1, 1, 1, 1, 1, 1, 1, 1, 0, 1, 1], bool), 3)
-    assert np.allclose(ramp, [0, 0.25, 0.5, 0.75, 1, 1, 0.75, 0.5, 0.25, 0, 0.25, 0.5])
+    # the actor's hand closes onto the reactor's body; the hand in the reactor's hand is the reactor's call
+    calls = hand_calls(plan, 8, person="actor")
+    assert [(s, p) for s, _, p in calls] == [("right", "chest")]
+    assert calls[0][1].tolist() == [1, 1, 1, 0, 0, 0, 0, 0]
+    # a predicted touch plan: the pairs name the reactor's part first
+    predicted = SimpleNamespace(pairs=["reactor:left_upper_arm|actor:right_hand", "reactor:right_hand|actor:left_hand"],
+                                weight=np.tile([0.9, 0.4], (8, 1)))
+    assert [(s, p) for s, _, p in hand_calls(predicted, 8)] == [("right", "left_hand")]
+    assert [(s, p, w[0]) for s, w, p in hand_calls(predicted, 8, person="actor")] == [("right", "left_upper_arm", 0.9)]
+    with pytest.raises(InputError, match="person must be"):
+        hand_calls(plan, 8, person="partner")
+    # whole over a window, however short; falling over 3 frames before and after it
+    ramp = _ramp(np.array([0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, 0, 1], bool), 3)
+    assert np.allclose(ramp, [0, 0, 0.25, 0.5, 0.75, 1, 1, 0.75, 0.5, 0.25, 0.5, 0.75, 1])
 
 
 def test_track_touch_mode_is_checked():
@@ -155,11 +187,13 @@ def test_cli_track_uses_the_planned_contacts(tmp_path, capsys):
     assert main(["track", str(src), "-o", str(tmp_path / "b.npz"), "--touch", "none", "--quiet"]) == 0
     a, b = load_pair(tmp_path / "a.npz"), load_pair(tmp_path / "b.npz")
     assert a.meta["history"][-1]["touch"] == "planned" and b.meta["history"][-1]["touch"] == "none"
-    # the actor's targets are the same; the reactor's differ where the plan calls the hand
+    # the actor's targets are the same (a hand in the hand is the reactor's call); the reactor's differ
+    # where the plan calls the hand (and over the ramp before it)
     assert np.array_equal(a.extras["actor_target_qpos"], b.extras["actor_target_qpos"])
     (c, *_) = clip_planned_contacts(clip)
     ra, rb = a.extras["reactor_target_qpos"], b.extras["reactor_target_qpos"]
-    assert np.array_equal(ra[: c.start], rb[: c.start]) and not np.array_equal(ra[c.start:c.end], rb[c.start:c.end])
+    before = c.start - RetargetConfig().touch_ramp
+    assert np.array_equal(ra[:before], rb[:before]) and not np.array_equal(ra[c.start:c.end], rb[c.start:c.end])
     assert np.array_equal(b.extras["reactor_target_qpos"], track(clip, TrackConfig()).target_qpos[1])
     out = tmp_path / "c.npz"
     assert main(["track", str(src), "-o", str(out), "--touch", "planned", "--backend", "mjwarp"]) == 2

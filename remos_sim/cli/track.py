@@ -36,7 +36,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-inverse-dynamics", action="store_true", help="plain PD, no contact-aware feed-forward")
     p.add_argument("--touch", choices=("planned", "none"), default=None,
                    help="planned (the default on the mujoco backend): where the clip plans contacts (meta contacts), "
-                   "retarget the reactor contact-aware, closing a hand the kinematics leaves short onto the actor; "
+                   "retarget both persons contact-aware, closing a hand the kinematics leaves short onto the partner; "
                    "none: plain retargeting (the default on mjwarp, which has no contact-aware retargeting)")
     p.add_argument("--workers", type=int, default=2, help="worker processes for --all-samples (default 2)")
     p.add_argument("--backend", choices=("mujoco", "mjwarp"), default="mujoco",

@@ -13,10 +13,11 @@ extra objective per palm and finger capsule within `touch_reach` of the partner,
 partner's pose as retargeted) where d > -touch_press: the hand closes onto the partner, a little past the
 surface so that the tracked fingers press. A capsule that the closure would sink deeper than both that and
 its plain depth is held there by the same term (a finger pushed deep inside the partner's hand ends up on
-its far side in the simulation, hooked). Only the
-hinges of that arm (collar to fingertips) move, within the same joint ranges; frames where the plan
-calls for no touch keep the plain solution bit for bit, and the closure blends in over `touch_ramp`
-frames at each end of a planned window.
+its far side in the simulation, hooked). Only the hinges of that arm (collar to fingertips) move, within
+the same joint ranges. The closure is whole over a planned window and blends in over the `touch_ramp`
+frames before it and out over those after it; the other frames keep the plain solution bit for bit. Either
+person's hands can be called for (:func:`hand_calls`): the tracker closes the reactor's onto the actor, then
+the actor's onto the reactor's body.
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ class RetargetConfig:
         grasp closes a little past the contact, so the tracked fingers press on it).
       touch_reach: capsules further than this [m] from the partner part in the plain solution are left
         where they are (the hand is not near the partner: the plan's window and the motion disagree).
-      touch_ramp: frames at each end of a planned window over which the closure blends in (0: none).
+      touch_ramp: frames before and after a planned window over which the closure blends in and out (0: none).
     """
 
     damping: float = 0.02
@@ -310,15 +311,17 @@ def _euler_in_range(rot, seq: str, lo: np.ndarray, hi: np.ndarray) -> np.ndarray
 
 
 def retarget(kin: PersonKinematics, targets: np.ndarray, *, config: RetargetConfig | None = None,
-             qpos0: np.ndarray | None = None, touch=None, partner: np.ndarray | None = None) -> RetargetResult:
+             qpos0: np.ndarray | None = None, touch=None, partner: np.ndarray | None = None,
+             person: str = "reactor") -> RetargetResult:
     """Retargets joint positions (N, J, 3) [m] onto the humanoid of `kin`.
 
     Args:
       kin: the person's kinematic model.
       targets: (N, J, 3) world joint positions [m].
       qpos0: (nq,) start for the first frame, else :meth:`PersonKinematics.initial_qpos`.
-      touch: the reactor's touch plan (see :func:`close_touches`), or None: plain retargeting.
+      touch: the touch plan (see :func:`close_touches`), or None: plain retargeting.
       partner: (N, J, 3) the partner's joint positions as retargeted [m]; needed with `touch`.
+      person: which of the plan's persons this one is (``"reactor"`` or ``"actor"``, :func:`hand_calls`).
     """
     config = config or RetargetConfig()
     with single_blas_thread():  # small matrices: BLAS threads only cost (remos_sim.physics.blas)
@@ -328,7 +331,7 @@ def retarget(kin: PersonKinematics, targets: np.ndarray, *, config: RetargetConf
         if partner is None:
             raise InputError("contact-aware retargeting needs the partner's joint positions")
         return _close_touches(kin, res, np.asarray(targets, np.float64), np.asarray(partner, np.float64),
-                              touch, config)
+                              touch, config, person)
 
 
 def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig,
@@ -386,15 +389,28 @@ def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig
 HAND_SIDES = ("left", "right")
 
 
-def hand_calls(touch, num_frames: int) -> list[tuple[str, np.ndarray, str]]:
-    """The reactor hand touches a plan calls for: (side, (N,) weight in [0, 1], partner contact part) per
-    pair whose reactor part is a hand.
+PERSONS = ("actor", "reactor")
+
+
+def hand_calls(touch, num_frames: int, person: str = "reactor") -> list[tuple[str, np.ndarray, str]]:
+    """The hand touches a plan calls for from `person` (``"reactor"`` or ``"actor"``): (side, (N,) weight
+    in [0, 1], partner contact part) per pair with one of that person's hands.
 
     `touch` is a :class:`~remos_sim.guidance.seek.TouchPlan` (anything with ``pairs``
     ``"reactor:<part>|actor:<part>"`` and an (N, P) ``weight``) or a sequence of
-    :class:`~remos_sim.physics.fidelity.PlannedContact` (a clip's planned contacts: a reactor hand as
-    the touching hand, or as the actor hand's touched part).
+    :class:`~remos_sim.physics.fidelity.PlannedContact` (a clip's planned contacts, either person's hand
+    as the touching hand). A hand in a partner's hand is the reactor's call only: one of the two hands
+    closes, so the two do not chase each other; the actor's hand is called for on the reactor's body.
     """
+    if person not in PERSONS:
+        raise InputError(f"person must be one of {', '.join(PERSONS)}, got {person!r}")
+    partner = PERSONS[1 - PERSONS.index(person)]
+
+    def call(mine: str, other: str) -> str | None:  # mine's hand side if it is called for, else None
+        if not mine.endswith("_hand") or (person == "actor" and other.endswith("_hand")):
+            return None
+        return mine[: -len("_hand")]
+
     out = []
     if hasattr(touch, "pairs"):
         w = np.asarray(touch.weight, np.float64)
@@ -403,54 +419,59 @@ def hand_calls(touch, num_frames: int) -> list[tuple[str, np.ndarray, str]]:
         if w.shape[0] != num_frames:
             raise InputError(f"touch plan covers {w.shape[0]} frames, the clip has {num_frames}")
         for k, pair in enumerate(touch.pairs):
-            r, _, a = pair.partition("|")
-            rp, ap = r.partition(":")[2], a.partition(":")[2]
-            if rp.endswith("_hand") and ap in CONTACT_PARTS:
-                out.append((rp[: -len("_hand")], np.clip(w[:, k], 0.0, 1.0), ap))
+            parts = dict(end.partition(":")[::2] for end in pair.split("|"))
+            mine, other = parts.get(person, ""), parts.get(partner, "")
+            side = call(mine, other)
+            if side is not None and other in CONTACT_PARTS:
+                out.append((side, np.clip(w[:, k], 0.0, 1.0), other))
         return out
     for c in touch:
-        ends = [c.hand, c.other]
-        mine = [e for e in ends if e.startswith("reactor:") and e.endswith("_hand")]
-        if not mine:
+        ends = dict(e.partition(":")[::2] for e in (c.hand, c.other))
+        if set(ends) != set(PERSONS):
             continue
-        other = ends[1 - ends.index(mine[0])]
+        side = call(ends[person], ends[partner])
+        if side is None:
+            continue
         w = np.zeros(num_frames)
         w[max(c.start, 0):min(c.end, num_frames)] = 1.0
-        out.append((mine[0].split(":")[1][: -len("_hand")], w, other.split(":")[1]))
+        out.append((side, w, ends[partner]))
     return out
 
 
 def _ramp(on: np.ndarray, frames: int) -> np.ndarray:
-    """(N,) blend weight: 0 off, rising over `frames` frames inside each run of `on` (the clip's ends
-    count as on, so a window at the clip's start or end does not ramp there)."""
+    """(N,) blend weight: 1 on, falling over the `frames` frames before and after each run of `on`
+    (``1 - distance / (frames + 1)``), 0 further away. The closure is whole over a planned window, however
+    short (a push lands in its first frame), and blends in and out beside it."""
     out = on.astype(np.float64)
     if frames <= 0 or not on.any():
         return out
-    n = len(on)
-    dist = np.full(n, n + 1.0)
-    off = np.flatnonzero(~on)
-    if len(off):
-        idx = np.arange(n)
-        dist = np.abs(idx[:, None] - off[None, :]).min(axis=1).astype(np.float64)
-    return np.where(on, np.minimum(1.0, dist / (frames + 1)), 0.0)
+    dist = np.abs(np.arange(len(on))[:, None] - np.flatnonzero(on)[None, :]).min(axis=1)
+    return np.maximum(0.0, 1.0 - dist / (frames + 1.0))
+
+
+def _widen(w: np.ndarray, frames: int) -> np.ndarray:
+    """(N,) the largest of `w` within `frames` frames of each frame (the call's weight over its ramp)."""
+    n = len(w)
+    return np.max([w[np.clip(np.arange(n) + k, 0, n - 1)] for k in range(-frames, frames + 1)], axis=0)
 
 
 def close_touches(kin: PersonKinematics, result: RetargetResult, targets: np.ndarray, partner: np.ndarray,
-                  touch, config: RetargetConfig | None = None) -> RetargetResult:
+                  touch, config: RetargetConfig | None = None, *, person: str = "reactor") -> RetargetResult:
     """Contact-aware retargeting of a plain :func:`retarget` result (module doc).
 
     Args:
-      kin: the person's (the reactor's) kinematic model; result: its plain retargeting of `targets`.
+      kin: the person's kinematic model; result: its plain retargeting of `targets`.
       targets: (N, J, 3) the person's joint positions [m]; partner: (N, J, 3) the partner's as retargeted.
-      touch: the touch plan (:func:`hand_calls`).
+      touch: the touch plan (:func:`hand_calls`); person: which of its persons this one is
+        (``"reactor"`` or ``"actor"``).
     """
     with single_blas_thread():
         return _close_touches(kin, result, np.asarray(targets, np.float64), np.asarray(partner, np.float64),
-                              touch, config or RetargetConfig())
+                              touch, config or RetargetConfig(), person)
 
 
 def _close_touches(kin: PersonKinematics, result: RetargetResult, targets: np.ndarray, partner: np.ndarray,
-                   touch, config: RetargetConfig) -> RetargetResult:
+                   touch, config: RetargetConfig, person: str = "reactor") -> RetargetResult:
     from remos_sim.capsules import segment_closest_points
 
     sk = kin.geom.skeleton
@@ -458,7 +479,7 @@ def _close_touches(kin: PersonKinematics, result: RetargetResult, targets: np.nd
     if targets.shape != result.positions.shape or partner.shape != targets.shape:
         raise InputError(f"contact-aware retargeting: targets and partner must be {result.positions.shape}, got "
                          f"{targets.shape} and {partner.shape}")
-    calls = hand_calls(touch, N)
+    calls = hand_calls(touch, N, person)
     if not calls or config.touch_weight <= 0:
         return result
     caps = body_capsules(sk)
@@ -474,8 +495,9 @@ def _close_touches(kin: PersonKinematics, result: RetargetResult, targets: np.nd
                            if caps.part[i] in ("hand", "finger")], np.int64)
         if not mine or len(dofs) == 0 or len(hand) == 0:
             continue
+        blend = _ramp(np.max([w for w, _ in mine], axis=0) > 0, config.touch_ramp)
+        mine = [(_widen(w, config.touch_ramp), part) for w, part in mine]  # called for over the ramp too
         weight = np.max([w for w, _ in mine], axis=0)
-        blend = _ramp(weight > 0, config.touch_ramp)
         moved = np.flatnonzero(kin.ancestor[:, dofs].any(axis=1))  # the joints these hinges move
         wj = w_joint[moved, None].repeat(3, 1).reshape(-1)
         eye = lam2 * np.eye(len(dofs))

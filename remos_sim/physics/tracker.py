@@ -288,10 +288,12 @@ def track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: Tr
                  touch=None) -> TrackResult:
     """Tracks one or two persons' joint positions (N, J, 3) [m] at `fps` (see the module doc).
 
-    `touch`: the reactor's touch plan (a :class:`~remos_sim.guidance.seek.TouchPlan` or a clip's planned
-    contacts, :func:`~remos_sim.physics.retarget.hand_calls`): the reactor is retargeted contact-aware
-    (:func:`~remos_sim.physics.retarget.close_touches`, onto the actor as retargeted), so a hand the
-    kinematics leaves short of the partner closes onto it. None (the default): plain retargeting.
+    `touch`: the touch plan (a :class:`~remos_sim.guidance.seek.TouchPlan` or a clip's planned
+    contacts, :func:`~remos_sim.physics.retarget.hand_calls`): both persons are retargeted contact-aware
+    (:func:`~remos_sim.physics.retarget.close_touches`), the reactor's hands onto the actor as retargeted,
+    then the actor's hands onto the reactor's body as closed, so a hand the kinematics leaves short of the
+    partner closes onto it (a push lands, a hand rests on the shoulder). None (the default): plain
+    retargeting.
     Runs with one BLAS thread (:mod:`remos_sim.physics.blas`): the matrices are small.
     """
     import scipy.interpolate  # noqa: F401  (load scipy's BLAS before limiting its threads)
@@ -337,9 +339,11 @@ def _track_arrays(persons: Sequence[np.ndarray], skeleton, fps: float, config: T
     if N < 2:
         raise InputError(f"a clip to track needs at least 2 frames, got {N}")
     geoms, rets = (list(v) for v in zip(*(_retargeted(p, skeleton, cfg) for p in persons), strict=True))
-    if touch is not None and len(persons) == 2:  # contact-aware: the reactor's hands onto the actor
+    if touch is not None and len(persons) == 2:  # contact-aware: the reactor's hands onto the actor, then the actor's
         rets[1] = close_touches(PersonKinematics(geoms[1], cfg.humanoid), rets[1], persons[1], rets[0].positions,
-                                touch, cfg.retarget)
+                                touch, cfg.retarget, person="reactor")
+        rets[0] = close_touches(PersonKinematics(geoms[0], cfg.humanoid), rets[0], persons[0], rets[1].positions,
+                                touch, cfg.retarget, person="actor")
     # control and physics steps that fit whole into a frame
     k_ctrl = max(1, round(cfg.control_hz / fps))
     T = 1.0 / (fps * k_ctrl)
