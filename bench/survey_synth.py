@@ -3,10 +3,10 @@
     python bench/survey_synth.py                      # 3 test clips per family from data/synth_final/test
     python bench/survey_synth.py --dir DIR --per-family 5 --families dance,spar --json survey.json
     python bench/survey_synth.py --feasibility          # input red flags over every clip of the folder
-    python bench/survey_synth.py --touch planned        # the reactor retargeted contact-aware (as `remos-sim track`)
+    python bench/survey_synth.py --touch none           # plain retargeting (default: contact-aware, as `remos-sim track`)
 
 For every clip (the first `--per-family` files ``<family>_<seed>.npz`` of the folder, by name) it runs
-``track(clip, TrackConfig())`` and prints one row per clip and a mean row per family:
+``track(clip, TrackConfig(touch=...))`` and prints one row per clip and a mean row per family:
 tracking error per person [mm] (mean over all frames; STATS.json's ``tracking_error_mm`` covers only
 the frames before an instability), residual force [% body weight] (mean), tracked share
 (frames within 0.5 m), falls and the unstable frame, and the planned hand-contact frames found in the
@@ -164,8 +164,9 @@ def main() -> None:
     ap.add_argument("--families", default=",".join(FAMILY_MODULES), help="comma-separated (default: every family)")
     ap.add_argument("--json", type=Path, default=None, help="also write the rows here")
     ap.add_argument("--feasibility", action="store_true", help="only the input red flags, every clip of --dir")
-    ap.add_argument("--touch", choices=("none", "planned"), default="none",
-                    help="planned: retarget the reactor contact-aware onto the clip's planned contacts")
+    ap.add_argument("--touch", choices=("none", "planned"), default="planned",
+                    help="planned (the default, as `remos-sim track`): retarget both persons contact-aware onto the "
+                    "clip's planned contacts; none: plain retargeting")
     args = ap.parse_args()
     if args.feasibility:
         print(feasibility_table(args.dir, args.families.split(",")))
