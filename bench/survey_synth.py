@@ -3,7 +3,7 @@
     python bench/survey_synth.py                      # 3 test clips per family from data/synth_final/test
     python bench/survey_synth.py --dir DIR --per-family 5 --families dance,spar --json survey.json
     python bench/survey_synth.py --feasibility          # input red flags over every clip of the folder
-    python bench/survey_synth.py --touch none           # plain retargeting (default: contact-aware, as `remos-sim track`)
+    python bench/survey_synth.py --touch none           # plain retargeting (default: contact-aware, as track does)
 
 For every clip (the first `--per-family` files ``<family>_<seed>.npz`` of the folder, by name) it runs
 ``track(clip, TrackConfig(touch=...))`` and prints one row per clip and a mean row per family:

@@ -517,13 +517,37 @@ def test_real_setup_spans_start_gaps_headings_arrivals_and_leaves():
 
 # sha256 (first 16 hex digits) of actor + reactor of 4 s real clips: chains leave the ten families' clips as
 # they were. Changed on purpose by the handshake stance (handshake:0) and then by the upper-body scale of the
-# real setup's bodies (all four; issue 19): a change here is a new data set, retrain on it.
+# real setup's bodies (all four; issue 19), then by the heel pivot of its turning feet (all four): a change
+# here is a new data set, retrain on it.
 REAL_HASHES = {
-    "handshake:0": "7dc3b848c9f76e7c",
-    "dance:2000003": "3745b50f01489526",
-    "handover:1000008": "0b63ef7743347f30",
-    "hold_hands_walk:5": "257e34517909c95a",
+    "handshake:0": "4e492d9c3c0582f9",
+    "dance:2000003": "f60f395f3d9e341f",
+    "handover:1000008": "90add7b78de165e7",
+    "hold_hands_walk:5": "bc26de4e903a6d85",
 }
+
+
+def test_real_setup_pivots_its_feet_on_the_heels(monkeypatch):
+    """A turning foot lifts its ball and pivots on the heel, which stays on the floor: on the humanoid's box
+    soles (6 cm behind the ankle) no frame sinks. Pivoting about the ankle (heel 0, as before) dips the
+    heel 7.3-8.3 mm in these clips; the ankle then only rises, its path on the floor is the same."""
+    from remos_sim.physics.plausibility import ground_penetration_mm
+    from remos_sim.synth.families import _common
+
+    def dips(c):
+        return [float(ground_penetration_mm(np.asarray(x, np.float64), c.skeleton).max()) for x in (c.actor, c.reactor)]
+
+    ankles = list(SMPLH52.ankles)
+    for fam, seed in (("handshake", 0), ("handshake", 1), ("high_five", 0)):
+        heel = generate_clip(fam, seed)
+        with monkeypatch.context() as m:
+            m.setattr(_common, "REAL_HEEL", 0.0)
+            ankle = generate_clip(fam, seed)
+        assert max(dips(heel)) < 0.5 and max(dips(ankle)) > 5.0, (fam, seed, dips(heel), dips(ankle))
+        for a, b in ((heel.actor, ankle.actor), (heel.reactor, ankle.reactor)):
+            np.testing.assert_allclose(a[:, ankles, :2], b[:, ankles, :2], atol=1e-6)
+            rise = a[:, ankles, 2] - b[:, ankles, 2]
+            assert rise.min() > -1e-6 and rise.max() < 0.012
 
 
 def test_real_4s_clips_unchanged():

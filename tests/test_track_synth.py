@@ -57,7 +57,7 @@ def tracked():
     out = {}
     for family, seeds in (("handshake", (0, 1)), ("high_five", (0, 1, 2, 3))):
         for seed in seeds:
-            clip = synth.generate_clip(family, seed, synth.SynthConfig(setup="v4"))  # the clips these were set on
+            clip = synth.generate_clip(family, seed)
             assert clip.meta["contacts"], f"{family} {seed} plans no contact"
             out[family, seed] = clip, track(clip, cfg)
     return out
@@ -132,7 +132,8 @@ def test_no_margin_records_overlaps_only(tracked):
 def test_synthetic_planted_feet_neither_sink_nor_float(tracked):
     """The generator plants the feet flat (ankle ~8.5 cm, ball joint 4 cm up): on the soles that is 0 mm of
     penetration and floating (the capsule measure said ~10 mm), and the simulation keeps them within the
-    contact's few millimetres (measured: <= 2.3 mm mean, 6 mm max)."""
+    contact's few millimetres (measured on these real-setup clips: 2.1-3.2 mm mean; the turning feet pivot
+    on their heels, which stay on the floor)."""
     for (family, seed), (clip, result) in tracked.items():
         s = track_stats(result, clip.skeleton)
         for who in ("actor", "reactor"):

@@ -29,6 +29,9 @@ class GaitStyle:
       pivot_deg: largest turn [deg] of the pelvis heading against a planted foot; beyond it the
         planted foot pivots on its heel (ankle fixed in the world, ball lifted off the ground).
       pivot_lift: how high [m] the ball of a pivoting foot rises.
+      heel: how far behind the ankle [m] the heel meets the ground: a pivoting foot turns its ball up
+        about that point, the ankle rising so that the heel stays on the floor; 0: about the ankle,
+        the heel dipping below the floor by up to about 8 mm (the v4 setup).
     """
 
     swing_s: float = 0.36
@@ -39,6 +42,7 @@ class GaitStyle:
     stance_fwd: float = -0.03
     pivot_deg: float = 30.0
     pivot_lift: float = 0.02
+    heel: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,7 +146,11 @@ def plan_feet(
     pad = np.pad(turning, ((2, 2), (0, 0)))
     for d in range(-2, 3):
         up = np.maximum(up, pad[2 + d : 2 + d + N] * (1.0 - 0.3 * abs(d)))
-    drop = body.ankle_z - body.toe_z - style.pivot_lift * up * stance
+    drop0 = body.ankle_z - body.toe_z
+    drop = drop0 - style.pivot_lift * up * stance
+    if style.heel > 0:  # the foot's pitch up about the heel: the ankle rises by the heel's dip about it
+        pitch = np.arcsin(drop0 / body.foot) - np.arcsin(drop / body.foot)
+        ankle[..., 2] += style.heel * np.sin(pitch) - body.ankle_z * (1.0 - np.cos(pitch))
     horiz = np.sqrt(body.foot**2 - drop**2)
     toe = ankle + np.stack([horiz * np.cos(yaw), horiz * np.sin(yaw), -drop], -1)
     return Feet(ankle_w=ankle, toe_w=toe, yaw=yaw, stance=stance)

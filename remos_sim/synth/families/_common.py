@@ -15,6 +15,7 @@ from remos_sim.synth.staging import Staging, draw_staging, stage
 REAL_ARM_SWING = (0.10, 0.30)  # [m per 0.3 m of foot offset] the real setup's arm swing
 REAL_SWING_S = (0.28, 0.36)  # [s] the real setup's swing time of one foot
 REAL_UPPER_BODY = (0.55, 1.05)  # the real setup's upper-body height scale (body.with_upper_body_scale)
+REAL_HEEL = 0.06  # [m] where the real setup's pivoting foot meets the floor, behind the ankle (gait.GaitStyle.heel)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -146,6 +147,9 @@ def new_ctx(
         # over the pelvis, SMPL-H's 0.46 m): the real setup scales it, legs and arms kept.
         upper = [float(body_rng.uniform(*REAL_UPPER_BODY)) for _ in bodies]
         bodies = [with_upper_body_scale(b, f) for b, f in zip(bodies, upper, strict=True)]
+        # A turning foot pivots about its heel, which stays on the floor (the humanoid's sole reaches 6 cm
+        # behind the ankle, remos_sim.physics.ground.SOLE_HEEL).
+        styles = [dataclasses.replace(s, gait=dataclasses.replace(s.gait, heel=REAL_HEEL)) for s in styles]
     people = [Person(b, n_frames, fps, s.gait, arm_swing=s.arm_swing) for b, s in zip(bodies, styles, strict=True)]
     params = {who: {**b.params(), **s.params()} for who, b, s in zip(("actor", "reactor"), bodies, styles, strict=True)}
     if body_rng is not None:
