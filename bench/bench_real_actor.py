@@ -63,8 +63,30 @@ def load_cmu(cmu_dir: Path):
     return load_real_pair(files)
 
 
+def baseline_samplers(data: Path, skeleton) -> dict:
+    """The fair trivial reactors of ``remos-sim eval`` (:mod:`remos_sim.eval.baselines`) as samplers, their
+    statistics from every 10th training clip of `data` (as ``remos-sim eval`` takes them): the mean pose and
+    the mirrored actor at the mean place. Neither uses the real reactor; both are deterministic."""
+    from remos_sim.eval import baselines
+    from remos_sim.motion.clip import load_pair
+    from remos_sim.motion.dataset import list_split
+
+    means = baselines.training_means([load_pair(p) for p in list_split(data, "train")[::10]])
+    train_names = load_pair(list_split(data, "train")[0]).skeleton.joint_names
+    pose_n = means.pose_n[[train_names.index(n) for n in skeleton.joint_names]]
+
+    def mean_pose(pair, seed):
+        return baselines.mean_pose(pair.actor, pose_n, pair.skeleton, face=True)
+
+    def mirrored(pair, seed):
+        root = baselines.place_root(pair.actor, means.place, pair.skeleton)
+        return baselines.mirrored_actor(pair.actor, root, pair.skeleton)
+
+    return {"Mean pose": mean_pose, "Mirrored actor (mean place)": mirrored}
+
+
 def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance: list[str], steps: int,
-        quiet: bool = False) -> dict:
+        quiet: bool = False, baselines_data: Path | None = None) -> dict:
     """{settings, moves, results: {label: {checkpoint, guidance, directions, pooled, passes, ...}}}."""
     from remos_sim.eval.evaluate import EvalConfig
     from remos_sim.nn.checkpoint import load_model
@@ -76,6 +98,10 @@ def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance:
             label = f"`{ckpt}`, guidance `{g}`"
             samplers[label] = model_sampler(model, EvalConfig(samples=1, steps=steps, guidance=g, baselines=False))
             runs[label] = {"checkpoint": ckpt, "guidance": g}
+    if baselines_data is not None:
+        for label, fn in baseline_samplers(baselines_data, clip.skeleton).items():
+            samplers[label] = fn
+            runs[label] = {"baseline": label, "statistics": f"{baselines_data} (train split, every 10th clip)"}
 
     def progress(label: str, d: str, s: dict) -> None:
         if not quiet:
@@ -132,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-shift", type=float, default=2.0, help="floor shift per axis [m] (default 2)")
     ap.add_argument("--margin", type=float, default=0.1, help="meeting: root gap within this of its minimum [m] "
                                                               "(default 0.1)")
+    ap.add_argument("--baselines", type=Path, default=None, metavar="DATA",
+                    help="also the fair trivial reactors (mean pose, mirrored actor at the mean place), their "
+                         "statistics from DATA's training split (the model's training data)")
     ap.add_argument("--out", default="bench/results/real_actor", metavar="PREFIX",
                     help="writes PREFIX.md and PREFIX.json (default bench/results/real_actor)")
     ap.add_argument("--overwrite", action="store_true", help="replace existing output files")
@@ -155,7 +184,10 @@ def main(argv: list[str] | None = None) -> int:
                 raise RemosError(f"--checkpoint {c}: no such folder")
             checkpoints[c] = str(where)
         clip = load_cmu(args.cmu_dir or default_cmu_dir())
-        result = run(clip, checkpoints, config, guidance=args.guidance, steps=args.steps, quiet=args.quiet)
+        if args.baselines is not None and not args.baselines.is_dir():
+            raise RemosError(f"--baselines {args.baselines}: no such folder")
+        result = run(clip, checkpoints, config, guidance=args.guidance, steps=args.steps, quiet=args.quiet,
+                     baselines_data=args.baselines)
     except RemosError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
