@@ -274,6 +274,19 @@ def test_init_from_copies_a_checkpoint_and_rejects_another_network(data_dir, tmp
     other = build_model(TrainConfig(**{**TINY, "d_model": 8}, max_steps=1).model_config(a.skeleton))
     with pytest.raises(InputError, match="differs"):
         _init_from(other, str(src.checkpoint))
+    # a run with the actor's context starts from a checkpoint without it: every weight of the checkpoint is
+    # copied, the context input keeps its own initialization; the other way round is refused
+    ctx_cfg = TrainConfig(**TINY, max_steps=1, context=8).model_config(a.skeleton)
+    torch.manual_seed(0)
+    ctx = build_model(ctx_cfg)
+    init = {k: v.clone() for k, v in ctx.state_dict().items()}
+    kept = _init_from(ctx, str(src.checkpoint))
+    assert kept and all(k.startswith("body.") and "context" in k for k in kept), kept
+    for k, v in ctx.state_dict().items():
+        assert torch.equal(v, init[k] if k in kept else a.state_dict()[k]), k
+    ctx_run = train(TrainConfig(**TINY, max_steps=1, context=8), data_dir, tmp_path / "ctx")
+    with pytest.raises(InputError, match="differs"):
+        _init_from(build_model(cfg.model_config(a.skeleton)), str(ctx_run.checkpoint))
 
 
 def test_a_run_written_before_new_options_resumes(data_dir, tmp_path):

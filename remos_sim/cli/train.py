@@ -59,7 +59,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="translate each window by the actor's root at its first frame, not at every frame "
                         "(the actor's trajectory stays visible; not in the paper)")
     p.add_argument("--init-from", metavar="CHECKPOINT", default=None,
-                   help="start a new run from this checkpoint's weights (fine-tuning; same network sizes)")
+                   help="start a new run from this checkpoint's weights (fine-tuning; same network sizes; a run with "
+                   "--context may start from one without: its context input starts fresh)")
     p.add_argument("--device", type=device, default="cpu",
                    help="torch device: cpu, cuda, cuda:N or mps, checked before any work (default cpu)")
     p.add_argument("--nproc", type=int, default=1,

@@ -53,7 +53,8 @@ class TrainConfig:
         `context_stride` frames (nn.context; the paper: 0).
       mask_threshold: [m] of the hand-interaction masks (Eq. 4).
       zero_snr: the noise schedule rescaled to zero terminal SNR (diffusion.schedule; not in the paper).
-      init_from: a checkpoint (same architecture) whose weights start a new run (fine-tuning); None: random.
+      init_from: a checkpoint (same architecture, or one module fewer: a run with ``context`` from one without)
+        whose weights start a new run (fine-tuning); None: random.
       face_actor: turn each window so the actor faces +X before the translation of Sec. 5.1 (see
         motion.normalize; False: the paper's normalization).
       window_frame: translate each window by the actor's root at its first frame, not at every frame
@@ -308,17 +309,20 @@ def _to(b: Batch, device: str) -> Batch:
     return b if device == "cpu" else b.to(device)
 
 
-def _init_from(model, path: str) -> None:
-    """Copies the weights (and standardization buffers) of the checkpoint at `path` into `model`."""
+def _init_from(model, path: str) -> list[str]:
+    """Copies the weights (and standardization buffers) of the checkpoint at `path` into `model`. A module
+    that this run adds and the checkpoint lacks (the actor context's input of ``--context``) keeps its own
+    initialization; every weight of the checkpoint must fit one of the run's. Returns the names kept."""
     from remos_sim.nn.checkpoint import load_model
 
     src, _ = load_model(path)
     want, have = model.state_dict(), src.state_dict()
-    bad = sorted(k for k in set(want) | set(have) if k not in want or k not in have or want[k].shape != have[k].shape)
+    bad = sorted(k for k in have if k not in want or want[k].shape != have[k].shape)
     if bad:
         raise InputError(f"--init-from {path}: its network differs from this run's (e.g. {bad[:3]}); use the same "
                          "sizes, skeleton and ablation")
-    model.load_state_dict(have)
+    model.load_state_dict(have, strict=False)
+    return sorted(set(want) - set(have))
 
 
 def _any_rank(flag: bool, distributed: bool) -> bool:
