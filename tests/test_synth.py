@@ -486,7 +486,7 @@ def test_real_setup_is_recorded_and_both_persons_walk(clips):
             if st[who]["walk_m"] > 0.2:
                 assert path_in > 0.5 * st[who]["walk_m"], (fam, who, path_in, st[who])
                 walked[who] += 1
-            assert st[who]["leave"] in ("stay", "step_back", "turn_away")
+            assert st[who]["leave"] in ("stay", "step_back", "turn_away", "walk_past")
         gap = np.linalg.norm(c.actor[0, 0, :2] - c.reactor[0, 0, :2])
         assert gap == pytest.approx(st["start_gap_m"], abs=1e-3)
     assert walked["actor"] >= 5 and walked["reactor"] >= 5, walked
@@ -505,7 +505,7 @@ def test_real_setup_spans_start_gaps_headings_arrivals_and_leaves():
     assert walking.min() < -1.5 and walking.max() > 1.5  # walkers start off their line and turn
     first = [int(d.approach[0].arrive_s > d.approach[1].arrive_s) for d in draws if d.walkers == "both"]
     assert 0.2 < np.mean(first) < 0.8  # either may arrive first
-    assert {lv.mode for d in draws for lv in d.leave} == {"stay", "step_back", "turn_away"}
+    assert {lv.mode for d in draws for lv in d.leave} == {"stay", "step_back", "turn_away", "walk_past"}
     assert max(max(a.walk_m for a in d.approach) for d in draws) > 2.0
     # In the clips themselves (8 s), the start gap and the start headings off the partner span too.
     cs = [generate_clip(f, s, SynthConfig(seconds=8.0)) for f in ("handshake", "handover") for s in range(4)]
@@ -517,13 +517,13 @@ def test_real_setup_spans_start_gaps_headings_arrivals_and_leaves():
 
 # sha256 (first 16 hex digits) of actor + reactor of 4 s real clips: chains leave the ten families' clips as
 # they were. Changed on purpose by the handshake stance (handshake:0) and then by the upper-body scale of the
-# real setup's bodies (all four; issue 19), then by the heel pivot of its turning feet (all four): a change
-# here is a new data set, retrain on it.
+# real setup's bodies (all four; issue 19), then by the heel pivot of its turning feet and the walk past the
+# partner among the leaves (all four): a change here is a new data set, retrain on it.
 REAL_HASHES = {
-    "handshake:0": "4e492d9c3c0582f9",
-    "dance:2000003": "f60f395f3d9e341f",
-    "handover:1000008": "90add7b78de165e7",
-    "hold_hands_walk:5": "bc26de4e903a6d85",
+    "handshake:0": "20aecf8fd643a3d6",
+    "dance:2000003": "2b6b6a6a32d29e68",
+    "handover:1000008": "ac590380fcdd293e",
+    "hold_hands_walk:5": "b5ffcda29b9386ad",
 }
 
 
@@ -683,7 +683,7 @@ def test_realism_names_each_leave_as_the_staging_drew_it():
         drawn = tuple(_setup(c)[w]["leave"] for w in ("actor", "reactor"))
         assert realism.meeting(c.actor, c.reactor, c.fps, SMPLH52.joint_names).leave == drawn, s
         seen.update(drawn)
-    assert seen == {"stay", "step_back", "turn_away"}
+    assert seen == {"stay", "step_back", "turn_away", "walk_past"}
 
 
 def test_real_handshakes_stand_aside_toward_the_offered_hand():

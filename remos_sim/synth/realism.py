@@ -214,7 +214,7 @@ def meeting(actor: np.ndarray, reactor: np.ndarray, fps: float, names) -> Meetin
     for p, x in enumerate(xs):
         me, other = pel[p], pel[1 - p]
         moved = me[-1] - me[i_rel]
-        to_other = other[-1] - me[-1]
+        to_other = other[i_rel] - me[-1]  # where the partner stood at the release
         cos = float(_forward(x[-1], names) @ to_other / max(np.linalg.norm(to_other), 1e-9))
         onward = float(moved @ (other[i_rel] - me[i_rel])) > 0.0
         leave.append("stay" if np.linalg.norm(moved) <= 0.1 else "walk_past" if onward

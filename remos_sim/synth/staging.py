@@ -7,8 +7,8 @@ paths and headings outside it: before, each person stands somewhere 1-4 m apart 
 gap) facing anywhere, idles, and walks a curved path at its own speed (with an optional slow-down)
 to its meeting place, turning as it walks (a person who does not walk turns on the spot); either may
 arrive first, and the core may begin a little before the later one has stopped. After the core each
-person stays, steps back, or turns away and walks off. Idle weight shifts, trunk sway and head turns
-fill the standing time. Everything is added onto the family's plan (displacements and heading
+person stays, steps back, turns away and walks off, or walks on past the partner. Idle weight shifts,
+trunk sway and head turns fill the standing time. Everything is added onto the family's plan (displacements and heading
 offsets that are zero during the core), so the core's contacts are unchanged.
 
 The staging draws from its own random stream, so a ``real`` clip's bodies, styles and core parameters
@@ -29,7 +29,9 @@ SETUPS = ("real", "v4")  # v4: the generator of data/synth_v4 (no staging), bit 
 START_GAP = (1.0, 4.0)  # [m] pelvis to pelvis at the first frame
 MAX_WALK = 2.5  # [m] the farthest one person walks to the meeting
 WALK_SPEED = (0.8, 1.35)  # [m/s] peak walking speed
-LEAVES = ("stay", "step_back", "turn_away")
+LEAVES = ("stay", "step_back", "turn_away", "walk_past")
+LEAVE_P = (0.2, 0.2, 0.3, 0.3)  # how often each leave is drawn (a walk past is redrawn most: it walks fastest)
+_MAX_VEER = 1.2  # [rad] the sharpest veer of a walk past the partner
 _D_MEET = 0.45  # [m] the closest meeting distance: the walks, timed before the core is known, only shrink
 
 
@@ -60,7 +62,8 @@ class Approach:
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Leave:
     """How one person parts: `mode` in :data:`LEAVES`, from `start_s` [s]; `turn_rad` the turn away,
-    `turn_s` its duration; `distance_m` how far it steps back; `speed` its walking speed [m/s]."""
+    `turn_s` its duration; `distance_m` how far it steps back; `speed` its walking speed [m/s];
+    `veer_rad` (walk past) how far it first turns off its facing to pass the partner."""
 
     mode: str
     start_s: float
@@ -68,6 +71,7 @@ class Leave:
     turn_s: float
     distance_m: float
     speed: float
+    veer_rad: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -158,11 +162,11 @@ def _draw_leaves(rng: np.random.Generator, end_s: float) -> tuple[Leave, Leave]:
     """Both persons' leaves after a core that ends at `end_s` [s] (each within 0.3 s of it)."""
     leaves = []
     for _ in range(2):
-        mode = str(rng.choice(LEAVES, p=[0.3, 0.25, 0.45]))
+        mode = str(rng.choice(LEAVES, p=LEAVE_P))
         leaves.append(Leave(mode=mode, start_s=end_s + float(rng.uniform(-0.3, 0.3)),
                             turn_rad=float(rng.choice([-1.0, 1.0]) * rng.uniform(1.9, np.pi)),
                             turn_s=float(rng.uniform(0.7, 1.1)), distance_m=float(rng.uniform(0.2, 0.5)),
-                            speed=float(rng.uniform(*WALK_SPEED))))
+                            speed=float(rng.uniform(*WALK_SPEED)), veer_rad=float(rng.uniform(0.15, 0.5))))
     return leaves[0], leaves[1]
 
 
@@ -242,8 +246,8 @@ def _approach(p: Person, a: Approach, face: float, away: np.ndarray, i0: int, t:
     return disp, dh
 
 
-def _leave(p: Person, lv: Leave, t: np.ndarray, fps: float):
-    """(N, 2) displacement and (N,) heading offset of person `p` for its leave."""
+def _leave(p: Person, q: Person, lv: Leave, t: np.ndarray, fps: float):
+    """(N, 2) displacement and (N,) heading offset of person `p` for its leave (`q`: the partner)."""
     N = len(t)
     disp, dh = np.zeros((N, 2)), np.zeros(N)
     i = min(int(np.ceil(lv.start_s * fps)), N - 1)
@@ -254,6 +258,21 @@ def _leave(p: Person, lv: Leave, t: np.ndarray, fps: float):
     elif lv.mode == "turn_away":
         dh[:] = lv.turn_rad * smoothstep((t - lv.start_s) / lv.turn_s)
         v = lv.speed * smoothstep((t - lv.start_s - 0.35 * lv.turn_s) / 0.7)
+        vel = v[:, None] * _dir(face + dh)
+        disp[1:] = np.cumsum(0.5 * (vel[1:] + vel[:-1]), 0) / fps
+    elif lv.mode == "walk_past":
+        # Walks on past the partner (as real walkers part after a passing handshake): veers off its facing
+        # to the side away from the partner, at least to 90 degrees off the partner's bearing (so that the
+        # two do not come closer than at the meeting; at most `_MAX_VEER`), walks by, then straightens out.
+        d = q.root_xy[i] - p.root_xy[i]
+        c, s = np.cos(face), np.sin(face)
+        ahead, aside = float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1])  # partner in p's frame
+        sign = -np.sign(aside) if abs(aside) > 0.02 else 1.0
+        need = np.pi / 2 - abs(float(np.arctan2(aside, ahead)))
+        veer = sign * float(np.clip(need, lv.veer_rad, _MAX_VEER))
+        back_s = lv.start_s + 0.5 * lv.turn_s + (max(ahead, 0.0) + 0.4) / lv.speed
+        dh[:] = veer * (smoothstep((t - lv.start_s) / (0.5 * lv.turn_s)) - smoothstep((t - back_s) / lv.turn_s))
+        v = lv.speed * smoothstep((t - lv.start_s) / 1.0)
         vel = v[:, None] * _dir(face + dh)
         disp[1:] = np.cumsum(0.5 * (vel[1:] + vel[:-1]), 0) / fps
     return disp, dh
@@ -292,15 +311,16 @@ def stage(st: Staging, actor: Person, reactor: Person, fps: float) -> dict:
         a = dataclasses.replace(a, walk_m=a.walk_m * k_walk, speed=a.speed * k_walk)
         plans.append(_approach(p, a, face, away, i0, t))
         rec[("actor", "reactor")[k]].update(walk_m=round(a.walk_m, 4), speed_mps=round(a.speed, 4))
+    leaves = [_leave(p, q, lv, t, fps) for p, q, lv in zip(persons, persons[::-1], st.leave, strict=True)]
     for k, p in enumerate(persons):
         d_in, h_in = plans[k]
         lv = st.leave[k]
-        d_out, h_out = _leave(p, lv, t, fps)
+        d_out, h_out = leaves[k]
         # Idle: a slow weight shift side to side and head turns while standing (not walking).
         a = st.approach[k]
         standing = (1 - smoothstep((t - a.start_s + 0.3) / 0.3)) if a.walk_m > 0 else np.ones(N)
         standing = np.maximum(standing, smoothstep((t - a.arrive_s) / 0.4))
-        if lv.mode == "turn_away":
+        if lv.mode in ("turn_away", "walk_past"):
             standing = np.minimum(standing, 1 - smoothstep((t - lv.start_s) / 0.3))
         # ... before and after the interaction, not during it.
         standing = standing * np.maximum(1 - smoothstep((t - st.t0 + 0.3) / 0.3),
