@@ -686,6 +686,30 @@ def test_realism_names_each_leave_as_the_staging_drew_it():
     assert seen == {"stay", "step_back", "turn_away", "walk_past"}
 
 
+def test_a_walk_past_passes_the_partner_and_comes_no_closer():
+    """A person who walks past its partner after the interaction (with 1.5 s of the clip left) goes on past
+    where the partner stood (the measured leave is "walk_past"), at least 0.8 m on, and the two pelvises come
+    at most 4 cm closer than at the leave's start (measured: 0-3 cm): it veers off to pass, it does not walk
+    into the partner."""
+    seen = 0
+    for s in range(20):
+        c = generate_clip("handshake", s, SynthConfig(seconds=8.0))
+        st = _setup(c)
+        walkers = [k for k, w in enumerate(("actor", "reactor")) if st[w]["leave"] == "walk_past"]
+        if not walkers or max(st[w]["leave_s"] for w in ("actor", "reactor")) > 6.5:
+            continue  # a leave that the clip's end cuts short
+        seen += 1
+        m = realism.meeting(c.actor, c.reactor, c.fps, SMPLH52.joint_names)
+        gap = np.linalg.norm(c.actor[:, 0, :2] - c.reactor[:, 0, :2], axis=-1)
+        i = int(min(st[w]["leave_s"] for w in ("actor", "reactor")) * c.fps)
+        assert gap[i:].min() > gap[i] - 0.04, (s, gap[i], gap[i:].min())
+        for k in walkers:
+            assert m.leave[k] == "walk_past", (s, k, m.leave)
+            x = (c.actor, c.reactor)[k][:, 0, :2]
+            assert np.linalg.norm(x[-1] - x[i]) > 0.8, s
+    assert seen >= 5, seen
+
+
 def test_real_handshakes_stand_aside_toward_the_offered_hand():
     """The real stance: the partner stands 0.57-0.8 m ahead of the actor and aside toward the offered
     hand (to the actor's right for a right-hand shake: CMU 18/19 meet 0.67 m ahead, 0.41 m aside),
