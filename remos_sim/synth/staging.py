@@ -8,8 +8,8 @@ gap) facing anywhere, idles, and walks a curved path at its own speed (with an o
 to its meeting place, turning as it walks (a person who does not walk turns on the spot); either may
 arrive first, and the core may begin a little before the later one has stopped. After the core each
 person stays, steps back, turns away and walks off, or walks on past the partner. Idle weight shifts,
-trunk sway and head turns fill the standing time. Everything is added onto the family's plan (displacements and heading
-offsets that are zero during the core), so the core's contacts are unchanged.
+trunk sway and head turns fill the standing time. Everything is added onto the family's plan
+(displacements and heading offsets that are zero during the core), so the core's contacts are unchanged.
 
 The staging draws from its own random stream, so a ``real`` clip's bodies, styles and core parameters
 are those the ``v4`` setup draws for the same seed (but for what the core draws in the real setup only:
