@@ -3,8 +3,8 @@
 Recall here is strict: the share of planned frames in which the planned hand is in MuJoCo contact (not a
 near contact) with normal force > 0 with the planned part of the partner in that very frame
 (``FidelityConfig(tolerance_s=0)``). Measured on the generated clips of the tests: the handshake,
-seed 3, plain 0.81, contact-aware 0.90; the pull, seed 1, with the reactor moved 4 cm back from the
-actor, plain 0.49, contact-aware 0.97. The actor's hand on the reactor's body closes the same way: the
+seed 3, plain 0.83, contact-aware 1.00; the pull, seed 1, with the reactor moved 4 cm back from the
+actor, plain 0.46, contact-aware 0.97. The actor's hand on the reactor's body closes the same way: the
 shoulder touch, seed 0, plain 0.09, contact-aware 1.00; the push, seed 0, 0.69 and 0.94.
 """
 
