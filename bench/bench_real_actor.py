@@ -3,6 +3,7 @@
     python bench/bench_real_actor.py                                   # the shipped model, guidance all, 3 samples
     python bench/bench_real_actor.py --guidance spatial --out bench/results/real_actor_spatial
     python bench/bench_real_actor.py --checkpoint models/remos-synth --checkpoint runs/next   # old and new
+    python bench/bench_real_actor.py --guidance none --samples 10 --baselines data/synth_real   # with the baselines
 
 Converts 18_01.bvh and 19_01.bvh (from ``--cmu-dir``: ``$REMOS_CMU_DIR``, else ../shared/data/cmu_pairs;
 read at run time, never copied) as ``remos-sim convert --fps 20`` does, onto the body joints of the model's
