@@ -63,7 +63,7 @@ class Approach:
 class Leave:
     """How one person parts: `mode` in :data:`LEAVES`, from `start_s` [s]; `turn_rad` the turn away,
     `turn_s` its duration; `distance_m` how far it steps back; `speed` its walking speed [m/s];
-    `veer_rad` (walk past) how far it first turns off its facing to pass the partner."""
+    `veer_rad` (walk past) the least it first turns off its facing to pass the partner."""
 
     mode: str
     start_s: float
