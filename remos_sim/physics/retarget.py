@@ -31,6 +31,7 @@ from remos_sim.errors import InputError
 from remos_sim.physics.blas import single_blas_thread
 from remos_sim.physics.ground import DEFAULT_FOOT
 from remos_sim.physics.mjcf import (
+    PERSONS,
     BodyGeometry,
     HumanoidConfig,
     build_scene,
@@ -387,9 +388,6 @@ def _retarget(kin: PersonKinematics, targets: np.ndarray, config: RetargetConfig
 
 
 HAND_SIDES = ("left", "right")
-
-
-PERSONS = ("actor", "reactor")
 
 
 def hand_calls(touch, num_frames: int, person: str = "reactor") -> list[tuple[str, np.ndarray, str]]:
