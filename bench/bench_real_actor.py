@@ -72,8 +72,9 @@ def baseline_samplers(data: Path, skeleton) -> dict:
     from remos_sim.motion.clip import load_pair
     from remos_sim.motion.dataset import list_split
 
-    means = baselines.training_means([load_pair(p) for p in list_split(data, "train")[::10]])
-    train_names = load_pair(list_split(data, "train")[0]).skeleton.joint_names
+    clips = [load_pair(p) for p in list_split(data, "train")[::10]]
+    means = baselines.training_means(clips)
+    train_names = clips[0].skeleton.joint_names
     pose_n = means.pose_n[[train_names.index(n) for n in skeleton.joint_names]]
 
     def mean_pose(pair, seed):
