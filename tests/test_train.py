@@ -274,6 +274,9 @@ def test_init_from_copies_a_checkpoint_and_rejects_another_network(data_dir, tmp
     other = build_model(TrainConfig(**{**TINY, "d_model": 8}, max_steps=1).model_config(a.skeleton))
     with pytest.raises(InputError, match="differs"):
         _init_from(other, str(src.checkpoint))
+    deeper = build_model(TrainConfig(**{**TINY, "layers": 2}, max_steps=1).model_config(a.skeleton))
+    with pytest.raises(InputError, match="differs"):  # a layer more is no warm start: only the context input may be new
+        _init_from(deeper, str(src.checkpoint))
     # a run with the actor's context starts from a checkpoint without it: every weight of the checkpoint is
     # copied, the context input keeps its own initialization; the other way round is refused
     ctx_cfg = TrainConfig(**TINY, max_steps=1, context=8).model_config(a.skeleton)

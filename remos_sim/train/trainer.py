@@ -309,6 +309,9 @@ def _to(b: Batch, device: str) -> Batch:
     return b if device == "cpu" else b.to(device)
 
 
+_CONTEXT_INPUT = ("in_context", "context_outside")  # the modules of --context (nn.denoiser), all a run may add
+
+
 def _init_from(model, path: str) -> list[str]:
     """Copies the weights (and standardization buffers) of the checkpoint at `path` into `model`. A module
     that this run adds and the checkpoint lacks (the actor context's input of ``--context``) keeps its own
@@ -317,12 +320,14 @@ def _init_from(model, path: str) -> list[str]:
 
     src, _ = load_model(path)
     want, have = model.state_dict(), src.state_dict()
+    fresh = sorted(set(want) - set(have))
     bad = sorted(k for k in have if k not in want or want[k].shape != have[k].shape)
+    bad += [k for k in fresh if not set(k.split(".")) & set(_CONTEXT_INPUT)]
     if bad:
         raise InputError(f"--init-from {path}: its network differs from this run's (e.g. {bad[:3]}); use the same "
                          "sizes, skeleton and ablation")
     model.load_state_dict(have, strict=False)
-    return sorted(set(want) - set(have))
+    return fresh
 
 
 def _any_rank(flag: bool, distributed: bool) -> bool:
