@@ -4,6 +4,7 @@
     python bench/bench_real_actor.py --guidance spatial --out bench/results/real_actor_spatial
     python bench/bench_real_actor.py --checkpoint models/remos-synth --checkpoint runs/next   # old and new
     python bench/bench_real_actor.py --guidance none --samples 10 --baselines data/synth_real   # with the baselines
+    python bench/bench_real_actor.py --samples 10 --retrieval data/synth_real   # with nearest-neighbour reactors
 
 Converts 18_01.bvh and 19_01.bvh (from ``--cmu-dir``: ``$REMOS_CMU_DIR``, else ../shared/data/cmu_pairs;
 read at run time, never copied) as ``remos-sim convert --fps 20`` does, onto the body joints of the model's
@@ -21,13 +22,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+
+from _report import command_line, write_report  # noqa: E402
 
 from remos_sim.errors import RemosError  # noqa: E402
 from remos_sim.eval.real_actor import (  # noqa: E402
@@ -41,7 +43,7 @@ from remos_sim.eval.real_actor import (  # noqa: E402
     markdown_report,
     model_sampler,
 )
-from remos_sim.fileio import check_output, write_text_atomic  # noqa: E402
+from remos_sim.fileio import check_output  # noqa: E402
 
 GUIDANCE = ("none", "spatial", "all")
 WHO = {"A": "A acts (18_01), B sampled", "B": "B acts (19_01), A sampled"}
@@ -87,8 +89,39 @@ def baseline_samplers(data: Path, skeleton) -> dict:
     return {"Mean pose": mean_pose, "Mirrored actor (mean place)": mirrored}
 
 
+CMU_FAMILY = "handshake"  # what the CMU pair does (walk up, shake hands), for the family-oracle retrieval
+RETRIEVAL_K = 20
+
+
+def retrieval_samplers(data: Path, clip) -> dict:
+    """Nearest-neighbour reactors (:mod:`remos_sim.eval.retrieval`) from every training clip of `data`, both
+    roles: sample i takes the reactor of the (i mod 20)-th nearest training actor (an empirical sample of the
+    data's conditional), "mean" the mean of the 20 nearest (its conditional mean); "family known" searches
+    only the handshakes (an oracle: the label is not the actor's). Deterministic but for the rank."""
+    from remos_sim.eval.retrieval import MotionBank
+    from remos_sim.motion.clip import load_pair
+    from remos_sim.motion.dataset import list_split
+
+    bank = MotionBank.from_clips((load_pair(p) for p in list_split(data, "train")), clip.skeleton,
+                                 clip.num_frames)
+    out = {}
+    names = {None: ("Nearest training reactor (one of {k})", "Mean of the {k} nearest"),
+             CMU_FAMILY: (f"Nearest {CMU_FAMILY} reactor (family known; one of {{k}})",
+                          f"Mean of the {{k}} nearest {CMU_FAMILY}s (family known)")}
+    for family, (one_name, mean_name) in names.items():
+        def one(pair, seed, family=family):
+            return bank.reactor(pair.actor, bank.nearest(pair.actor, RETRIEVAL_K, family=family)[seed % RETRIEVAL_K])
+
+        def mean(pair, seed, family=family):
+            return bank.reactor(pair.actor, bank.nearest(pair.actor, RETRIEVAL_K, family=family))
+
+        out[one_name.format(k=RETRIEVAL_K)] = one
+        out[mean_name.format(k=RETRIEVAL_K)] = mean
+    return out
+
+
 def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance: list[str], steps: int,
-        quiet: bool = False, baselines_data: Path | None = None) -> dict:
+        quiet: bool = False, baselines_data: Path | None = None, retrieval_data: Path | None = None) -> dict:
     """{settings, moves, results: {label: {checkpoint, guidance, directions, pooled, passes, ...}}}."""
     from remos_sim.eval.evaluate import EvalConfig
     from remos_sim.nn.checkpoint import load_model
@@ -104,6 +137,11 @@ def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance:
         for label, fn in baseline_samplers(baselines_data, clip.skeleton).items():
             samplers[label] = fn
             runs[label] = {"baseline": label, "statistics": f"{baselines_data} (train split, every 10th clip)"}
+    if retrieval_data is not None:
+        for label, fn in retrieval_samplers(retrieval_data, clip).items():
+            samplers[label] = fn
+            runs[label] = {"baseline": label, "bank": f"{retrieval_data} (train split, windows every 5 frames, "
+                                                      "both roles)"}
 
     def progress(label: str, d: str, s: dict) -> None:
         if not quiet:
@@ -163,6 +201,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baselines", type=Path, default=None, metavar="DATA",
                     help="also the fair trivial reactors (mean pose, mirrored actor at the mean place), their "
                          "statistics from DATA's training split (the model's training data)")
+    ap.add_argument("--retrieval", type=Path, default=None, metavar="DATA",
+                    help="also nearest-neighbour reactors from DATA's training split (what the data says of the "
+                         "reactor given the actor; remos_sim.eval.retrieval), and the same among its handshakes")
     ap.add_argument("--out", default="bench/results/real_actor", metavar="PREFIX",
                     help="writes PREFIX.md and PREFIX.json (default bench/results/real_actor)")
     ap.add_argument("--overwrite", action="store_true", help="replace existing output files")
@@ -185,22 +226,17 @@ def main(argv: list[str] | None = None) -> int:
             if not where.is_dir():
                 raise RemosError(f"--checkpoint {c}: no such folder")
             checkpoints[c] = str(where)
+        for flag, data in (("--baselines", args.baselines), ("--retrieval", args.retrieval)):
+            if data is not None and not data.is_dir():
+                raise RemosError(f"{flag} {data}: no such folder")
         clip = load_cmu(args.cmu_dir or default_cmu_dir())
-        if args.baselines is not None and not args.baselines.is_dir():
-            raise RemosError(f"--baselines {args.baselines}: no such folder")
         result = run(clip, checkpoints, config, guidance=args.guidance, steps=args.steps, quiet=args.quiet,
-                     baselines_data=args.baselines)
+                     baselines_data=args.baselines, retrieval_data=args.retrieval)
     except RemosError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    shown = [a for a in (argv if argv is not None else sys.argv[1:]) if a not in ("--overwrite", "-q", "--quiet")]
-    command = "python bench/bench_real_actor.py " + " ".join(shown)
-    text = markdown(result, command.strip())
-    write_text_atomic(js, json.dumps(result, indent=1) + "\n", overwrite=args.overwrite)
-    write_text_atomic(md, text + "\n", overwrite=args.overwrite)
-    if not args.quiet:
-        print(text)
-        print(f"wrote {md} and {js}")
+    text = markdown(result, command_line("bench_real_actor.py", argv))
+    write_report(args.out, result, text, overwrite=args.overwrite, quiet=args.quiet)
     return 0
 
 

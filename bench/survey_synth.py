@@ -32,28 +32,12 @@ import numpy as np
 from remos_sim.synth.families import FAMILY_MODULES
 
 
-def _capsules(person_part: str) -> set[str]:
-    from remos_sim.synth import scene
-
-    who, part = person_part.split(":")
-    return {f"{who}:{n}" for n in scene.CONTACT_PARTS[part]}
-
-
 def contact_coverage(clip, result) -> tuple[int, int, int]:
     """(planned contact frames, planned frames where the planned hand touches the planned part, of them the
-    frames with a MuJoCo contact of the two with normal force > 0)."""
-    rec = result.contacts
-    p1, p2 = rec.part1.astype(str), rec.part2.astype(str)
-    mujoco_touch = ~rec.near & (rec.force > 0)
-    planned, found, touch = set(), set(), set()
-    for c in clip.meta.get("contacts", []):
-        frames = set(range(c["start"], c["end"]))
-        planned |= frames
-        a, b = _capsules(c["hand"]), _capsules(c["other"])
-        hit = np.array([(x in a and y in b) or (x in b and y in a) for x, y in zip(p1, p2, strict=True)], dtype=bool)
-        found |= set(rec.frame[hit].tolist()) & frames
-        touch |= set(rec.frame[hit & mujoco_touch].tolist()) & frames
-    return len(planned), len(found), len(touch)
+    frames with a MuJoCo contact of the two with normal force > 0): :func:`physics.fidelity.planned_frames_found`."""
+    from remos_sim.physics.fidelity import clip_planned_contacts, planned_frames_found
+
+    return planned_frames_found(result.contacts, clip_planned_contacts(clip))
 
 
 def survey_clip(path: Path, touch: str = "none") -> dict:

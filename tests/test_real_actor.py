@@ -219,6 +219,8 @@ def test_bench_bad_input_is_one_error_line(tmp_path):
     assert r.returncode == 2 and "twice" in r.stderr
     r = _bench("--samples", "0", "--out", str(tmp_path / "x"))
     assert r.returncode == 2 and r.stderr.startswith("error:") and not list(tmp_path.iterdir())
+    r = _bench("--retrieval", str(tmp_path / "nope"), "--cmu-dir", str(tmp_path), "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "--retrieval" in r.stderr and "no such folder" in r.stderr
 
 
 def test_shipped_reaction_moves_with_the_pair(cmu_pair):

@@ -3,8 +3,8 @@
 A clip's ``meta_json["contacts"]`` plans, per contact, a hand of one person (``actor:right_hand``), a part
 of the other (``reactor:left_hand``) and the frames ``[start, end)`` in which they touch
 (docs/formats.md). After tracking, a planned frame counts as found where the contact record holds a
-contact between a capsule of that hand and a capsule of that part (``remos_sim.synth.scene``'s part
-table), an overlap or a near contact within ``TrackConfig.hand_contact_margin`` (1 cm).
+contact between a capsule of that hand and a capsule of that part (the part table
+``remos_sim.capsules.CONTACT_PARTS``), an overlap or a near contact within ``TrackConfig.hand_contact_margin`` (1 cm).
 
 Bounds (measured shares in the notes): each handshake (a held grasp) >= 80 % of its planned frames;
 the high fives (a 4-5 frame slap whose hands rebound in the simulation) >= 60 % of their planned
@@ -19,36 +19,23 @@ import pytest
 
 pytest.importorskip("mujoco")
 
+from remos_sim.physics.fidelity import clip_planned_contacts, planned_frames_found  # noqa: E402
 from remos_sim.physics.simfile import track_stats  # noqa: E402
 from remos_sim.physics.tracker import TrackConfig, track  # noqa: E402
 
 synth = pytest.importorskip("remos_sim.synth")
-scene = pytest.importorskip("remos_sim.synth.scene")
 
 FAR = 5  # frames
 
 
-def _capsules(person_part: str) -> set[str]:
-    """``actor:right_hand`` -> the part names of the contact record (``actor:right_palm``, ...)."""
-    who, part = person_part.split(":")
-    return {f"{who}:{n}" for n in scene.CONTACT_PARTS[part]}
-
-
 def _found(clip, result) -> tuple[int, int, int]:
     """(planned frames, planned frames with the planned contact, hand-contact frames far from any plan)."""
-    rec = result.contacts
-    p1, p2 = rec.part1.astype(str), rec.part2.astype(str)
-    planned, found = set(), set()
-    for c in clip.meta["contacts"]:
-        frames = set(range(c["start"], c["end"]))
-        planned |= frames
-        a, b = _capsules(c["hand"]), _capsules(c["other"])
-        hit = np.array([(x in a and y in b) or (x in b and y in a) for x, y in zip(p1, p2, strict=True)], dtype=bool)
-        found |= set(rec.frame[hit].tolist()) & frames
+    planned_frames, found, _ = planned_frames_found(result.contacts, clip_planned_contacts(clip))
+    planned = {f for c in clip_planned_contacts(clip) for f in range(c.start, c.end)}
     stats = track_stats(result, clip.skeleton)
     hand_frames = stats["contacts"]["hands"]["frames"]
     far = [f for f in hand_frames if min(abs(f - p) for p in planned) > FAR]
-    return len(planned), len(found), len(far)
+    return planned_frames, found, len(far)
 
 
 @pytest.fixture(scope="module")

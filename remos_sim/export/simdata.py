@@ -17,9 +17,8 @@ from typing import Any
 import numpy as np
 
 from remos_sim.errors import InputError
-from remos_sim.motion.clip import PairClip, load_pair
+from remos_sim.motion.clip import PERSONS, PairClip, load_pair
 
-PERSONS = ("actor", "reactor")
 CONTACT_KEYS = ("contact_frame", "contact_part1", "contact_part2", "contact_pos", "contact_normal",
                 "contact_depth", "contact_force")
 

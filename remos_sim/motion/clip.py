@@ -21,6 +21,8 @@ from remos_sim.errors import InputError, RemosError
 from remos_sim.fileio import atomic_path
 from remos_sim.skeleton import Skeleton, resolve_skeleton
 
+PERSONS = ("actor", "reactor")  # a pair's two persons, in the order of every per-person array and table
+
 REQUIRED_KEYS = ("actor", "fps", "joint_names", "parents", "skeleton", "body_only")
 # Keys with a meaning of their own; any other key is kept in `extras` as read.
 _OWN_KEYS = REQUIRED_KEYS + ("reactor", "reactor_samples", "meta_json", "rest_offsets")

@@ -23,11 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from remos_sim.errors import InputError
+from remos_sim.motion.clip import PERSONS
 from remos_sim.skeleton import Skeleton
 
 # world (Z up) -> file (Y up): (x, y, z) -> (x, z, -y)
 ZUP_TO_YUP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
-PERSONS = ("actor", "reactor")
 
 
 def _axes(up: str) -> np.ndarray:

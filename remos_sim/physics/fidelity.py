@@ -35,10 +35,10 @@ import numpy as np
 
 from remos_sim.capsules import CONTACT_PARTS, body_capsules, contact_part_indices
 from remos_sim.errors import InputError
+from remos_sim.motion.clip import PERSONS
 from remos_sim.physics.contacts import HAND_PARTS, ContactRecord
 from remos_sim.skeleton import Skeleton
 
-PERSONS = ("actor", "reactor")
 SIDES = ("left", "right")
 LEVELS = ("near", "touch")
 
@@ -152,6 +152,30 @@ def part_capsules(part: str, skeleton: Skeleton) -> set[str]:
     if part in caps.names:
         return {part}
     raise InputError(f"unknown contact part {part!r}: expected one of {', '.join(CONTACT_PARTS)} or a capsule name")
+
+
+def planned_frames_found(contacts: ContactRecord, planned: Sequence[PlannedContact]) -> tuple[int, int, int]:
+    """Strict coverage of planned contacts, without the recall's tolerance: (the planned frames; of them, the
+    frames where a planned hand meets its planned part in `contacts`, near or MuJoCo contact; of those, the
+    frames with a MuJoCo contact of the two with normal force > 0), each frame counted once over all contacts.
+    A hand or part is its capsules of :data:`~remos_sim.capsules.CONTACT_PARTS`."""
+    p1, p2 = contacts.part1.astype(str), contacts.part2.astype(str)
+    frame = np.asarray(contacts.frame, np.int64)
+    mujoco = ~np.asarray(contacts.near, bool) & (np.asarray(contacts.force) > 0)
+
+    def names(person_part: str) -> set[str]:
+        who, part = person_part.split(":", 1)
+        return {f"{who}:{n}" for n in CONTACT_PARTS[part]}
+
+    frames, found, touch = set(), set(), set()
+    for c in planned:
+        window = set(range(c.start, c.end))
+        frames |= window
+        a, b = names(c.hand), names(c.other)
+        hit = np.array([(x in a and y in b) or (x in b and y in a) for x, y in zip(p1, p2, strict=True)], bool)
+        found |= set(frame[hit].tolist()) & window
+        touch |= set(frame[hit & mujoco].tolist()) & window
+    return len(frames), len(found), len(touch)
 
 
 def planned_pairs_mask(planned: Sequence[PlannedContact], *, num_frames: int, fps: float, skeleton: Skeleton,

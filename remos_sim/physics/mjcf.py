@@ -27,10 +27,9 @@ import numpy as np
 
 from remos_sim.capsules import CapsuleSet, body_capsules
 from remos_sim.errors import InputError
+from remos_sim.motion.clip import PERSONS
 from remos_sim.physics.ground import DEFAULT_FOOT, ground_capsules, sole_model
 from remos_sim.skeleton import ANKLE_HEIGHT, SMPLH52, Skeleton
-
-PERSONS = ("actor", "reactor")
 
 # Canonical SMPL-H T-pose offsets from the parent [m], Y up facing +Z (SMPL's frame); converted below.
 _SMPLH_OFFSETS_YUP = {

@@ -28,10 +28,10 @@ import numpy as np
 
 from remos_sim.capsules import CONTACT_PARTS, body_capsules, contact_part_indices
 from remos_sim.errors import InputError
+from remos_sim.motion.clip import PERSONS
 from remos_sim.physics.blas import single_blas_thread
 from remos_sim.physics.ground import DEFAULT_FOOT
 from remos_sim.physics.mjcf import (
-    PERSONS,
     BodyGeometry,
     HumanoidConfig,
     build_scene,

@@ -9,13 +9,12 @@ import numpy as np
 
 from remos_sim.capsules import body_capsules
 from remos_sim.errors import InputError
+from remos_sim.motion.clip import PERSONS
 from remos_sim.physics import plausibility as pl
 from remos_sim.physics.contacts import HAND_PARTS, summarize_contacts
 from remos_sim.physics.fidelity import clip_planned_contacts, contact_fidelity
 from remos_sim.physics.ground import scene_sole_model, simulated_heights
 from remos_sim.physics.tracker import GRAVITY, TrackConfig, TrackResult, track, track_batch
-
-PERSONS = ("actor", "reactor")
 
 
 def sim_arrays(result: TrackResult) -> dict[str, np.ndarray]:
