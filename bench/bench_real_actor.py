@@ -121,7 +121,8 @@ def retrieval_samplers(data: Path, clip) -> dict:
 
 
 def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance: list[str], steps: int,
-        quiet: bool = False, baselines_data: Path | None = None, retrieval_data: Path | None = None) -> dict:
+        quiet: bool = False, baselines_data: Path | None = None, retrieval_data: Path | None = None,
+        keyframes: tuple[int, ...] = ()) -> dict:
     """{settings, moves, results: {label: {checkpoint, guidance, directions, pooled, passes, ...}}}."""
     from remos_sim.eval.evaluate import EvalConfig
     from remos_sim.nn.checkpoint import load_model
@@ -131,8 +132,13 @@ def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance:
         model, _ = load_model(path)
         for g in guidance:
             label = f"`{ckpt}`, guidance `{g}`"
-            samplers[label] = model_sampler(model, EvalConfig(samples=1, steps=steps, guidance=g, baselines=False))
+            cfg = EvalConfig(samples=1, steps=steps, guidance=g, baselines=False)
+            samplers[label] = model_sampler(model, cfg)
             runs[label] = {"checkpoint": ckpt, "guidance": g}
+            if keyframes:
+                given = f"{label}, the real reactor given at frame(s) {', '.join(map(str, keyframes))}"
+                samplers[given] = model_sampler(model, cfg, keyframes=keyframes)
+                runs[given] = {"checkpoint": ckpt, "guidance": g, "keyframes": list(keyframes)}
     if baselines_data is not None:
         for label, fn in baseline_samplers(baselines_data, clip.skeleton).items():
             samplers[label] = fn
@@ -155,6 +161,16 @@ def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance:
                 "overlap": 5, "touch": "predicted", "fps": clip.fps, "frames": clip.num_frames,
                 "bootstrap_resamples": BOOTSTRAP_RESAMPLES, "bar": dataclasses.asdict(bar)}
     return {"settings": settings, **out}
+
+
+def _frames(text: str) -> tuple[int, ...]:
+    try:
+        frames = tuple(sorted({int(f) for f in text.split(",")}))
+    except ValueError:
+        raise RemosError(f"--keyframes {text}: expected comma-separated frame numbers, e.g. 0 or 0,50") from None
+    if frames[0] < 0:
+        raise RemosError(f"--keyframes {text}: frames count from 0")
+    return frames
 
 
 def markdown(result: dict, command: str) -> str:
@@ -204,6 +220,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--retrieval", type=Path, default=None, metavar="DATA",
                     help="also nearest-neighbour reactors from DATA's training split (what the data says of the "
                          "reactor given the actor; remos_sim.eval.retrieval), and the same among its handshakes")
+    ap.add_argument("--keyframes", default=None, metavar="FRAMES",
+                    help="also each model with the real reactor's pose given at these frames (in-betweening, "
+                         "Eq. D.2; comma-separated, 0: where the partner starts); not the issue's protocol")
     ap.add_argument("--out", default="bench/results/real_actor", metavar="PREFIX",
                     help="writes PREFIX.md and PREFIX.json (default bench/results/real_actor)")
     ap.add_argument("--overwrite", action="store_true", help="replace existing output files")
@@ -229,9 +248,12 @@ def main(argv: list[str] | None = None) -> int:
         for flag, data in (("--baselines", args.baselines), ("--retrieval", args.retrieval)):
             if data is not None and not data.is_dir():
                 raise RemosError(f"{flag} {data}: no such folder")
+        keyframes = _frames(args.keyframes) if args.keyframes else ()
         clip = load_cmu(args.cmu_dir or default_cmu_dir())
+        if any(f >= clip.num_frames for f in keyframes):
+            raise RemosError(f"--keyframes {args.keyframes}: the pair has frames 0..{clip.num_frames - 1}")
         result = run(clip, checkpoints, config, guidance=args.guidance, steps=args.steps, quiet=args.quiet,
-                     baselines_data=args.baselines, retrieval_data=args.retrieval)
+                     baselines_data=args.baselines, retrieval_data=args.retrieval, keyframes=keyframes)
     except RemosError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

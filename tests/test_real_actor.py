@@ -221,6 +221,9 @@ def test_bench_bad_input_is_one_error_line(tmp_path):
     assert r.returncode == 2 and r.stderr.startswith("error:") and not list(tmp_path.iterdir())
     r = _bench("--retrieval", str(tmp_path / "nope"), "--cmu-dir", str(tmp_path), "--out", str(tmp_path / "x"))
     assert r.returncode == 2 and "--retrieval" in r.stderr and "no such folder" in r.stderr
+    for bad in ("x", "-1"):
+        r = _bench("--keyframes", bad, "--cmu-dir", str(tmp_path), "--out", str(tmp_path / "x"))
+        assert r.returncode == 2 and r.stderr.startswith("error: --keyframes") and not list(tmp_path.iterdir())
 
 
 def test_shipped_reaction_moves_with_the_pair(cmu_pair):
@@ -238,3 +241,21 @@ def test_shipped_reaction_moves_with_the_pair(cmu_pair):
     base = sample(clip, 0)
     for move in draw_moves(RealActorConfig(samples=2, seed=1)):
         np.testing.assert_allclose(sample(move_pair(clip, move), 0), move.apply(base), atol=1e-4)
+
+
+def test_keyframe_sampler_starts_where_the_real_reactor_starts(cmu_pair):
+    """``model_sampler(..., keyframes=(0,))`` (bench_real_actor --keyframes): the sampled reactor's first frame
+    is the real reactor's (in-betweening returns known joints exactly), the rest is sampled (it differs)."""
+    from remos_sim.eval.evaluate import EvalConfig
+    from remos_sim.eval.real_actor import model_sampler
+    from remos_sim.motion.convert import ConvertConfig, convert_bvh
+    from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT, load_model
+
+    clip = convert_bvh(*cmu_pair, config=ConvertConfig(fps=20.0))
+    model, _ = load_model(SHIPPED_CHECKPOINT)
+    cfg = EvalConfig(samples=1, steps=3, guidance="none", baselines=False)
+    given = model_sampler(model, cfg, keyframes=(0,))(clip, 0)[:, :22]
+    free = model_sampler(model, cfg)(clip, 0)[:, :22]
+    np.testing.assert_allclose(given[0], clip.reactor[0], atol=1e-5)
+    assert np.linalg.norm(free[0] - clip.reactor[0], axis=-1).mean() > 0.05  # unconstrained, it starts elsewhere
+    assert np.linalg.norm(given[1:] - clip.reactor[1:], axis=-1).mean() > 1e-3  # the other frames are sampled

@@ -248,8 +248,11 @@ def baseline_samples(clips: Sequence[PairClip], means: baselines.TrainingMeans |
 
 
 def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
-                  callback: Callable[[int, int], None] | None = None) -> tuple[list[np.ndarray], float]:
-    """(S, N, J, 3) reactors of `model` for each clip, and the mean sampling time per clip [s]."""
+                  callback: Callable[[int, int], None] | None = None,
+                  edits: Sequence[Any] | None = None) -> tuple[list[np.ndarray], float]:
+    """(S, N, J, 3) reactors of `model` for each clip, and the mean sampling time per clip [s]; `edits[i]`: the
+    known reactor joints of clip i (a :class:`remos_sim.sampling.Edit`: pose completion, in-betweening) or
+    None."""
     from remos_sim.guidance import guidance_terms
     from remos_sim.sampling import SampleConfig, synthesize_clip, touch_plan
 
@@ -272,7 +275,8 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
         plan = touch_plan(c, cfg.touch) if contact is not None else None
         guidance = guidance_terms(cfg.guidance, mask_threshold=model.config.mask_threshold, gamma=cfg.gamma,
                                   contact=contact, plan=plan)
-        out.append(synthesize_clip(c, model, sconf, guidance=guidance, seed=cfg.seed + i))
+        edit = None if edits is None else edits[i]
+        out.append(synthesize_clip(c, model, sconf, guidance=guidance, edit=edit, seed=cfg.seed + i))
         if callback is not None:
             callback(i + 1, len(clips))
     return out, (time.perf_counter() - t0) / max(1, len(clips))

@@ -224,18 +224,20 @@ def summarize(rows: Sequence[RealActorMetrics], *, resamples: int = BOOTSTRAP_RE
     return out
 
 
-def model_sampler(model, eval_config: Any) -> SampleFn:
+def model_sampler(model, eval_config: Any, *, keyframes: Sequence[int] = ()) -> SampleFn:
     """A :data:`SampleFn` drawing one reaction with `model` as :func:`remos_sim.eval.evaluate.model_samples`
     does under `eval_config` (an ``EvalConfig``: sampler, steps, windows, guidance, touch plan; its `samples`
     and `seed` are replaced by 1 and the given seed). A body-only pair is fitted to a hand checkpoint first
-    (:func:`remos_sim.sampling.fit_to_model`)."""
+    (:func:`remos_sim.sampling.fit_to_model`). `keyframes`: the real reactor's pose at these frames is given
+    (in-betweening, Eq. D.2, as ``remos-sim sample --keyframes``; frame 0: where the partner starts)."""
     from remos_sim.eval.evaluate import model_samples
-    from remos_sim.sampling import fit_to_model
+    from remos_sim.sampling import Edit, fit_to_model
 
     def sample(pair: PairClip, seed: int) -> np.ndarray:
         clip = fit_to_model(pair, model)
         cfg = dataclasses.replace(eval_config, samples=1, seed=seed)
-        return model_samples(model, [clip], cfg)[0][0][0]
+        edits = [Edit.keyframes(clip.reactor, keyframes)] if keyframes else None
+        return model_samples(model, [clip], cfg, edits=edits)[0][0][0]
 
     return sample
 
