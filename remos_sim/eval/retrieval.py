@@ -8,8 +8,9 @@ nearer than that comes from predicting toward the mean, not from sampling.
 
 The canonical frame of a window of N frames: the actor's root at its first frame, dropped to the floor,
 is the origin, and the actor's facing at that frame (:func:`remos_sim.motion.normalize.facing_yaw`) is
-+X. The distance of two actors: the mean Euclidean distance [m] of their body joints over the N frames,
-each in its canonical frame. Positions are world joints [m], Z up, (N, J, 3) per person.
++X. The distance of two actors: the mean Euclidean distance [m] of their joints (those of the bank's
+skeleton: the 22 body joints for a body-only actor) over the N frames, each in its canonical frame.
+Positions are world joints [m], Z up, (N, J, 3) per person.
 """
 
 from __future__ import annotations
