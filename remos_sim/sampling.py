@@ -45,6 +45,7 @@ from remos_sim.guidance import ClipEstimate, GuidanceContext, GuidanceTerm
 from remos_sim.motion.augment import swap_roles
 from remos_sim.motion.clip import PairClip
 from remos_sim.motion.normalize import denormalize, facing_yaw, normalize, rotate_z, to_normalized
+from remos_sim.nn.attention import Memory
 from remos_sim.nn.cascade import ReMoS
 from remos_sim.nn.context import window_context
 
@@ -340,15 +341,16 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
                 known = Known(model.standardize(in_frame(k)[..., part, :], stage), mask)
             known = combine(known, edit_known(k, part, stage, num_j))
             hooks = window_hooks(k, part, terms, make_hook)
-            z0 = denoise(make_denoiser(k), (S, W, num_j, 3), hooks, known, step_cb)
+            z0 = denoise(make_denoiser([k]), (S, W, num_j, 3), hooks, known, step_cb)
             write(k, part, model.destandardize(z0, stage))
             filled[sl] = True
 
     def run_fused(part, stage: str, make_denoiser, terms, make_hook=None) -> None:
-        """All K windows as one batch (K*S, W, ...), window-major; each X^(0) estimate is guided per
-        window, then replaced by the weighted world-frame average of the windows covering each frame."""
+        """All K windows as one batch (K*S, W, ...), window-major, through one network call per step; each
+        X^(0) estimate is guided per window, then replaced by the weighted world-frame average of the windows
+        covering each frame."""
         K, num_j = len(starts), (J if stage == "all" else len(part))
-        dens = [make_denoiser(k) for k in range(K)]
+        denoiser = make_denoiser(range(K))
         hooks = [window_hooks(k, part, terms, make_hook) for k in range(K)]
         edits = [edit_known(k, part, stage, num_j) for k in range(K)]
         known = None
@@ -360,9 +362,6 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
                     vals[k], mask[k] = e.values, e.mask
             known = Known(vals.flatten(0, 1), mask.flatten(0, 1))
         weight = fade_weights(W, config.overlap, device=device)  # (W,)
-
-        def denoiser(zt: Tensor, t: Tensor) -> Tensor:
-            return torch.cat([dens[k](zt[k * S : (k + 1) * S], t[k * S : (k + 1) * S]) for k in range(K)])
 
         observers = [g for g in terms if callable(getattr(g, "observe", None))]
 
@@ -409,22 +408,24 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
         ctx, inside = window_context(model, actor_t, starts[k], frames[k], part)
         return model.encode_actor(stage, actor_z(k, part), (ctx.expand(S, *ctx.shape), inside.expand(S, -1)))
 
+    # A stage's denoiser over windows `ks` batched window-major ((len(ks)*S, W, ...), as the samplers pass them).
     with torch.no_grad():
         if mcfg.cascade:
             bidx, hidx = model.body_idx, model.hand_idx
 
-            def body_den(k):
-                mem = encode("body", k, bidx)
+            def body_den(ks):
+                mem = _cat_memory([encode("body", k, bidx) for k in ks])
                 return lambda zt, t: model.denoise_body(zt, t, None, memory=mem)
 
             run_stage(bidx, "body", body_den, guidance)
             if do_hands:
                 hand_terms = [g for g in guidance if callable(getattr(g, "hand_objective", None))]
 
-                def hand_den(k):
-                    mem = encode("hands", k, hidx)
-                    body_n = in_frame(k)[..., bidx, :]  # (S, W, J_B, 3): the generated body, fixed
-                    mask_a, mask_r = model.masks(frames[k].actor[None].expand(S, W, J, 3), body_n)
+                def hand_den(ks):
+                    mem = _cat_memory([encode("hands", k, hidx) for k in ks])
+                    body_n = torch.cat([in_frame(k)[..., bidx, :] for k in ks])  # (S, W, J_B, 3) each: fixed
+                    actor_n = torch.cat([frames[k].actor[None].expand(S, W, J, 3) for k in ks])
+                    mask_a, mask_r = model.masks(actor_n, body_n)
                     cond = model.standardize(body_n, "body")
                     return lambda zt, t: model.denoise_hands(zt, t, None, cond, mask_a, mask_r, memory=mem)
 
@@ -437,8 +438,8 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
                     write(k, hidx, model.mean[hidx].expand(S, W, len(hidx), 3))
         else:
 
-            def joint_den(k):
-                mem = encode("joint", k, slice(None))
+            def joint_den(ks):
+                mem = _cat_memory([encode("joint", k, slice(None)) for k in ks])
                 return lambda zt, t: model.denoise_joint(zt, t, None, memory=mem)
 
             run_stage(slice(None), "all", joint_den, guidance)
@@ -468,6 +469,14 @@ def synthesize_clip(
         )
     body_only = bool(kwargs.pop("body_only", False)) or clip.body_only
     return synthesize(clip.actor, model, config, body_only=body_only, fps=clip.fps, **kwargs)
+
+
+def _cat_memory(memories: list) -> Tensor | Memory:
+    """Actor memories of several windows (each a (B, ...) tensor or a :class:`Memory`) as one batch."""
+    if not isinstance(memories[0], Memory):
+        return torch.cat(memories)
+    ctx = None if memories[0].context is None else torch.cat([m.context for m in memories])
+    return Memory(torch.cat([m.window for m in memories]), ctx)
 
 
 def fit_to_model(actor: PairClip, model: ReMoS) -> PairClip:

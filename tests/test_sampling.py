@@ -297,8 +297,10 @@ def test_fused_windows_return_a_reactor_every_window_agrees_on(window_frame, mon
         return actor_z
 
     def oracle(zt, t, cond, memory=None):
-        (z,) = [r for a, r in windows.values() if torch.allclose(a, memory[0], atol=1e-6)]
-        return z[None].expand_as(zt).clone()
+        """Each batch row's true reactor, its window known by the row's actor memory (the fused sampler passes
+        every window in one batch)."""
+        rows = [next(r for a, r in windows.values() if torch.allclose(a, mem, atol=1e-6)) for mem in memory]
+        return torch.stack(rows).clone()
 
     monkeypatch.setattr(m, "encode_actor", encode)
     monkeypatch.setattr(m, "denoise_body", oracle)
