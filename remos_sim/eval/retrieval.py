@@ -27,6 +27,8 @@ from remos_sim.skeleton import Skeleton
 
 __all__ = ["MotionBank", "canonical_frame"]
 
+_CHUNK = 2048  # windows compared at a time
+
 
 def canonical_frame(actor_w: np.ndarray, skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
     """(..., 3) origin [m] and (...,) yaw [rad] of the canonical frame of (..., N, J, 3) actor windows."""
@@ -105,8 +107,11 @@ class MotionBank:
             raise InputError(f"the bank holds windows of {self.actor_c.shape[1:3]} frames x joints, got an actor "
                              f"of {a.shape[:2]}")
         origin, yaw = canonical_frame(a, self.skeleton)
-        a_c = _to_canonical(a, origin, yaw)
-        return np.sqrt(((self.actor_c - a_c) ** 2).sum(-1)).mean((1, 2))
+        a_c = _to_canonical(a, origin, yaw).astype(self.actor_c.dtype)  # no float64 copy of the bank
+        out = np.empty(len(self.actor_c), np.float64)
+        for i in range(0, len(out), _CHUNK):  # bounded temporaries however large the bank
+            out[i: i + _CHUNK] = np.sqrt(((self.actor_c[i: i + _CHUNK] - a_c) ** 2).sum(-1)).mean((1, 2))
+        return out
 
     def nearest(self, actor_w: np.ndarray, k: int, *, family: str | None = None) -> np.ndarray:
         """(k,) indices of the k nearest windows, nearest first (of one `family` only where given)."""
