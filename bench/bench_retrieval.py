@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -30,10 +29,10 @@ sys.path.insert(0, str(REPO))
 from _report import command_line, write_report  # noqa: E402
 
 from remos_sim.errors import InputError, RemosError  # noqa: E402
+from remos_sim.eval.evaluate import SHADOW_WALK  # noqa: E402
 from remos_sim.fileio import check_output  # noqa: E402
 
 MIRRORED = "Mirrored actor (mean place)"
-SHADOW = "shadow_walk"  # the family issue 20 leaves out of one overall figure
 
 
 def retrieval_rows(train, clips, *, k: int, samples: int) -> dict[str, list[np.ndarray]]:
@@ -55,7 +54,7 @@ def retrieval_rows(train, clips, *, k: int, samples: int) -> dict[str, list[np.n
 def run(data: Path, split: str, *, max_clips: int | None, k: int, samples: int, seed: int = 0) -> dict:
     from remos_sim.eval.baselines import training_means
     from remos_sim.eval.evaluate import EvalConfig, baseline_samples, ground_truth_row, score
-    from remos_sim.eval.features import clip_family, load_extractor
+    from remos_sim.eval.features import load_extractor
     from remos_sim.motion.clip import load_pair
     from remos_sim.motion.dataset import list_split, spread
 
@@ -71,15 +70,8 @@ def run(data: Path, split: str, *, max_clips: int | None, k: int, samples: int, 
     rows = {"GT": ground_truth_row(clips, extractor, cfg)}
     for name, s in methods.items():
         rows[name] = score(clips, s, extractor, cfg)
-    counts = Counter(clip_family(c) for c in clips)
-    return {"rows": rows, "clips": len(clips), "family_counts": dict(counts), "data": str(data), "split": split,
+    return {"rows": rows, "clips": len(clips), "data": str(data), "split": split,
             "k": k, "samples": samples, "train_clips": len(train), "seconds": time.perf_counter() - t0}
-
-
-def _without(row: dict, counts: dict[str, int], family: str) -> float:
-    """MPJPE [mm] over the clips of every family but `family`, each clip weighing the same."""
-    keep = [f for f in row["mpjpe_by_family"] if f != family]
-    return float(np.average([row["mpjpe_by_family"][f] for f in keep], weights=[counts[f] for f in keep]))
 
 
 def markdown(result: dict, command: str) -> str:
@@ -104,14 +96,13 @@ def markdown(result: dict, command: str) -> str:
             cells.append(f"{r['mpjpe_by_family'][f]:.0f} [{lo:.0f}, {hi:.0f}] "
                          f"({r['mpjpe_by_family'][f] / mirrored['mpjpe_by_family'][f]:.2f})")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    counts = result["family_counts"]
-    lines += ["", f"| row | MPJPE [mm] | ratio to the mirrored actor (mean place) | all but {SHADOW} [mm] | ratio |",
-              "|---|---|---|---|---|"]
+    lines += ["", "| row | MPJPE [mm] | ratio to the mirrored actor (mean place) "
+                  f"| all but {SHADOW_WALK} [mm] | ratio |", "|---|---|---|---|---|"]
+    rest_m = mirrored.get("mpjpe_but_shadow_walk", float("nan"))
     for name, r in rows.items():
         if "mpjpe" in r:
             lo, hi = r["mpjpe_ci95"]
-            rest = _without(r, counts, SHADOW) if "mpjpe_by_family" in r else float("nan")
-            rest_m = _without(mirrored, counts, SHADOW) if "mpjpe_by_family" in mirrored else float("nan")
+            rest = r.get("mpjpe_but_shadow_walk", float("nan"))
             lines.append(f"| {name} | {r['mpjpe']:.1f} [{lo:.1f}, {hi:.1f}] | {r['mpjpe'] / mirrored['mpjpe']:.2f} "
                          f"| {rest:.1f} | {rest / rest_m:.2f} |")
     return "\n".join(lines) + "\n"

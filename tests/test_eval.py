@@ -159,6 +159,14 @@ def test_score_is_zero_for_the_ground_truth_and_grows_with_error(tmp_path):
     assert 0.0 <= lo < shifted["mpjpe"] < hi <= 20 * np.sqrt(3) + 1e-3
     assert noisy["fid_body_ci95"][0] <= noisy["fid_body"] * 1.5 and noisy["fid_body_ci95"][1] >= 0.0
     assert family_table({"rows": {"y": {"mpjpe": 1.0}}}) == ""
+    assert "mpjpe_but_shadow_walk" not in shifted  # no shadow walking among these families
+    # with shadow walking: the overall MPJPE of the other families' clips, beside the families
+    walk = [c.replace(meta={**c.meta, "family": "shadow_walk"}) if c.meta["family"] == "fast" else c for c in clips]
+    walked = score(walk, [c.reactor[None] + (0.02 if c.meta["family"] == "shadow_walk" else 0.0) for c in walk],
+                   None, cfg)
+    assert walked["mpjpe_but_shadow_walk"] == pytest.approx(0.0, abs=1e-3) and walked["mpjpe"] > 10
+    header, _, row = family_table({"rows": {"x": walked}}).splitlines()
+    assert header.endswith("| all but shadow_walk |") and row.endswith("| 0.0 [0.0, 0.0] |")
     assert "by interaction family" in text_table({"rows": {"x": shifted}})
     assert "by interaction family" not in text_table({"rows": {"y": {"mpjpe": 1.0}}})
     assert noisy["fid_body"] > exact["fid_body"] and noisy["fid_hands"] is not None

@@ -33,6 +33,8 @@ from remos_sim.eval.features import FeatureExtractor, clip_family
 from remos_sim.motion.clip import PairClip
 from remos_sim.motion.dataset import spread
 
+SHADOW_WALK = "shadow_walk"  # the family issue 20 also leaves out of one overall MPJPE
+
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class EvalConfig:
@@ -184,6 +186,10 @@ def score(clips: Sequence[PairClip], samples: Sequence[np.ndarray], extractor: F
               for f in sorted(set(families))}
         out["mpjpe_by_family"] = {f: float(v.mean()) for f, v in by.items()}
         out["mpjpe_by_family_ci95"] = {f: _interval(v) for f, v in by.items()}
+        if SHADOW_WALK in by and len(by) > 1:  # the placement shadow walking's actor does not reveal, left out
+            rest = np.concatenate([v for f, v in by.items() if f != SHADOW_WALK])
+            out["mpjpe_but_shadow_walk"] = float(rest.mean())
+            out["mpjpe_but_shadow_walk_ci95"] = _interval(rest)
     if physics is not None:
         out.update(physics_metrics(clips, samples, physics))
     if extractor is None:

@@ -59,21 +59,27 @@ def _fmt(v, key: str, ci: float | Sequence[float] | None = None) -> str:
 
 
 def family_columns(results: Mapping) -> tuple[tuple[str, str], ...]:
-    """(family, family) for every interaction family some row has in ``mpjpe_by_family``."""
-    return tuple((f, f) for f in sorted({f for m in results["rows"].values() for f in m.get("mpjpe_by_family") or {}}))
+    """(family, family) for every interaction family some row has in ``mpjpe_by_family``; then, where a row
+    has it, ``mpjpe_but_shadow_walk`` (every clip of the other families)."""
+    rows = results["rows"].values()
+    out = tuple((f, f) for f in sorted({f for m in rows for f in m.get("mpjpe_by_family") or {}}))
+    if out and any("mpjpe_but_shadow_walk" in m for m in rows):
+        out += (("mpjpe_but_shadow_walk", "all but shadow_walk"),)
+    return out
 
 
 def rows_of(results: Mapping, columns: Sequence[tuple[str, str]] = COLUMNS,
             section: str | None = None) -> list[tuple[str, list[str]]]:
     """(method, cells) per row; with `section` (``"physics"``, ``"mpjpe_by_family"``), the cells of that
-    dict of each row, for the rows that have it, to one decimal."""
+    dict of each row, for the rows that have it, to one decimal (a column the dict lacks: the row's own
+    metric of that name)."""
     out = []
     for name, m in results["rows"].items():
         if section is not None:
             if m.get(section):
                 cis = m.get(f"{section}_ci95") or {}
-                out.append((name, [_fmt(m[section].get(k), "mpjve" if k in _SHARES else "mpjpe", cis.get(k))
-                                   for k, _ in columns]))
+                out.append((name, [_fmt(m[section].get(k, m.get(k)), "mpjve" if k in _SHARES else "mpjpe",
+                                        cis.get(k, m.get(f"{k}_ci95"))) for k, _ in columns]))
             continue
         cells = [_fmt(m.get(k), k, m.get(f"{k}_ci95")) for k, _ in columns]
         out.append((name, cells))
