@@ -105,18 +105,18 @@ def retrieval_samplers(data: Path, clip) -> dict:
     bank = MotionBank.from_clips((load_pair(p) for p in list_split(data, "train")), clip.skeleton,
                                  clip.num_frames)
     out = {}
-    names = {None: ("Nearest training reactor (one of {k})", "Mean of the {k} nearest"),
-             CMU_FAMILY: (f"Nearest {CMU_FAMILY} reactor (family known; one of {{k}})",
-                          f"Mean of the {{k}} nearest {CMU_FAMILY}s (family known)")}
+    k = RETRIEVAL_K
+    names = {None: (f"Nearest training reactor (one of {k})", f"Mean of the {k} nearest"),
+             CMU_FAMILY: (f"Nearest {CMU_FAMILY} reactor (family known; one of {k})",
+                          f"Mean of the {k} nearest {CMU_FAMILY}s (family known)")}
     for family, (one_name, mean_name) in names.items():
         def one(pair, seed, family=family):
-            return bank.reactor(pair.actor, bank.nearest(pair.actor, RETRIEVAL_K, family=family)[seed % RETRIEVAL_K])
+            return bank.reactor(pair.actor, bank.nearest(pair.actor, k, family=family)[seed % k])
 
         def mean(pair, seed, family=family):
-            return bank.reactor(pair.actor, bank.nearest(pair.actor, RETRIEVAL_K, family=family))
+            return bank.reactor(pair.actor, bank.nearest(pair.actor, k, family=family))
 
-        out[one_name.format(k=RETRIEVAL_K)] = one
-        out[mean_name.format(k=RETRIEVAL_K)] = mean
+        out[one_name], out[mean_name] = one, mean
     return out
 
 
