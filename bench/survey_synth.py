@@ -37,7 +37,7 @@ def contact_coverage(clip, result) -> tuple[int, int, int]:
     frames with a MuJoCo contact of the two with normal force > 0): :func:`physics.fidelity.planned_frames_found`."""
     from remos_sim.physics.fidelity import clip_planned_contacts, planned_frames_found
 
-    return planned_frames_found(result.contacts, clip_planned_contacts(clip))
+    return planned_frames_found(result.contacts, clip_planned_contacts(clip), clip.skeleton)
 
 
 def survey_clip(path: Path, touch: str = "none") -> dict:

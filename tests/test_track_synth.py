@@ -30,7 +30,7 @@ FAR = 5  # frames
 
 def _found(clip, result) -> tuple[int, int, int]:
     """(planned frames, planned frames with the planned contact, hand-contact frames far from any plan)."""
-    planned_frames, found, _ = planned_frames_found(result.contacts, clip_planned_contacts(clip))
+    planned_frames, found, _ = planned_frames_found(result.contacts, clip_planned_contacts(clip), clip.skeleton)
     planned = {f for c in clip_planned_contacts(clip) for f in range(c.start, c.end)}
     stats = track_stats(result, clip.skeleton)
     hand_frames = stats["contacts"]["hands"]["frames"]

@@ -154,27 +154,23 @@ def part_capsules(part: str, skeleton: Skeleton) -> set[str]:
     raise InputError(f"unknown contact part {part!r}: expected one of {', '.join(CONTACT_PARTS)} or a capsule name")
 
 
-def planned_frames_found(contacts: ContactRecord, planned: Sequence[PlannedContact]) -> tuple[int, int, int]:
+def planned_frames_found(contacts: ContactRecord, planned: Sequence[PlannedContact],
+                         skeleton: Skeleton) -> tuple[int, int, int]:
     """Strict coverage of planned contacts, without the recall's tolerance: (the planned frames; of them, the
     frames where a planned hand meets its planned part in `contacts`, near or MuJoCo contact; of those, the
     frames with a MuJoCo contact of the two with normal force > 0), each frame counted once over all contacts.
-    A hand or part is its capsules of :data:`~remos_sim.capsules.CONTACT_PARTS`."""
-    p1, p2 = contacts.part1.astype(str), contacts.part2.astype(str)
-    frame = np.asarray(contacts.frame, np.int64)
-    mujoco = ~np.asarray(contacts.near, bool) & (np.asarray(contacts.force) > 0)
-
-    def names(person_part: str) -> set[str]:
-        who, part = person_part.split(":", 1)
-        return {f"{who}:{n}" for n in CONTACT_PARTS[part]}
-
+    A hand or part is its capsules (:func:`part_capsules` of `skeleton`), as in :func:`contact_fidelity`."""
+    t = Touches.from_record(contacts)
+    mujoco = ~t.near & (np.asarray(contacts.force) > 0)
     frames, found, touch = set(), set(), set()
     for c in planned:
         window = set(range(c.start, c.end))
         frames |= window
-        a, b = names(c.hand), names(c.other)
-        hit = np.array([(x in a and y in b) or (x in b and y in a) for x, y in zip(p1, p2, strict=True)], bool)
-        found |= set(frame[hit].tolist()) & window
-        touch |= set(frame[hit & mujoco].tolist()) & window
+        (ph, hand), (po, part) = c.hand.split(":", 1), c.other.split(":", 1)
+        hit = _between(t, {f"{ph}:{n}" for n in part_capsules(hand, skeleton)},
+                       {f"{po}:{n}" for n in part_capsules(part, skeleton)})
+        found |= set(t.frame[hit].tolist()) & window
+        touch |= set(t.frame[hit & mujoco].tolist()) & window
     return len(frames), len(found), len(touch)
 
 
