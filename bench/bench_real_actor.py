@@ -29,7 +29,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from _report import command_line, write_report  # noqa: E402
+from _report import check_report, command_line, write_report  # noqa: E402
 
 from remos_sim.errors import RemosError  # noqa: E402
 from remos_sim.eval.real_actor import (  # noqa: E402
@@ -43,7 +43,6 @@ from remos_sim.eval.real_actor import (  # noqa: E402
     markdown_report,
     model_sampler,
 )
-from remos_sim.fileio import check_output  # noqa: E402
 
 GUIDANCE = ("none", "spatial", "all")
 WHO = {"A": "A acts (18_01), B sampled", "B": "B acts (19_01), A sampled"}
@@ -231,9 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.steps < 1:
             raise RemosError(f"--steps must be >= 1, got {args.steps}")
-        md, js = Path(f"{args.out}.md"), Path(f"{args.out}.json")
-        for p in (md, js):
-            check_output(p, overwrite=args.overwrite)
+        check_report(args.out, overwrite=args.overwrite)
         config = RealActorConfig(samples=args.samples, seed=args.seed, max_shift_m=args.max_shift,
                                  margin_m=args.margin,
                                  directions=DIRECTIONS if args.directions == "both" else (args.directions,))

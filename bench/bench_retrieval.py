@@ -26,11 +26,10 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from _report import command_line, write_report  # noqa: E402
+from _report import check_report, command_line, write_report  # noqa: E402
 
 from remos_sim.errors import InputError, RemosError  # noqa: E402
 from remos_sim.eval.evaluate import SHADOW_WALK  # noqa: E402
-from remos_sim.fileio import check_output  # noqa: E402
 
 MIRRORED = "Mirrored actor (mean place)"
 
@@ -125,9 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             raise RemosError(f"--samples must be in [1, --k], got {args.samples} (k {args.k})")
         if not args.data.is_dir():
             raise RemosError(f"--data {args.data}: no such folder")
-        md, js = Path(f"{args.out}.md"), Path(f"{args.out}.json")
-        for p in (md, js):
-            check_output(p, overwrite=args.overwrite)
+        check_report(args.out, overwrite=args.overwrite)
         result = run(args.data, args.split, max_clips=args.max_clips, k=args.k, samples=args.samples)
     except RemosError as e:
         print(f"error: {e}", file=sys.stderr)
