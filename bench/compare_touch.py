@@ -2,10 +2,12 @@
 real CMU actor.
 
   python bench/compare_touch.py --predictor shipped=models/touch-synth --predictor real=build/touch-real \
-      --data data/synth_v4 data/synth_real [--cmu ../shared/data/cmu_pairs] [--max-clips N] [--out DIR]
+      --data data/synth_v4 data/synth_real [--cmu ../shared/data/cmu_pairs] [--max-clips N] [--jitter] [--out DIR]
 
 For every predictor and data set: the per-frame recall and precision of the called-for pairs on DATA/val
-(remos_sim.train.touch.touch_scores: the predictor's threshold, +-0.15 s), pooled and per family. On the
+(remos_sim.train.touch.touch_scores: the predictor's threshold, +-0.15 s), pooled and per family; with
+``--jitter`` also on the same clips with each actor's posture jittered (one seeded draw of the default
+``PostureJitter`` per clip, remos_sim.train.touch.jittered_clips: a lean, a root off the hip centre). On the
 CMU pair (each person as the actor in turn): the pairs each predictor calls for, with their frames and
 peak probability (in 18_01/19_01 both right hands shake at the meeting: a right predictor calls
 ``reactor:right_hand|actor:right_hand`` there). Writes touch_compare.md/.json under --out when given.
@@ -43,7 +45,7 @@ def main() -> None:
 
     from remos_sim.motion.dataset import list_split, load_pair, spread
     from remos_sim.nn.touch import load_touch
-    from remos_sim.train.touch import touch_scores
+    from remos_sim.train.touch import DEFAULT_POSTURE, jittered_clips, touch_scores
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--predictor", action="append", required=True, metavar="NAME=DIR", help="a predictor folder")
@@ -51,6 +53,7 @@ def main() -> None:
     p.add_argument("--max-clips", type=int, default=None, help="score this many val clips spread over the split")
     p.add_argument("--cmu", default=str(REPO.parent / "shared" / "data" / "cmu_pairs"), help="18_01.bvh, 19_01.bvh")
     p.add_argument("--no-cmu", dest="cmu", action="store_const", const=None)
+    p.add_argument("--jitter", action="store_true", help="also score each val set with the actors' postures jittered")
     p.add_argument("--out", default=None, help="folder for touch_compare.md/.json")
     a = p.parse_args()
     torch.set_num_threads(1)
@@ -64,11 +67,17 @@ def main() -> None:
     lines = ["# Touch predictors side by side", "",
              f"Command: `python bench/compare_touch.py {' '.join(sys.argv[1:])}`", "",
              "Validation (threshold, +-0.15 s): recall / precision, pooled and per family.", ""]
+    sets = []
     for data in a.data:
         val = [load_pair(q) for q in spread(list_split(data, "val"), a.max_clips)]
+        sets.append((data, f"{data}/val ({len(val)} clips)", val))
+        if a.jitter:
+            sets.append((f"{data} jittered", f"{data}/val ({len(val)} clips), postures jittered",
+                         jittered_clips(val, DEFAULT_POSTURE)))
+    for data, title, val in sets:
         res["val"][data] = {n: touch_scores(pr, val) for n, pr in preds.items()}
         fams = sorted({f for s in res["val"][data].values() for f in s["by_family"]})
-        lines += [f"## {data}/val ({len(val)} clips)", "", "| predictor | pooled | " + " | ".join(fams) + " |",
+        lines += [f"## {title}", "", "| predictor | pooled | " + " | ".join(fams) + " |",
                   "|---" * (2 + len(fams)) + "|"]
 
         def cell(s) -> str:
@@ -84,7 +93,7 @@ def main() -> None:
         from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT, load_model
         from remos_sim.sampling import fit_to_model
 
-        model = load_model(SHIPPED_CHECKPOINT)[0]  # the actor as sampling sees it (fingers at the mean pose)
+        model = load_model(SHIPPED_CHECKPOINT)[0]  # the actor as sampling sees it (fingers from its arms)
         d = Path(a.cmu)
         lines += ["## The CMU pair, each person as the actor", ""]
         for actor, partner in (("18_01", "19_01"), ("19_01", "18_01")):

@@ -482,8 +482,14 @@ def _cat_memory(memories: list) -> Tensor | Memory:
 def fit_to_model(actor: PairClip, model: ReMoS) -> PairClip:
     """A body-only actor (e.g. smplh22 from a CMU BVH) brought onto a hand checkpoint's skeleton.
 
-    The fingers get the model's mean finger pose at each wrist; the clip stays marked body-only.
+    On smplh52 every frame's hands are the generator's relaxed hands on the arms
+    (:func:`remos_sim.synth.fingers.relaxed_fingers`: along the forearm, the palm toward the midline, as
+    the training data's hands rest); on another hand skeleton the model's mean finger pose at each wrist,
+    turned with the person's facing. The clip stays marked body-only.
     """
+    from remos_sim.skeleton import SMPLH52
+    from remos_sim.synth.fingers import relaxed_fingers
+
     target = model.skeleton
     if actor.skeleton.name == target.name or actor.skeleton.has_hands or not target.has_hands:
         return actor
@@ -491,10 +497,13 @@ def fit_to_model(actor: PairClip, model: ReMoS) -> PairClip:
     if actor.skeleton.joint_names != target.joint_names[:jb]:
         return actor  # the sampler reports the mismatch
     mean = model.mean.detach().cpu().numpy()  # (J, 3) normalized: fingers relative to the wrist
+    smplh52 = target.joint_names == SMPLH52.joint_names
 
     def full(x):
         out = np.zeros((x.shape[0], target.num_joints, 3), np.float32)
         out[:, :jb] = x
+        if smplh52:
+            return relaxed_fingers(out).astype(np.float32)
         fingers = np.broadcast_to(mean[target.hand_indices], (x.shape[0], len(target.hand_indices), 3))
         if model.config.face_actor:  # the mean is in the facing frame: turn it with this person
             fingers = rotate_z(fingers, facing_yaw(x, actor.skeleton))

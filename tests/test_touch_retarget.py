@@ -240,3 +240,36 @@ def test_eval_physics_tracks_contact_aware_on_the_touch_plan_as_the_pipeline():
     sim, _ = track_to_sim(moved, touch=plan)
     direct = track_arrays([clip.actor, reactor.astype(np.float32)], clip.skeleton, clip.fps, touch=plan)
     assert np.array_equal(sim.extras["reactor_target_qpos"], direct.target_qpos[1])
+
+
+def test_cli_track_retargets_a_sampled_reaction_onto_its_sampling_plan(tmp_path, capsys):
+    """A reaction sampled with the predicted touch plan (its last sample record says so) is tracked by default
+    onto that plan, as `remos-sim run` does: the same targets as ``--touch predicted`` and as the library's
+    track with the predictor's plan; a clip without such a record keeps the planned contacts. A folder or the
+    mjwarp backend refuse ``--touch predicted`` with one error line."""
+    from remos_sim.cli import main
+    from remos_sim.cli.track import sampled_touch
+    from remos_sim.motion.clip import load_pair, save_pair
+    from remos_sim.sampling import touch_plan
+
+    clip = synth.generate_clip("handshake", 3)
+    assert sampled_touch(clip) == "planned"
+    sampled = clip.with_record("sample", touch="predicted", touch_pairs=["reactor:right_hand|actor:right_hand"])
+    assert sampled_touch(sampled) == "predicted"
+    assert sampled_touch(sampled.with_record("sample", touch="none")) == "planned"
+    src = tmp_path / "reaction.npz"
+    save_pair(sampled, src)
+    assert main(["track", str(src), "-o", str(tmp_path / "a.npz"), "--quiet"]) == 0
+    assert main(["track", str(src), "-o", str(tmp_path / "b.npz"), "--touch", "predicted", "--quiet"]) == 0
+    a, b = load_pair(tmp_path / "a.npz"), load_pair(tmp_path / "b.npz")
+    assert a.meta["history"][-1]["touch"] == "predicted"
+    np.testing.assert_array_equal(a.extras["reactor_target_qpos"], b.extras["reactor_target_qpos"])
+    want = track(clip, TrackConfig(), touch=touch_plan(clip, "predicted")).target_qpos
+    np.testing.assert_array_equal(a.extras["reactor_target_qpos"], want[1])
+    capsys.readouterr()
+    for extra in (["--backend", "mjwarp"], []):
+        where = tmp_path if not extra else src
+        out = tmp_path / "c"
+        assert main(["track", str(where), "-o", str(out), "--touch", "predicted", *extra]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: --touch predicted") and err.count("\n") == 1 and not out.exists()

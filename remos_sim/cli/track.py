@@ -34,10 +34,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--damping-ratio", type=float, default=0.08,
                    help="joint PD damping kv = ratio * kp [s] (default 0.08)")
     p.add_argument("--no-inverse-dynamics", action="store_true", help="plain PD, no contact-aware feed-forward")
-    p.add_argument("--touch", choices=("planned", "none"), default=None,
-                   help="planned (the default on the mujoco backend): where the clip plans contacts (meta contacts), "
-                   "retarget both persons contact-aware, closing a hand the kinematics leaves short onto the partner; "
-                   "none: plain retargeting (the default on mjwarp, which has no contact-aware retargeting)")
+    p.add_argument("--touch", choices=("planned", "predicted", "none"), default=None,
+                   help="planned: where the clip plans contacts (meta contacts), retarget both persons contact-aware, "
+                   "closing a hand the kinematics leaves short onto the partner; predicted: the same onto the touch "
+                   "predictor's plan for the actor (what `remos-sim sample --touch predicted` seeks; one file); none: "
+                   "plain retargeting. Default on the mujoco backend: the plan the clip's reaction was sampled with "
+                   "(predicted where its last sample record says so, else planned); on mjwarp, which has no "
+                   "contact-aware retargeting: none")
     p.add_argument("--workers", type=int, default=2, help="worker processes for --all-samples (default 2)")
     p.add_argument("--backend", choices=("mujoco", "mjwarp"), default="mujoco",
                    help="simulator: mujoco (MuJoCo C, default) or mjwarp (MuJoCo Warp: all clips or samples as the "
@@ -65,8 +68,10 @@ def _check_flags(args: argparse.Namespace, folder: bool) -> None:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     if args.address is not None and not args.ray:
         raise InputError("--address names the Ray cluster of --ray; add --ray or leave --address out")
-    if args.touch == "planned" and args.backend == "mjwarp":
-        raise InputError("--touch planned (contact-aware retargeting) runs on --backend mujoco; use --touch none")
+    if args.touch in ("planned", "predicted") and args.backend == "mjwarp":
+        raise InputError(f"--touch {args.touch} (contact-aware retargeting) runs on --backend mujoco; use --touch none")
+    if args.touch == "predicted" and folder:
+        raise InputError("--touch predicted tracks one file; a folder run takes --touch planned or none")
     if args.device is not None and args.backend != "mjwarp":
         raise InputError("--device chooses the Warp device of --backend mjwarp; add --backend mjwarp or leave it out")
     if folder:
@@ -82,6 +87,13 @@ def _check_flags(args: argparse.Namespace, folder: bool) -> None:
         raise InputError(f"--ray tracks a folder of pair files; {args.input} is not a folder")
 
 
+def sampled_touch(clip) -> str:
+    """The touch source a clip's reactions were sampled with: ``predicted`` where its last ``sample`` record
+    sought the touch predictor's plan, else ``planned`` (the clip's own planned contacts, where it has any)."""
+    sampled = [r for r in clip.meta.get("history", []) if r.get("verb") == "sample"]
+    return "predicted" if sampled and sampled[-1].get("touch") == "predicted" else "planned"
+
+
 def run(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
@@ -92,7 +104,14 @@ def run(args: argparse.Namespace) -> int:
 
     folder = Path(args.input).is_dir()
     _check_flags(args, folder)
-    args.touch = touch = args.touch or ("planned" if args.backend == "mujoco" else "none")  # recorded as used
+    clip = None
+    if not folder:
+        from remos_sim.motion.clip import load_pair
+
+        clip = load_pair(args.input)
+    if args.touch is None:  # recorded as used
+        args.touch = "none" if args.backend != "mujoco" else "planned" if clip is None else sampled_touch(clip)
+    touch = "planned" if args.touch == "predicted" else args.touch  # the config's mode; the plan is passed
     cfg = TrackConfig(timestep=args.timestep, control_hz=args.control_hz, residual=not args.no_residual,
                       kp_scale=args.kp_scale, inverse_dynamics=not args.no_inverse_dynamics, touch=touch,
                       humanoid=HumanoidConfig(damping_ratio=args.damping_ratio))
@@ -106,19 +125,23 @@ def run(args: argparse.Namespace) -> int:
                                     backend=args.backend, device=args.device, overwrite=args.overwrite,
                                     quiet=args.quiet, record=record)
 
-    from remos_sim.motion.clip import load_pair, save_pair
+    from remos_sim.motion.clip import save_pair
     from remos_sim.physics.simfile import track_to_sim
 
     check_output(args.output, overwrite=args.overwrite)
     if args.stats:
         check_output(args.stats, overwrite=args.overwrite)
-    clip = load_pair(args.input)
+    plan = None
+    if args.touch == "predicted":
+        from remos_sim.sampling import touch_plan
+
+        plan = touch_plan(clip, "predicted")
     if args.bvh_dir:
         from remos_sim.physics.bvh_export import sim_bvh_paths
 
         sim_bvh_paths(args.bvh_dir, 1 if clip.reactor is None and not args.samples else 2, overwrite=args.overwrite)
     out, stats = track_to_sim(clip, cfg, samples=args.samples, workers=args.workers, backend=args.backend,
-                              device=args.device, record=record)
+                              device=args.device, record=record, touch=plan)
     save_pair(out, args.output, overwrite=args.overwrite)
     if args.stats:
         write_text_atomic(args.stats, json.dumps(stats, indent=2), overwrite=args.overwrite)

@@ -123,9 +123,16 @@ def with_upper_body_scale(body: Body, f: float) -> Body:
 def sample_body(rng: np.random.Generator, *, height_range: tuple[float, float] = (1.50, 1.95)) -> Body:
     """A random person: height uniform in `height_range` [m], limb, width and hand ratios varied."""
     height = float(rng.uniform(*height_range))
-    s = height / reference_height()
     k_leg, k_arm = rng.uniform(0.94, 1.06), rng.uniform(0.93, 1.07)
     k_shoulder, k_hip, k_hand = rng.uniform(0.90, 1.12), rng.uniform(0.90, 1.10), rng.uniform(0.92, 1.08)
+    return make_body(height, k_leg=k_leg, k_arm=k_arm, k_shoulder=k_shoulder, k_hip=k_hip, k_hand=k_hand)
+
+
+def make_body(height: float, *, k_leg: float = 1.0, k_arm: float = 1.0, k_shoulder: float = 1.0, k_hip: float = 1.0,
+              k_hand: float = 1.0) -> Body:
+    """The reference person scaled to `height` [m], its legs, arms, shoulder and hip widths and hands by the
+    further ratios `k_*` (1: the reference proportions)."""
+    s = height / reference_height()
     ref = _REF_TRUNK
     # The trunk takes up whatever the legs do not, so the height comes out exact.
     leg_z = s * k_leg * (_leg_stand_z() + _REF_ANKLE_Z) + s * -ref["left_hip"][2]
@@ -155,6 +162,12 @@ def sample_body(rng: np.random.Generator, *, height_range: tuple[float, float] =
         phalanx=s * k_hand * _REF_PHALANX,
         pelvis_z=ls * (_leg_stand_z() + _REF_ANKLE_Z) + s * -ref["left_hip"][2],
     )
+
+
+def hand_for_forearm(forearm_m: float) -> Body:
+    """The reference person whose forearm is `forearm_m` [m] long: its hand (``finger_base``, ``phalanx``)
+    is the generator's for that arm (hands scale with the arm, the hand ratio 1)."""
+    return make_body(reference_height() * forearm_m / _REF_FOREARM)
 
 
 def _leg_stand_z() -> float:

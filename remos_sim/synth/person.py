@@ -12,7 +12,7 @@ import numpy as np
 
 from remos_sim.skeleton import SMPLH52
 from remos_sim.synth.body import Body
-from remos_sim.synth.fingers import finger_joints
+from remos_sim.synth.fingers import FINGER_IDX, finger_joints
 from remos_sim.synth.gait import Feet, GaitStyle, plan_feet
 from remos_sim.synth.geometry import apply, normalize, rot_x, rot_y, rot_z
 from remos_sim.synth.ik import two_bone_ik
@@ -20,10 +20,6 @@ from remos_sim.synth.ik import two_bone_ik
 IDX = {n: i for i, n in enumerate(SMPLH52.joint_names)}
 SIDES = ("left", "right")
 SIGN = np.array([1.0, -1.0])  # +y (the person's left) for the left side
-# (J_finger,) finger joint indices per side, in (finger, k) order: (2, 5, 3).
-FINGER_IDX = np.array(
-    [[[IDX[f"{s}_{f}{k}"] for k in (1, 2, 3)] for f in ("index", "middle", "pinky", "ring", "thumb")] for s in SIDES]
-)
 
 
 PELVIS_DOWN_ACC = 4.0  # the largest downward acceleration [m/s^2] of the pelvis's height profile

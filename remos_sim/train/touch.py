@@ -9,6 +9,7 @@ with the +-0.15 s tolerance of the contact-fidelity metric, and writes the folde
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import platform
@@ -21,7 +22,7 @@ import torch
 
 from remos_sim.errors import InputError
 from remos_sim.fileio import write_text_atomic
-from remos_sim.motion.augment import mirror_joints
+from remos_sim.motion.augment import PostureJitter, jitter_posture, mirror_joints
 from remos_sim.motion.clip import PairClip
 from remos_sim.nn.touch import (
     TouchConfig,
@@ -35,9 +36,11 @@ from remos_sim.nn.touch import (
     touch_targets,
 )
 
+DEFAULT_POSTURE = PostureJitter()  # the jitter the shipped predictor trains with
+
 
 def _examples(clips: Sequence[PairClip], pairs: Sequence[str]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(features, targets) of every clip and of its mirror image."""
+    """(actor joints (N, J, 3) [m], targets (N, P)) of every clip and of its mirror image."""
     mirrored = [mirror_pair(p) for p in pairs]
     perm = np.asarray([pairs.index(p) for p in mirrored])
     out = []
@@ -45,17 +48,26 @@ def _examples(clips: Sequence[PairClip], pairs: Sequence[str]) -> list[tuple[np.
         if "contacts" not in c.meta:
             raise InputError("touch: a training clip has no planned 'contacts' in its meta_json")
         y = touch_targets(c.meta["contacts"], c.num_frames, pairs)
-        out.append((touch_features(c.actor, c.skeleton), y))
-        out.append((touch_features(mirror_joints(c.actor, c.skeleton), c.skeleton), y[:, perm]))
+        out.append((np.asarray(c.actor, np.float64), y))
+        out.append((mirror_joints(np.asarray(c.actor, np.float64), c.skeleton), y[:, perm]))
     return out
 
 
 def train_touch(clips: Sequence[PairClip], *, steps: int = 1500, batch: int = 32, lr: float = 2e-3,
-                seed: int = 0) -> tuple[TouchNet, dict]:
-    """Trains a :class:`TouchNet` with binary cross-entropy on random crops of 40-80 frames."""
+                seed: int = 0, posture: PostureJitter | None = DEFAULT_POSTURE) -> tuple[TouchNet, dict]:
+    """Trains a :class:`TouchNet` with binary cross-entropy on random crops of 40-80 frames, each crop's
+    clip with a fresh :class:`~remos_sim.motion.augment.PostureJitter` draw (None: none)."""
     pairs = touch_pairs()
     data = _examples(clips, pairs)
-    feats = np.concatenate([x for x, _ in data])
+    skeleton = clips[0].skeleton
+    rng = np.random.default_rng(seed)
+
+    def features(x: np.ndarray) -> np.ndarray:
+        if posture is not None:
+            x = jitter_posture(x, skeleton, **posture.draw(rng))
+        return touch_features(x, skeleton)
+
+    feats = np.concatenate([features(x) for x, _ in data])
     cfg = TouchConfig(pairs=pairs, num_features=feats.shape[1], fps=float(clips[0].fps))
     torch.manual_seed(seed)
     net = TouchNet(cfg)
@@ -66,7 +78,6 @@ def train_touch(clips: Sequence[PairClip], *, steps: int = 1500, batch: int = 32
     pos_weight = torch.from_numpy(np.clip((1 - pos) / np.maximum(pos, 1e-4), 1.0, 10.0).astype(np.float32))
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=steps, pct_start=0.1)
-    rng = np.random.default_rng(seed)
     t0 = time.time()
     n_min = min(x.shape[0] for x, _ in data)
     for _ in range(steps):
@@ -75,7 +86,7 @@ def train_touch(clips: Sequence[PairClip], *, steps: int = 1500, batch: int = 32
         for i in rng.integers(0, len(data), batch):
             x, y = data[i]
             s = int(rng.integers(0, x.shape[0] - L + 1))
-            xb.append(x[s : s + L])
+            xb.append(features(x)[s : s + L])
             yb.append(y[s : s + L])
         logits = net(torch.from_numpy(np.stack(xb)))
         loss = torch.nn.functional.binary_cross_entropy_with_logits(
@@ -86,7 +97,8 @@ def train_touch(clips: Sequence[PairClip], *, steps: int = 1500, batch: int = 32
         sched.step()
     net.eval()
     return net, {"steps": steps, "batch": batch, "lr": lr, "seed": seed, "final_loss": float(loss.detach()),
-                 "seconds": time.time() - t0}
+                 "seconds": time.time() - t0,
+                 "posture_jitter": None if posture is None else dataclasses.asdict(posture)}
 
 
 def _dilate(x: np.ndarray, r: int) -> np.ndarray:
@@ -120,23 +132,32 @@ def touch_scores(pred: TouchPredictor, clips: Sequence[PairClip], *, tolerance_s
             "tolerance_s": tolerance_s, "clips": len(clips)}
 
 
+def jittered_clips(clips: Sequence[PairClip], posture: PostureJitter, *, seed: int = 0) -> list[PairClip]:
+    """`clips` with each actor's posture jittered by one seeded draw per clip (a fixed robustness set)."""
+    rng = np.random.default_rng(seed)
+    return [c.replace(actor=jitter_posture(c.actor, c.skeleton, **posture.draw(rng))) for c in clips]
+
+
 def build_touch(data_dir: str | os.PathLike, out_dir: str | os.PathLike, *, steps: int = 1500, seed: int = 0,
-                max_clips: int | None = None, overwrite: bool = False) -> dict:
-    """Trains on ``DATA/train``, scores ``DATA/val``, writes the folder and its model card."""
+                max_clips: int | None = None, posture: PostureJitter | None = DEFAULT_POSTURE,
+                overwrite: bool = False) -> dict:
+    """Trains on ``DATA/train``, scores ``DATA/val`` as it is and with its actors' postures jittered
+    (:func:`jittered_clips`, the default ranges), writes the folder and its model card."""
     from remos_sim.motion.dataset import list_split, load_pair, spread
 
     t0 = time.time()
     train = [load_pair(p) for p in spread(list_split(data_dir, "train"), max_clips)]
     val = [load_pair(p) for p in list_split(data_dir, "val")]
-    net, stats = train_touch(train, steps=steps, seed=seed)
+    net, stats = train_touch(train, steps=steps, seed=seed, posture=posture)
     pred = TouchPredictor(net)
     stats["val"] = touch_scores(pred, val)
+    stats["val_jittered"] = touch_scores(pred, jittered_clips(val, DEFAULT_POSTURE))
     meta = {"data": Path(data_dir).name, "train_clips": len(train), "val_clips": len(val), "stats": stats,
             "seconds": time.time() - t0,
             "machine": f"{platform.machine()} {os.cpu_count()} cores, torch {torch.__version__}"}
     save_touch(out_dir, net, meta=meta, overwrite=overwrite)
     params = sum(p.numel() for p in net.parameters())
-    v = stats["val"]
+    v, vj = stats["val"], stats["val_jittered"]
     rows = [f"| {f} | {s['recall']:.3f} | {s['precision']:.3f} | {s['planned_frames']} |"
             for f, s in v["by_family"].items() if s["recall"] is not None and s["precision"] is not None]
     lines = [
@@ -153,7 +174,12 @@ def build_touch(data_dir: str | os.PathLike, out_dir: str | os.PathLike, *, step
         f"  frames, positive weight (1 - p) / p capped at 10; {stats['seconds']:.0f} s on {meta['machine']}.",
         f"- Validation (threshold {net.cfg.threshold}, +-{v['tolerance_s']} s): recall "
         f"{v['pooled']['recall']:.3f}, precision {v['pooled']['precision']:.3f} over "
-        f"{v['pooled']['planned_frames']} planned pair-frames.",
+        f"{v['pooled']['planned_frames']} planned pair-frames; the same clips with each actor's posture jittered "
+        f"(one draw per clip of the default `PostureJitter`): recall {vj['pooled']['recall']:.3f}, precision "
+        f"{vj['pooled']['precision']:.3f}.",
+        "- Posture jitter in training: " + ("none" if posture is None else
+                                            ", ".join(f"{k} {v}" for k, v in dataclasses.asdict(posture).items())
+                                            + " (uniform, a fresh draw per crop)") + ".",
         "",
         "| family | recall | precision | planned pair-frames |",
         "|---|---|---|---|",
@@ -164,7 +190,8 @@ def build_touch(data_dir: str | os.PathLike, out_dir: str | os.PathLike, *, step
         "Made by:",
         "",
         "```",
-        f"python -m remos_sim.train.touch --data {data_dir} -o {out_dir} --steps {steps} --seed {seed}",
+        f"python -m remos_sim.train.touch --data {data_dir} -o {out_dir} --steps {steps} --seed {seed}"
+        + (" --no-posture-jitter" if posture is None else ""),
         "```",
         "",
     ]
@@ -181,10 +208,13 @@ def _main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=1500, help="training steps (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
     p.add_argument("--max-clips", type=int, default=None, help="train on this many clips spread over the split")
+    p.add_argument("--no-posture-jitter", action="store_true",
+                   help="train on the generator's postures as they are (no PostureJitter)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing folder")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
-    meta = build_touch(a.data, a.output, steps=a.steps, seed=a.seed, max_clips=a.max_clips, overwrite=a.overwrite)
+    meta = build_touch(a.data, a.output, steps=a.steps, seed=a.seed, max_clips=a.max_clips,
+                       posture=None if a.no_posture_jitter else DEFAULT_POSTURE, overwrite=a.overwrite)
     print(json.dumps(meta["stats"]["val"]["pooled"], indent=2))
     return 0
 
