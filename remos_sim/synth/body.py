@@ -164,10 +164,12 @@ def make_body(height: float, *, k_leg: float = 1.0, k_arm: float = 1.0, k_should
     )
 
 
-def hand_for_forearm(forearm_m: float) -> Body:
-    """The reference person whose forearm is `forearm_m` [m] long: its hand (``finger_base``, ``phalanx``)
-    is the generator's for that arm (hands scale with the arm, the hand ratio 1)."""
-    return make_body(reference_height() * forearm_m / _REF_FOREARM)
+def hand_for_arm(arm_m: float) -> Body:
+    """The reference person whose arm (shoulder to elbow to wrist) is `arm_m` [m] long: its hand
+    (``finger_base``, ``phalanx``) is the generator's for that arm (hands scale with the arm, the hand ratio 1).
+    The whole arm, not the forearm alone: a BVH conversion may cut one segment short (the CMU pair's forearm
+    is 0.19 m of its 0.48 m arm, SMPL-H's 0.26 of 0.52)."""
+    return make_body(reference_height() * arm_m / (_REF_UPPER_ARM + _REF_FOREARM))
 
 
 def _leg_stand_z() -> float:

@@ -11,7 +11,7 @@ import numpy as np
 
 from remos_sim.capsules import segment_distance
 from remos_sim.skeleton import SMPLH52
-from remos_sim.synth.body import Body, hand_for_forearm
+from remos_sim.synth.body import Body, hand_for_arm
 from remos_sim.synth.geometry import normalize
 
 _IDX = {n: i for i, n in enumerate(SMPLH52.joint_names)}
@@ -65,7 +65,7 @@ def relaxed_fingers(joints_w: np.ndarray, *, curl: float = 0.3, spread: float = 
 
     Each hand as the generator holds it at rest: along its forearm (elbow to wrist), the palm toward the
     body's midline (the hip line's sideways axis; the facing direction where the forearm lies along it),
-    every finger curled `curl` and spread `spread`, sized for the forearm's length. For a body-only
+    every finger curled `curl` and spread `spread`, sized for the arm's length (:func:`hand_for_arm`). For a body-only
     person (a BVH without fingers) this puts hands where its arms point.
     """
     x = np.array(joints_w, dtype=np.float64)
@@ -81,7 +81,9 @@ def relaxed_fingers(joints_w: np.ndarray, *, curl: float = 0.3, spread: float = 
         e3 = normalize(n - np.sum(n * e1, -1, keepdims=True) * e1
                        + 0.1 * (forward - np.sum(forward * e1, -1, keepdims=True) * e1))
         e2 = np.cross(e3, e1) if k == 0 else np.cross(e1, e3)  # toward the thumb
-        hand = hand_for_forearm(float(np.median(np.linalg.norm(wrist - elbow, axis=-1))))
+        shoulder = x[:, _IDX[f"{side}_shoulder"]]
+        arm = np.linalg.norm(elbow - shoulder, axis=-1) + np.linalg.norm(wrist - elbow, axis=-1)
+        hand = hand_for_arm(float(np.median(arm)))
         fj = finger_joints(wrist, np.stack([e1, e2, e3], -1), hand, np.full((len(x), 5), curl),
                            np.full(len(x), spread))
         x[:, FINGER_IDX[k].reshape(-1)] = fj.reshape(len(x), 15, 3)
