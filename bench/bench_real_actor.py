@@ -11,7 +11,7 @@ read at run time, never copied) as ``remos-sim convert --fps 20`` does, onto the
 skeleton. For each direction (A: subject 18 acts, B: subject 19 acts) and each of ``--samples`` seeded rigid
 moves of both persons (a yaw about +Z and a floor translation), every ``--checkpoint`` samples the reactor
 with the same move and seed and the defaults of ``remos-sim sample`` (DDIM 20 steps, eta 0, fused windows,
-overlap 5; ``--guidance`` all with the predicted touch plan unless told). Measured
+overlap as ``remos-sim sample``; ``--guidance`` all with the predicted touch plan unless told). Measured
 (:mod:`remos_sim.eval.real_actor`): MPJPE over the 22 body joints and all frames [mm], the pelvis error over
 the meeting frames [m], the heading error toward the actor over the meeting frames [deg] (and the real
 reactor's own), each a mean with a 95 % bootstrap interval over the samples; the pooled both-direction
@@ -157,7 +157,7 @@ def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance:
     for label, r in out["results"].items():
         r.update(runs[label])
     settings = {**dataclasses.asdict(config), "steps": steps, "sampler": "ddim", "eta": 0.0, "windows": "fuse",
-                "overlap": 5, "touch": "predicted", "fps": clip.fps, "frames": clip.num_frames,
+                "overlap": "half the window", "touch": "predicted", "fps": clip.fps, "frames": clip.num_frames,
                 "bootstrap_resamples": BOOTSTRAP_RESAMPLES, "bar": dataclasses.asdict(bar)}
     return {"settings": settings, **out}
 
@@ -182,8 +182,8 @@ def markdown(result: dict, command: str) -> str:
         f"{st['frames']} frames at {st['fps']:g} fps. {st['samples']} rigid moves per direction (yaw uniform in "
         f"[-180, 180) deg about +Z through the origin, then a floor shift uniform in +-{st['max_shift_m']:g} m per "
         f"axis; seed {st['seed']}; sample i: move i and sampling seed {st['seed']} + i, the same for every "
-        f"checkpoint and guidance). DDIM {st['steps']} steps, eta 0, fused windows, overlap 5; contact guidance "
-        f"(in `all`) with the predicted touch plan. Meeting: the frames whose real root gap is within "
+        f"checkpoint and guidance). DDIM {st['steps']} steps, eta 0, fused windows sharing {st['overlap']}; "
+        f"contact guidance (in `all`) with the predicted touch plan. Meeting: the frames whose real root gap is within "
         f"{st['margin_m']:g} m of its minimum. MPJPE over the 22 body joints and all frames; pelvis: the 3-D root "
         "distance over the meeting; heading: the angle between the sampled reactor's hip-line facing and the "
         "direction to the actor's pelvis over the meeting (the real reactor's own beside it). Each cell: the mean "

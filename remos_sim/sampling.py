@@ -64,7 +64,8 @@ class SampleConfig:
       steps: DDIM steps (10-50).
       eta: DDIM noise (0: deterministic given the start noise).
       samples: S reactions per actor, drawn as one batch.
-      overlap: frames each window shares with the one before.
+      overlap: frames each window shares with the one before; None: half the model's window
+        (:meth:`overlap_for`; 10 of the shipped model's 20).
       windows: how windows longer clips are joined. ``chain``: one after the other, the shared frames
         of the last window known keyframes of the next (Eq. D.2); ``fuse``: all windows denoised
         together, their X^(0) estimates averaged in the world frame at every step with weights that
@@ -75,7 +76,7 @@ class SampleConfig:
     steps: int = 25
     eta: float = 0.0
     samples: int = 1
-    overlap: int = 5
+    overlap: int | None = None
     windows: str = "fuse"
 
     def __post_init__(self) -> None:
@@ -85,10 +86,14 @@ class SampleConfig:
             raise InputError(str(e)) from None
         if self.samples < 1:
             raise InputError(f"samples must be >= 1, got {self.samples}")
-        if self.overlap < 1:
+        if self.overlap is not None and self.overlap < 1:
             raise InputError(f"overlap must be >= 1 frame, got {self.overlap}")
         if self.windows not in WINDOW_MODES:
             raise InputError(f"windows must be one of {', '.join(WINDOW_MODES)}, got {self.windows!r}")
+
+    def overlap_for(self, window: int) -> int:
+        """The frames shared by neighbouring windows of `window` frames: `overlap`, else half the window."""
+        return self.overlap if self.overlap is not None else max(1, window // 2)
 
     def sampler_config(self) -> SamplerConfig:
         return SamplerConfig(kind=self.sampler, steps=self.steps, eta=self.eta)  # type: ignore[arg-type]
@@ -168,11 +173,15 @@ def check_actor(actor_w: np.ndarray, model: ReMoS) -> np.ndarray:
 
 
 def fade_weights(window: int, overlap: int, *, device=None) -> Tensor:
-    """(W,) the weight of each frame of a window in fused synthesis: 1 inside, fading linearly over the
-    `overlap` frames at each end (so shared frames cross-fade from one window to the next)."""
+    """(W,) the weight of each frame of a window in fused synthesis: 1 inside, fading over the `overlap`
+    frames at each end along a raised cosine, ``(1 - cos(pi u)) / 2`` of the linear ramp u, so that shared
+    frames cross-fade from one window to the next without a kink: where two windows place the reactor
+    differently, a linear fade moves it at a constant speed over the shared frames and stops at their ends
+    (a jolt of the root that a tracked humanoid stumbles over); the raised cosine starts and ends that move
+    at rest. Two windows' weights still sum to 1 over their shared frames."""
     f = torch.arange(window, dtype=torch.float32, device=device)
-    ramp = torch.minimum(f + 1.0, window - f) / (overlap + 1.0)
-    return ramp.clamp(max=1.0)
+    ramp = (torch.minimum(f + 1.0, window - f) / (overlap + 1.0)).clamp(max=1.0)
+    return 0.5 - 0.5 * torch.cos(torch.pi * ramp)
 
 
 def _guidance_hook(model: ReMoS, part: Tensor | slice, terms: Sequence[GuidanceTerm], ctx: GuidanceContext):
@@ -244,7 +253,8 @@ def synthesize(
     N, W = actor_w.shape[0], model.window
     if edit is not None and edit.reactor_w.shape != actor_w.shape:
         raise InputError(f"edit reactor must have the actor's shape {actor_w.shape}, got {edit.reactor_w.shape}")
-    starts = window_plan(N, W, config.overlap)
+    overlap = config.overlap_for(W)
+    starts = window_plan(N, W, overlap)
     for term in guidance:  # statistics of an earlier run do not carry over
         if callable(getattr(term, "reset", None)):
             term.reset()
@@ -361,7 +371,7 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
                 if e is not None:
                     vals[k], mask[k] = e.values, e.mask
             known = Known(vals.flatten(0, 1), mask.flatten(0, 1))
-        weight = fade_weights(W, config.overlap, device=device)  # (W,)
+        weight = fade_weights(W, config.overlap_for(W), device=device)  # (W,)
 
         observers = [g for g in terms if callable(getattr(g, "observe", None))]
 

@@ -171,7 +171,8 @@ def _bench(*args, cwd=REPO):
 
 def test_bench_on_the_cmu_pair(cmu_pair, tmp_path, cli):
     """One sample, one direction, no guidance, 3 DDIM steps with the shipped model: complete, finite output;
-    ``remos-sim eval --real-actor`` on the two BVH files gives the same numbers (the same moves and seeds)."""
+    ``remos-sim eval --real-actor`` on the two BVH files gives the same numbers (the same moves and seeds; to 1e-3
+    mm and deg, as float rounding differs between thread counts)."""
     out = tmp_path / "ra"
     r = _bench("--samples", "1", "--directions", "A", "--guidance", "none", "--steps", "3",
                "--cmu-dir", str(cmu_pair[0].parent), "--out", str(out), "-q")
@@ -198,7 +199,8 @@ def test_bench_on_the_cmu_pair(cmu_pair, tmp_path, cli):
     got = json.loads((tmp_path / "cli.json").read_text())["results"]["guidance none"]
     assert list(got["directions"]) == ["A", "B"] and "| pooled | 2 |" in stdout
     for k, v in ck["directions"]["A"]["per_sample"][0].items():
-        assert got["directions"]["A"]["per_sample"][0][k] == pytest.approx(v, abs=1e-6), k
+        # 1e-3 of the unit (1 um, 1e-3 deg): the bench's own process may run another number of torch threads
+        assert got["directions"]["A"]["per_sample"][0][k] == pytest.approx(v, abs=1e-3), k
 
 
 def test_eval_real_actor_bad_input(cli, tmp_path):

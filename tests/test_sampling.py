@@ -306,3 +306,26 @@ def test_fused_windows_return_a_reactor_every_window_agrees_on(window_frame, mon
     monkeypatch.setattr(m, "denoise_body", oracle)
     out = synthesize(actor, m, SampleConfig(steps=3, samples=2, overlap=3, windows="fuse"))
     np.testing.assert_allclose(out, np.broadcast_to(truth, out.shape), atol=1e-5)
+
+
+@pytest.mark.parametrize("window, overlap", [(20, 10), (40, 15)])
+def test_fused_windows_hand_over_without_a_jolt(window, overlap):
+    """Two windows that place the reactor D apart, fused with fade_weights: over their shared frames the
+    weights sum to 1 and the blend moves monotonically from one to the other; the fade starts and ends at
+    rest (raised cosine), so over the default 10 shared frames (or more) the blend's largest second difference
+    is at most half a linear fade's D / (overlap + 1) (a linear fade turns a disagreement into a jolt at
+    both ends of the shared frames)."""
+    from remos_sim.sampling import fade_weights
+
+    w = fade_weights(window, overlap).double().numpy()
+    stride = window - overlap
+    frames = window + stride
+    weights = np.zeros((2, frames))
+    weights[0, :window], weights[1, stride:] = w, w
+    shared = slice(stride, window)
+    np.testing.assert_allclose(weights[:, shared].sum(0), 1.0, atol=1e-6)
+    blend = weights[1] / weights.sum(0)  # the position, window 0 at 0 and window 1 at D = 1
+    assert np.all(np.diff(blend) >= -1e-12)
+    np.testing.assert_allclose(blend[:stride], 0.0, atol=1e-12)
+    np.testing.assert_allclose(blend[window:], 1.0, atol=1e-12)
+    assert np.abs(np.diff(blend, 2)).max() <= 0.5 / (overlap + 1)

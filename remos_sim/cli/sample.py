@@ -54,8 +54,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eta", type=nonneg_float, default=0.0, help="DDIM noise, 0 deterministic (default 0)")
     p.add_argument("--samples", type=positive_int, default=1, help="reactions per actor S (default 1)")
     add_guidance_arguments(p)
-    p.add_argument("--overlap", type=positive_int, default=5,
-                   help="frames each window shares with the last, for clips longer than the window (default 5)")
+    p.add_argument("--overlap", type=positive_int, default=None,
+                   help="frames each window shares with the last, for clips longer than the window (default: half "
+                        "the model's window, 10 for the shipped model)")
     p.add_argument("--windows", choices=WINDOW_MODES, default=WINDOW_MODES[0],
                    help="join the windows of a longer clip: chain (each continues the last through its shared "
                         "frames as keyframes, Eq. D.2) or fuse (denoised together, averaged over the shared "
@@ -153,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
         contact_guidance=contact,
         touch=args.touch if plan is not None else "none",
         touch_pairs=list(plan.pairs) if plan is not None else [],
-        overlap=args.overlap,
+        overlap=config.overlap_for(model.window),
         windows=args.windows,
         swap=args.swap,
         control_joints=args.control_joints,

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from remos_sim.motion.clip import PairClip
+from remos_sim.motion.normalize import hip_joints
 from remos_sim.skeleton import Skeleton
 
 
@@ -80,8 +81,6 @@ class PostureJitter:
 
 def upper_body_joints(skeleton: Skeleton) -> np.ndarray:
     """(K,) int: the joints carried by the spine, every descendant of the root's children but the hips."""
-    from remos_sim.motion.normalize import hip_joints
-
     hips = set(hip_joints(skeleton))
     parents = skeleton.parents
     inside = np.zeros(skeleton.num_joints, bool)
@@ -101,8 +100,6 @@ def jitter_posture(x_w: np.ndarray, skeleton: Skeleton, *, pitch_deg: float = 0.
     so the contact with the ground does not change. Bone lengths inside the upper body and from the root
     to it are kept (the root's bones change by the root offset only). All zero: the input (a copy).
     """
-    from remos_sim.motion.normalize import hip_joints
-
     x = np.array(x_w, dtype=np.float64)
     left, right = hip_joints(skeleton)
     side = x[:, left] - x[:, right]
