@@ -29,7 +29,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from _report import check_report, command_line, write_report  # noqa: E402
+from _report import add_report_arguments, check_report, checkpoint_dir, command_line, write_report  # noqa: E402
 
 from remos_sim.errors import RemosError  # noqa: E402
 from remos_sim.eval.real_actor import (  # noqa: E402
@@ -222,10 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--keyframes", default=None, metavar="FRAMES",
                     help="also each model with the real reactor's pose given at these frames (in-betweening, "
                          "Eq. D.2; comma-separated, 0: where the partner starts); not the issue's protocol")
-    ap.add_argument("--out", default="bench/results/real_actor", metavar="PREFIX",
-                    help="writes PREFIX.md and PREFIX.json (default bench/results/real_actor)")
-    ap.add_argument("--overwrite", action="store_true", help="replace existing output files")
-    ap.add_argument("-q", "--quiet", action="store_true")
+    add_report_arguments(ap, "bench/results/real_actor")
     args = ap.parse_args(argv)
     try:
         if args.steps < 1:
@@ -236,12 +233,9 @@ def main(argv: list[str] | None = None) -> int:
                                  directions=DIRECTIONS if args.directions == "both" else (args.directions,))
         checkpoints = {}  # as given (the tables' label) -> the folder (else relative to the repository)
         for c in args.checkpoint or [str(Path("models") / "remos-synth")]:
-            where = Path(c) if Path(c).is_dir() else REPO / c
             if c in checkpoints:
                 raise RemosError(f"--checkpoint {c} is given twice")
-            if not where.is_dir():
-                raise RemosError(f"--checkpoint {c}: no such folder")
-            checkpoints[c] = str(where)
+            checkpoints[c] = str(checkpoint_dir(c))
         for flag, data in (("--baselines", args.baselines), ("--retrieval", args.retrieval)):
             if data is not None and not data.is_dir():
                 raise RemosError(f"{flag} {data}: no such folder")

@@ -37,7 +37,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from _report import check_report, command_line, write_report  # noqa: E402
+from _report import add_report_arguments, check_report, checkpoint_dir, command_line, write_report  # noqa: E402
 from bench_real_actor import WHO, default_cmu_dir, load_cmu  # noqa: E402
 
 from remos_sim.errors import RemosError  # noqa: E402
@@ -167,18 +167,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--guidance", choices=GUIDANCE, nargs="+", default=["all"],
                     help="as remos-sim sample; several: a row each (default all)")
     ap.add_argument("--steps", type=int, default=20, help="DDIM steps (default 20, as remos-sim sample)")
-    ap.add_argument("--out", default="bench/results/real_contact", metavar="PREFIX",
-                    help="writes PREFIX.md and PREFIX.json (default bench/results/real_contact)")
-    ap.add_argument("--overwrite", action="store_true", help="replace existing output files")
-    ap.add_argument("-q", "--quiet", action="store_true")
+    add_report_arguments(ap, "bench/results/real_contact")
     args = ap.parse_args(argv)
     try:
         if args.steps < 1 or args.samples < 1:
             raise RemosError(f"--steps and --samples must be >= 1, got {args.steps} and {args.samples}")
         check_report(args.out, overwrite=args.overwrite)
-        where = Path(args.checkpoint) if Path(args.checkpoint).is_dir() else REPO / args.checkpoint
-        if not where.is_dir():
-            raise RemosError(f"--checkpoint {args.checkpoint}: no such folder")
+        where = checkpoint_dir(args.checkpoint)
         clip = load_cmu(args.cmu_dir or default_cmu_dir())
         result = run(clip, str(where), label=args.checkpoint, guidance=args.guidance, samples=args.samples,
                      steps=args.steps, quiet=args.quiet)

@@ -26,7 +26,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from _report import check_report, command_line, write_report  # noqa: E402
+from _report import add_report_arguments, check_report, command_line, write_report  # noqa: E402
 
 from remos_sim.errors import InputError, RemosError  # noqa: E402
 from remos_sim.eval.evaluate import SHADOW_WALK  # noqa: E402
@@ -114,10 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-clips", type=int, default=120, help="clips spread over the split (default 120)")
     ap.add_argument("--k", type=int, default=20, help="neighbours (default 20)")
     ap.add_argument("--samples", type=int, default=3, help="neighbours taken as samples (default 3)")
-    ap.add_argument("--out", default="bench/results/retrieval", metavar="PREFIX",
-                    help="writes PREFIX.md and PREFIX.json (default bench/results/retrieval)")
-    ap.add_argument("--overwrite", action="store_true", help="replace existing output files")
-    ap.add_argument("-q", "--quiet", action="store_true")
+    add_report_arguments(ap, "bench/results/retrieval")
     args = ap.parse_args(argv)
     try:
         if not 1 <= args.samples <= args.k:
