@@ -110,6 +110,30 @@ def test_hxa_gives_exactly_zero_weight_where_masks_are_off():
     assert torch.equal(hxa(x, mem2, m_r, m_a), out)
 
 
+def test_hxa_attends_only_for_items_with_an_interacting_pair_and_matches_the_full_attention():
+    """Items without an interacting pair are left out of the attention (exactly zero); the others match
+    Eq. 7 computed over the whole batch from the attention weights (float64, 1e-12)."""
+    torch.manual_seed(3)
+    B, N, J, d = 4, 3, 5, 16
+    hxa = HXA(d, 2).double()
+    x, mem = torch.randn(B, N, J, d, dtype=torch.float64), torch.randn(B, N, J, d, dtype=torch.float64)
+    m_r, m_a = torch.rand(B, N, J) > 0.5, torch.rand(B, N, J) > 0.5
+    m_a[1] = False  # no actor hand interacts
+    m_r[3] = False  # no reactor hand interacts
+    bias, rows, active = HXA.active_pairs(m_r, m_a, torch.float64)
+    assert active.tolist() == [0, 2] and bias.shape == (2, 1, N * J, N * J)
+    out = hxa(x, mem, m_r, m_a)
+    assert torch.all(out[[1, 3]] == 0)
+    a = hxa.attn
+    v = a.kv(mem.reshape(B, -1, d))[..., d:].view(B, -1, 2, d // 2).transpose(1, 2)
+    y = (hxa.weights(x, mem, m_r, m_a) @ v).transpose(1, 2).reshape(B, N * J, d)
+    ref = a.out(y) * rows[..., None]
+    torch.testing.assert_close(out.reshape(B, N * J, d), ref, atol=1e-12, rtol=0)
+    none_r = torch.zeros(2, N, J, dtype=torch.bool)
+    assert HXA.active_pairs(none_r, m_a[:2])[2].numel() == 0
+    assert torch.all(hxa(x[:2], mem[:2], none_r, m_a[:2]) == 0)
+
+
 @pytest.mark.parametrize("skeleton,kw", [
     (SMPLH52, {}),
     (SMPLH52, {"cascade": False}),

@@ -246,13 +246,29 @@ class HXA(nn.Module):
         Rows without an allowed key are opened fully (so softmax stays finite) and zeroed afterwards.
         An additive float mask runs about twice as fast as a boolean one in SDPA on the CPU.
         """
-        q = mask_reactor.reshape(mask_reactor.shape[0], -1).bool()  # (B, Lq)
-        k = mask_actor.reshape(mask_actor.shape[0], -1).bool()  # (B, Lk)
+        q = mask_reactor.flatten(1).bool()  # (B, Lq)
+        k = mask_actor.flatten(1).bool()  # (B, Lk)
         pairs = q[:, :, None] & k[:, None, :]
         rows = pairs.any(-1)  # (B, Lq)
         pairs = pairs | ~rows[:, :, None]
         bias = torch.zeros(pairs.shape, dtype=dtype, device=pairs.device).masked_fill_(~pairs, float("-inf"))
         return bias[:, None], rows
+
+    @staticmethod
+    def active_pairs(
+        mask_reactor: Tensor, mask_actor: Tensor, dtype: torch.dtype = torch.float32
+    ) -> tuple[Tensor, Tensor, Tensor]:
+        """:meth:`pair_mask` of only the batch items in which some pair may attend: (B', 1, Lq, Lk) mask,
+        (B, Lq) rows (all items) and (B',) long indices of the B' items.
+
+        An item without an interacting hand pair gets exactly zero from H-XA, so its attention is not
+        computed at all: most windows of most clips (every window without a hand near the other person).
+        """
+        q, k = mask_reactor.flatten(1).bool(), mask_actor.flatten(1).bool()
+        active = torch.nonzero(q.any(-1) & k.any(-1)).flatten()
+        bias, rows_active = HXA.pair_mask(q[active], k[active], dtype)
+        rows = torch.zeros_like(q).index_copy_(0, active, rows_active)
+        return bias, rows, active
 
     def forward(
         self,
@@ -260,18 +276,23 @@ class HXA(nn.Module):
         memory: Tensor,
         mask_reactor: Tensor,
         mask_actor: Tensor,
-        pairs: tuple[Tensor, Tensor] | None = None,
+        pairs: tuple[Tensor, Tensor, Tensor] | None = None,
         pos: GridPositions | None = None,
     ) -> Tensor:
         """x (B, N, J_H, d) reactor finger tokens; memory (B, N, J_H, d) actor finger tokens;
         mask_reactor, mask_actor (B, N, J_H) bool -> (B, N, J_H, d). `pairs`: a precomputed
-        ``pair_mask(mask_reactor, mask_actor)`` (shared by the blocks of one forward pass)."""
+        ``active_pairs(mask_reactor, mask_actor)`` (shared by the blocks of one forward pass).
+
+        Only the batch items with an interacting pair go through the attention; the others' output is
+        exactly zero (as every masked query's is)."""
         B, N, J, d = x.shape
-        pairs, rows = pairs if pairs is not None else self.pair_mask(mask_reactor, mask_actor)
-        pq, pk = (None, None) if pos is None else (pos.queries(), pos.keys(context=False))
-        out = self.attn(x.reshape(B, N * J, d), _memory(memory).window.reshape(B, -1, d), attn_mask=pairs,
-                        pos_q=pq, pos_k=pk)
-        out = out * rows[..., None].to(out.dtype)
+        bias, rows, active = pairs if pairs is not None else self.active_pairs(mask_reactor, mask_actor, x.dtype)
+        out = x.new_zeros(B, N * J, d)
+        if active.numel():
+            pq, pk = (None, None) if pos is None else (pos.queries(), pos.keys(context=False))
+            y = self.attn(x[active].reshape(-1, N * J, d), _memory(memory).window[active].reshape(len(active), -1, d),
+                          attn_mask=bias, pos_q=pq, pos_k=pk)
+            out = out.index_copy(0, active, y * rows[active][..., None].to(y.dtype))
         return out.view(B, N, J, d)
 
     def weights(self, x: Tensor, memory: Tensor, mask_reactor: Tensor, mask_actor: Tensor) -> Tensor:

@@ -91,7 +91,7 @@ class DecoderBlock(nn.Module):
         memory: Tensor | Memory,
         t_emb: Tensor,
         masks: tuple[Tensor, Tensor] | None,
-        pairs: tuple[Tensor, Tensor] | None = None,
+        pairs: tuple[Tensor, Tensor, Tensor] | None = None,
         pos: GridPositions | None = None,
     ) -> Tensor:
         if self.masked and masks is None:
@@ -250,7 +250,7 @@ class StageDenoiser(nn.Module):
                 raise ValueError("this stage needs its per-frame condition")
             x = x + self.cond(cond.reshape(B, N, -1))[:, :, None, :]
         t_emb = self.time_mlp(sinusoidal(t.reshape(-1).expand(B), self.cfg.d_model))
-        pairs = HXA.pair_mask(*masks, dtype=x.dtype) if masks is not None else None
+        pairs = HXA.active_pairs(*masks, dtype=x.dtype) if masks is not None else None
         pos = self.positions(N, z_t.device)
         for blk in self.blocks:
             x = blk(x, memory, t_emb, masks, pairs, pos)
