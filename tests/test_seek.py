@@ -75,10 +75,11 @@ def _moved_away(clip, metres: float, pairs: int | None = None):
     return actor, reactor, sk, TouchPlan(plan.pairs[:pairs], plan.weight[on][:, :pairs])
 
 
-def _one_step(actor, reactor, sk, plan: TouchPlan, w: float):
-    """The reactor after one seek step of weight w alone (no smoothing, the torch terms)."""
-    cfg = ContactGuidanceConfig(**{**ZERO, "w_seek": w}, smooth=0.0, seek_smooth=0.0, simulate=False,
-                                seek_tol_coarse=0.0, backend="torch")
+def _one_step(actor, reactor, sk, plan: TouchPlan, w: float, **config):
+    """The reactor after one seek step of weight w alone (no smoothing, the torch terms; `config`: other
+    ContactGuidanceConfig fields)."""
+    cfg = ContactGuidanceConfig(**{**ZERO, "w_seek": w, "smooth": 0.0, "seek_smooth": 0.0, "simulate": False,
+                                   "seek_tol_coarse": 0.0, "backend": "torch", **config})
     g = ContactGuidance(cfg, plan=plan)
     pw = g.plan_window(0, plan.num_frames, "cpu")
     return g._descend(reactor, lambda z: g.energy_parts(z, actor, sk, plan=pw))
@@ -193,6 +194,26 @@ def test_touch_predictor_round_trip(tmp_path, handshake):
     p30 = a.predict(a30, handshake.skeleton, 30.0)
     assert p30.shape == (len(t30), len(touch_pairs()))
     np.testing.assert_allclose(p30[::3], pa[: len(p30[::3]) * 2 : 2], atol=0.05)
+
+
+def test_a_hand_pair_beyond_reach_is_met_by_stepping_in(handshake):
+    """A called-for hand pair beyond seek_reach but within seek_approach: the reactor steps in (every joint
+    of a frame shifted alike, horizontally), one step of weight w closing the share w of the way to half the
+    reach (to 12 mm on steps of up to 43 cm: the Gauss-Newton step is exact to first order, and the hands'
+    direction turns as the body moves); it steps no closer than approach_clearance between the trunks; and
+    seek_approach 0 leaves it where it is."""
+    actor, reactor, sk, sub = _moved_away(handshake, 0.6)
+    reach = ContactGuidanceConfig().seek_reach
+    gap0 = _group_gap(actor, reactor, sk, sub)[0]
+    assert gap0.min() > reach and gap0.max() < ContactGuidanceConfig().seek_approach
+    for w in (0.5, 1.0):
+        x = _one_step(actor, reactor, sk, sub, w)
+        np.testing.assert_allclose(_group_gap(actor, x, sk, sub)[0], gap0 - w * (gap0 - reach / 2), atol=0.012)
+        shift = (x - reactor)[0]
+        torch.testing.assert_close(shift, shift[:, :1].expand_as(shift), rtol=0, atol=1e-9)
+        assert float(shift[..., 2].abs().max()) < 1e-12
+    for off in ({"seek_approach": 0.0}, {"approach_clearance": 10.0}):
+        torch.testing.assert_close(_one_step(actor, reactor, sk, sub, 1.0, **off), reactor, rtol=0, atol=0)
 
 
 def test_a_pair_out_of_reach_is_not_pulled(handshake):

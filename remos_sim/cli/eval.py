@@ -14,6 +14,7 @@ from remos_sim.cli._common import (
     add_quiet,
     add_seed,
     model_dir,
+    nonneg_float,
     positive_int,
 )
 from remos_sim.resources import shipped_path
@@ -44,6 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sampler", choices=("ddim", "ddpm"), default="ddim",
                    help="ddim: fast, --steps steps; ddpm: all T=500 steps (default ddim)")
     p.add_argument("--steps", type=positive_int, default=DDIM_STEPS, help=f"DDIM steps (default {DDIM_STEPS})")
+    p.add_argument("--eta", type=nonneg_float, default=0.0, help="DDIM noise, 0 deterministic (default 0)")
     p.add_argument("--windows", choices=WINDOW_MODES, default=WINDOW_MODES[0],
                    help=f"how the windows of a clip are joined (see remos-sim sample; default {WINDOW_MODES[0]})")
     add_guidance_arguments(p, several=True)
@@ -125,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
         check_output(args.output, overwrite=args.overwrite)
     if args.real_actor:
         return _real_actor(args)
-    cfg = EvalConfig(samples=args.samples or 5, sampler=args.sampler, steps=args.steps, windows=args.windows,
+    cfg = EvalConfig(samples=args.samples or 5, sampler=args.sampler, steps=args.steps, eta=args.eta,
+                     windows=args.windows,
                      guidance=args.guidance[0], touch=args.touch,
                      gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
     if args.physics_hands and not args.physics:
@@ -229,7 +232,8 @@ def _real_actor(args: argparse.Namespace) -> int:
     samplers = {}
     for g in args.guidance:
         contact = contact_config(args, model.config.mask_threshold) if g in ("contact", "all") else None
-        cfg = EvalConfig(samples=1, sampler=args.sampler, steps=args.steps, windows=args.windows, guidance=g,
+        cfg = EvalConfig(samples=1, sampler=args.sampler, steps=args.steps, eta=args.eta,
+                     windows=args.windows, guidance=g,
                          touch=args.touch, gamma=args.gamma, contact=contact, seed=args.seed, baselines=False)
         samplers[f"guidance {g}"] = model_sampler(model, cfg)
     config = RealActorConfig(samples=args.samples or 3, seed=args.seed)

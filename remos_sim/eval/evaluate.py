@@ -41,6 +41,7 @@ class EvalConfig:
     """Attributes:
       samples: S reactors per actor (5 for Multimodality, as in the literature).
       sampler, steps: ``ddim`` with `steps` steps, or ``ddpm`` (all T steps).
+      eta: DDIM noise (0: deterministic given the start noise).
       windows: how the windows of a clip are joined (sampling.SampleConfig.windows).
       guidance: ``spatial`` (the paper's Eq. 11 guidance, gamma), ``none`` (the no-guidance ablation),
         ``contact`` (feedback from MuJoCo, `contact`) or ``all`` (both); see guidance.guidance_terms.
@@ -57,6 +58,7 @@ class EvalConfig:
     samples: int = 5
     sampler: str = "ddim"
     steps: int = 25
+    eta: float = 0.0
     windows: str = "fuse"  # sampling.SampleConfig's default (not imported here: no torch)
     guidance: str = "spatial"
     gamma: float = 1e-3
@@ -269,7 +271,8 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
                                 f"not match the checkpoint's {want.name!r} ({want.num_joints} joints)")
         if c.num_frames < model.window:
             raise InputError(f"a clip has {c.num_frames} frames; the model's window needs at least {model.window}")
-    sconf = SampleConfig(sampler=cfg.sampler, steps=cfg.steps, samples=cfg.samples, windows=cfg.windows)
+    sconf = SampleConfig(sampler=cfg.sampler, steps=cfg.steps, eta=cfg.eta, samples=cfg.samples,
+                         windows=cfg.windows)
     contact = cfg.contact
     if contact is None and cfg.guidance in ("contact", "all"):
         from remos_sim.guidance.contact import ContactGuidanceConfig

@@ -31,6 +31,7 @@ from remos_sim.skeleton import Skeleton
 EPS_DIST2 = 1e-14  # [m^2] added under the square root of every distance
 EPS_LEN2 = 1e-18  # [m^2] a segment shorter than 1e-9 m is a point
 EPS_PARALLEL = 1e-12  # relative: 1 - cos^2(angle) below this means parallel axes
+TRUNK_PARTS = ("torso", "head", "leg")  # TorchCapsules.trunk
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,6 +46,8 @@ class TorchCapsules:
       feet: (F,) int64 indices of the foot capsules (part ``foot``), left first.
       hands: (2, H) int64 indices of each hand's capsules (part ``hand``/``finger``), padded by
         repeating the last index; row 0 is the left hand, row 1 the right.
+      trunk: (T,) int64 indices of the trunk capsules (parts ``torso``, ``head``, ``leg``): where two
+        persons' bodies, not their limbs' ends, meet.
       part: (C,) part name of each capsule.
     """
 
@@ -56,6 +59,7 @@ class TorchCapsules:
     radius: torch.Tensor
     feet: torch.Tensor
     hands: torch.Tensor
+    trunk: torch.Tensor
     part: tuple[str, ...]
 
     @classmethod
@@ -74,6 +78,7 @@ class TorchCapsules:
             radius=t(caps.radius, torch.float64),
             feet=t([i for i, p in enumerate(caps.part) if p == "foot"], torch.int64),
             hands=t(hands, torch.int64),
+            trunk=t([i for i, p in enumerate(caps.part) if p in TRUNK_PARTS], torch.int64),
             part=caps.part,
         )
 

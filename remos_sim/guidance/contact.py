@@ -12,8 +12,9 @@ result, with the state carried across windows); chained sampling tracks each win
   - contact seeking, where a touch plan is given (:mod:`remos_sim.guidance.seek`: which reactor part
     touches which actor part at each frame, from the touch predictor): the pair is pulled together
     with Gauss-Newton steps, its own overlap is allowed, and a pair the simulation found apart is pulled
-    twice as hard; from ``seek_start_t`` (300 of 500), earlier than the other terms, so the network
-    has steps left to make the reach its own;
+    twice as hard; a hand pair beyond the arm's reach (``seek_reach`` to ``seek_approach``) is met by
+    the reactor stepping in (walking up) instead; from ``seek_start_t`` (300 of 500), earlier than the
+    other terms, so the network has steps left to make the reach its own;
   - hand contact consistency: without a plan, a reactor hand that the interaction mask (Eq. 4) of the
     estimate says interacts but the simulation shows not touching is pulled onto the actor,
     ``1/2 max(0, d_hand)^2``; a hand that touches where the plan (or mask) expects none is pushed off
@@ -90,6 +91,11 @@ class ContactGuidanceConfig:
       seek_tol: [m] surface distance within which a called-for pair touches (no pull).
       seek_reach: [m] a called-for pair farther apart than this in the estimate is not pulled (a wrong
         call does not drag the body across; the shipped model's handshakes miss by 0.1-0.3 m).
+      seek_approach: [m] on the body stage, a called-for hand pair farther apart than `seek_reach` but
+        closer than this is met by the reactor stepping in (each frame's rigid horizontal translation,
+        as a push is met) until the hands are within half the reach; 0: off (see seek.seek_energy).
+      approach_clearance: [m] the approach steps in no closer than this between the persons' trunks
+        (torso, head and leg capsules): a hand beyond the partner's body is not reached through it.
       touch_overlap: [m] overlap the capsules of a called-for pair may have before the penetration
         term pushes them apart.
       seek_missed_boost: extra seek weight on frames where the simulation found a called-for reactor
@@ -152,6 +158,8 @@ class ContactGuidanceConfig:
     seek_start_t: int = 300
     seek_tol: float = 0.005
     seek_reach: float = 0.35
+    seek_approach: float = 1.0
+    approach_clearance: float = 0.1
     touch_overlap: float = 0.01
     seek_missed_boost: float = 1.0
     seek_smooth: float = 1.0
@@ -182,8 +190,8 @@ class ContactGuidanceConfig:
                 raise InputError(f"contact guidance: {name} must be > 0, got {getattr(self, name)}")
         if self.backend not in ("warp", "torch"):
             raise InputError(f"contact guidance: backend must be 'warp' or 'torch', got {self.backend!r}")
-        for name in ("seek_tol", "seek_reach", "touch_overlap", "seek_missed_boost", "seek_smooth", "seek_tol_coarse",
-                     "touch_overlap_coarse"):
+        for name in ("seek_tol", "seek_reach", "seek_approach", "approach_clearance", "touch_overlap",
+                     "seek_missed_boost", "seek_smooth", "seek_tol_coarse", "touch_overlap_coarse"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise InputError(f"contact guidance: {name} must be a finite number >= 0, got {v}")
@@ -383,12 +391,16 @@ class ContactGuidance:
                 side = torch.as_tensor(groups.reactor_hand, device=sd.device)
                 hit = (side >= 0) & missed[..., side.clamp(min=0)]
                 boost = plan * (1.0 + cfg.seek_missed_boost * hit.to(sd.dtype))
-            sd_body = None
-            if not fine and any(h < 0 for h in groups.reactor_hand):
+            sd_body = room = None
+            approach = cfg.seek_approach > cfg.seek_reach
+            if not fine and any(h < 0 or approach for h in groups.reactor_hand):
                 eb0r, eb1r = caps.endpoints(_rigid_xy(reactor_w))
                 sd_body = mod.pair_signed_distance(ea0, ea1, r, eb0r, eb1r, r)
+            if not fine and approach:
+                trunk = caps.trunk.to(sd.device)
+                room = torch.relu(sd.detach()[..., trunk, :][..., trunk].amin((-1, -2)) - cfg.approach_clearance)
             out["seek"] = seek.seek_energy(sd, boost, groups, tol=tol, per_capsule=fine, reach=cfg.seek_reach,
-                                           sd_body=sd_body,
+                                           approach=cfg.seek_approach, room=room, sd_body=sd_body,
                                            wrt=None if fine or not reactor_w.requires_grad else reactor_w)
         pen = depth**2 if w_pair is None else w_pair * depth**2
         out["penetration"] = 0.5 * pen.sum()

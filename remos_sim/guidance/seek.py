@@ -7,8 +7,9 @@ oracle rows of a benchmark, from a clip's planned contacts. The contact guidance
 
   - a pull ``1/2 w max(0, d - tol)^2`` on the surface distance d between the pair's capsules: the
     nearest pair of capsules on the body stage (the hand reaches, or the whole body steps toward an
-    actor hand that reaches for its chest), every palm and finger capsule of a touching reactor hand
-    on the hand stage (the fingers close on the partner's hand: a grasp; a palm lies flat on a chest);
+    actor hand that reaches for its chest; a hand pair too far apart for the arm is met by the whole
+    body stepping in, walking up to the partner), every palm and finger capsule of a touching reactor
+    hand on the hand stage (the fingers close on the partner's hand: a grasp; a palm lies flat on a chest);
   - an overlap allowance: the pair's own capsules may overlap by ``overlap`` before the penetration
     term pushes them apart (a firm grip or push overlaps the capsules a little);
   - the expected-hand mask of the push term: a reactor hand that touches the actor where the plan calls
@@ -127,7 +128,8 @@ class SeekGroups:
 
 
 def seek_energy(sd: Tensor, weight: Tensor, groups: SeekGroups, *, tol: float, per_capsule: bool,
-                reach: float = float("inf"), sd_body: Tensor | None = None, wrt: Tensor | None = None) -> Tensor:
+                reach: float = float("inf"), approach: float = 0.0, room: Tensor | None = None,
+                sd_body: Tensor | None = None, wrt: Tensor | None = None) -> Tensor:
     """``sum_k sum_n 1/2 w_nk max(0, d_nk - tol)^2 / |grad d_nk|^2`` [m^2] over the batch.
 
     Dividing by the squared gradient norm of each frame's distance (taken with respect to `wrt`, the
@@ -141,11 +143,19 @@ def seek_energy(sd: Tensor, weight: Tensor, groups: SeekGroups, *, tol: float, p
       sd: (B, W, Ca, Cb) signed surface distances actor x reactor capsules [m].
       sd_body: the same distances, differentiable in the reactor's rigid horizontal translation of each
         frame only; used for pairs whose reactor part is no hand (an actor hand reaching for the chest
-        is met by the reactor stepping in, not by its chest bending out). None: `sd`.
+        is met by the reactor stepping in, not by its chest bending out), and for the approach below.
+        None: `sd`, and no approach.
       weight: (B or 1, W, P) how strongly pair k is called for at frame n (the plan times any boost).
       reach: [m] a pair farther apart than this in the estimate is not pulled: a touch the plan calls
         for where the sample is nowhere near it (a wrong call of the predictor, or another timing) does
         not drag the body across the scene.
+      approach: [m] a hand pair farther apart than `reach` but closer than this is met by the reactor
+        stepping in (`sd_body`) until it is within half the reach, where the hand's own pull takes
+        over: a reactor that stops short of its partner walks up rather than overstretching its arm.
+        0 (or <= reach): off.
+      room: (B, W) [m] how much closer the reactor's body may come to the actor's at each frame; the
+        approach steps in by no more (a hand on the far side is not reached through the partner's
+        body). None: no limit.
       per_capsule: True (hand stage): each palm/finger capsule of a touching reactor hand seeks on its
         own; False: the pair's nearest two capsules.
     """
@@ -154,25 +164,40 @@ def seek_energy(sd: Tensor, weight: Tensor, groups: SeekGroups, *, tol: float, p
         w = weight[..., k]
         if not bool((w > 0).any()):
             continue
-        rigid = sd_body is not None and groups.reactor_hand[k] < 0
-        src = sd_body if rigid else sd
-        d = src[..., ai, :][..., ri]  # (B, W, C_a, C_r)
+        hand = groups.reactor_hand[k] >= 0
+        rigid = sd_body is not None and not hand
+        d = (sd_body if rigid else sd)[..., ai, :][..., ri]  # (B, W, C_a, C_r)
         own = groups.reach[k]
         if per_capsule and len(own):
             d = sd[..., ai, :][..., own].amin(-2)  # (B, W, C_own): each capsule to the actor part
             v = 0.5 * (torch.relu(d - tol) ** 2 * (d.detach() < reach)).sum(-1)
         else:
             dmin = d.amin((-1, -2))  # (B, W)
-            v = 0.5 * torch.relu(dmin - tol) ** 2 * (dmin.detach() < reach)
-            if wrt is not None and dmin.requires_grad:
-                (gd,) = torch.autograd.grad(dmin.sum(), wrt, retain_graph=True, allow_unused=True)
-                if gd is not None:  # each frame's distance depends on that frame's joints alone
-                    g2 = (gd.detach() ** 2).sum(-1)  # (B, W, J)
-                    # Stepping in (`sd_body`), every joint carries its frame's whole translation gradient G
-                    # and the step moves the body by it, so the scale is |G|^2 (one joint's), not J |G|^2.
-                    v = v / (g2.mean(-1) if rigid else g2.sum(-1)).clamp(min=0.25)
+            v = _gauss_newton(0.5 * torch.relu(dmin - tol) ** 2 * (dmin.detach() < reach), dmin, wrt, rigid)
+            if hand and sd_body is not None and approach > reach:
+                far = (dmin.detach() >= reach) & (dmin.detach() < approach)
+                if bool(far.any()):
+                    step = sd_body[..., ai, :][..., ri].amin((-1, -2))  # the same values, stepping in
+                    goal = torch.full_like(step, 0.5 * reach).detach()
+                    if room is not None:
+                        goal = torch.maximum(goal, step.detach() - room)
+                    v = v + _gauss_newton(0.5 * torch.relu(step - goal) ** 2 * far, step, wrt, True)
         total = total + (w * v).sum()
     return total
+
+
+def _gauss_newton(v: Tensor, dmin: Tensor, wrt: Tensor | None, rigid: bool) -> Tensor:
+    """(B, W) energies `v` of the frames' distances `dmin` divided by each frame's squared gradient norm
+    (with respect to `wrt`; unchanged without it): see :func:`seek_energy`."""
+    if wrt is None or not dmin.requires_grad:
+        return v
+    (gd,) = torch.autograd.grad(dmin.sum(), wrt, retain_graph=True, allow_unused=True)
+    if gd is None:
+        return v
+    g2 = (gd.detach() ** 2).sum(-1)  # (B, W, J): each frame's distance depends on that frame's joints alone
+    # Stepping in (`sd_body`), every joint carries its frame's whole translation gradient G and the step
+    # moves the body by it, so the scale is |G|^2 (one joint's), not J |G|^2.
+    return v / (g2.mean(-1) if rigid else g2.sum(-1)).clamp(min=0.25)
 
 
 def overlap_allowance(weight: Tensor, groups: SeekGroups, shape: Sequence[int], overlap: float) -> Tensor:
