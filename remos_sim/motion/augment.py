@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from remos_sim.motion.clip import PairClip
-from remos_sim.motion.normalize import hip_joints
+from remos_sim.motion.normalize import heading_axes, hip_joints
 from remos_sim.skeleton import Skeleton
 
 
@@ -101,11 +101,7 @@ def jitter_posture(x_w: np.ndarray, skeleton: Skeleton, *, pitch_deg: float = 0.
     to it are kept (the root's bones change by the root offset only). All zero: the input (a copy).
     """
     x = np.array(x_w, dtype=np.float64)
-    left, right = hip_joints(skeleton)
-    side = x[:, left] - x[:, right]
-    side[:, 2] = 0.0
-    side /= np.maximum(np.linalg.norm(side, axis=-1, keepdims=True), 1e-9)  # (N, 3) toward the left
-    fwd = np.cross(side, [0.0, 0.0, 1.0])  # (N, 3) horizontal facing
+    side, fwd = heading_axes(x, skeleton)  # (N, 3) toward the left, (N, 3) the facing
     upper = upper_body_joints(skeleton)
     root = x[:, :1]
     rel = x[:, upper] - root

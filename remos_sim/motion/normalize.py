@@ -89,6 +89,17 @@ def facing_yaw(actor_w: Any, skeleton: Skeleton) -> Any:
     return hip_line_yaw((actor_w[..., left, :] - actor_w[..., right, :]).mean(-2))
 
 
+def heading_axes(x_w: np.ndarray, skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
+    """(left, forward), each (..., 3): the horizontal unit axes of each frame of (..., J, 3) joints [m]
+    toward the person's left (the hip line from the right hip to the left one, flattened) and its facing
+    (left x up, as :func:`hip_line_yaw` faces)."""
+    left_hip, right_hip = hip_joints(skeleton)
+    side = np.array(x_w[..., left_hip, :] - x_w[..., right_hip, :], dtype=np.float64)
+    side[..., 2] = 0.0
+    side /= np.maximum(np.linalg.norm(side, axis=-1, keepdims=True), 1e-9)
+    return side, np.cross(side, [0.0, 0.0, 1.0])
+
+
 def hip_line_yaw(side: Any) -> Any:
     """(...,) [rad] the facing about world Z of a person whose hip line, from the right hip to the left one,
     is `side` (..., 3) (0 = facing +X): forward = side x up = (side_y, -side_x, 0)."""

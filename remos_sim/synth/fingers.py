@@ -10,14 +10,14 @@ from __future__ import annotations
 import numpy as np
 
 from remos_sim.capsules import segment_distance
+from remos_sim.motion.normalize import heading_axes
 from remos_sim.skeleton import SMPLH52
 from remos_sim.synth.body import Body, hand_for_arm
 from remos_sim.synth.geometry import normalize
 
-_IDX = {n: i for i, n in enumerate(SMPLH52.joint_names)}
 # (2, 5, 3) smplh52 finger joint indices per side (left, right), in (finger, k) order.
-FINGER_IDX = np.array([[[_IDX[f"{s}_{f}{k}"] for k in (1, 2, 3)] for f in ("index", "middle", "pinky", "ring", "thumb")]
-                       for s in ("left", "right")])
+FINGER_IDX = np.array([[[SMPLH52.index(f"{s}_{f}{k}") for k in (1, 2, 3)]
+                        for f in ("index", "middle", "pinky", "ring", "thumb")] for s in ("left", "right")])
 
 # Flexion at full curl [rad]: knuckle (MCP) and middle joint (PIP); spread: abduction per unit [rad].
 _MCP, _PIP = np.deg2rad(80.0), np.deg2rad(95.0)
@@ -69,19 +69,16 @@ def relaxed_fingers(joints_w: np.ndarray, *, curl: float = 0.3, spread: float = 
     person (a BVH without fingers) this puts hands where its arms point.
     """
     x = np.array(joints_w, dtype=np.float64)
-    left = x[:, _IDX["left_hip"]] - x[:, _IDX["right_hip"]]
-    left[:, 2] = 0.0
-    left = normalize(left)  # (N, 3) the person's left
-    forward = np.cross(left, [0.0, 0.0, 1.0])
+    left, forward = heading_axes(x, SMPLH52)  # (N, 3) each
     for k, (side, sign) in enumerate((("left", 1.0), ("right", -1.0))):
-        elbow, wrist = x[:, _IDX[f"{side}_elbow"]], x[:, _IDX[f"{side}_wrist"]]
+        elbow, wrist = x[:, SMPLH52.index(f"{side}_elbow")], x[:, SMPLH52.index(f"{side}_wrist")]
         e1 = normalize(wrist - elbow)
         n = -sign * left  # the palm faces the midline
         # both orthogonal to e1; the small forward share decides only where the forearm lies sideways
         e3 = normalize(n - np.sum(n * e1, -1, keepdims=True) * e1
                        + 0.1 * (forward - np.sum(forward * e1, -1, keepdims=True) * e1))
         e2 = np.cross(e3, e1) if k == 0 else np.cross(e1, e3)  # toward the thumb
-        shoulder = x[:, _IDX[f"{side}_shoulder"]]
+        shoulder = x[:, SMPLH52.index(f"{side}_shoulder")]
         arm = np.linalg.norm(elbow - shoulder, axis=-1) + np.linalg.norm(wrist - elbow, axis=-1)
         hand = hand_for_arm(float(np.median(arm)))
         fj = finger_joints(wrist, np.stack([e1, e2, e3], -1), hand, np.full((len(x), 5), curl),

@@ -86,7 +86,8 @@ def train_touch(clips: Sequence[PairClip], *, steps: int = 1500, batch: int = 32
         for i in rng.integers(0, len(data), batch):
             x, y = data[i]
             s = int(rng.integers(0, x.shape[0] - L + 1))
-            xb.append(features(x)[s : s + L])
+            s0 = max(s - 1, 0)  # the crop and the frame before it (velocity and turn rate look one frame back)
+            xb.append(features(x[s0 : s + L])[s - s0 :])
             yb.append(y[s : s + L])
         logits = net(torch.from_numpy(np.stack(xb)))
         loss = torch.nn.functional.binary_cross_entropy_with_logits(
