@@ -50,14 +50,12 @@ METRICS = ("meet_touch", "meet_near", "kin_gap_mm", "other_frames", "plan_right"
 def right_hand_gap_mm(actor_w: np.ndarray, reactor_w: np.ndarray, skeleton) -> np.ndarray:
     """(N,) the smallest surface distance [mm] between the right-hand capsules (palm, fingers) of two persons
     (N, J, 3) [m] (<= 0: overlap)."""
-    from remos_sim.capsules import body_capsules, segment_distance
+    from remos_sim.capsules import body_capsules
 
     caps = body_capsules(skeleton)
-    idx = [i for i, n in enumerate(caps.names) if n.startswith("right_") and caps.part[i] in ("hand", "finger")]
-    a0, a1 = caps.segments(np.asarray(actor_w, np.float64))
-    b0, b1 = caps.segments(np.asarray(reactor_w, np.float64))
-    d = segment_distance(a0[:, idx, None], a1[:, idx, None], b0[:, None, idx], b1[:, None, idx])
-    d = d - caps.radius[idx][None, :, None] - caps.radius[idx][None, None, :]
+    idx = np.asarray([i for i, n in enumerate(caps.names)
+                      if n.startswith("right_") and caps.part[i] in ("hand", "finger")])
+    d = caps.surface_distance(actor_w, reactor_w, idx, idx)
     return 1000.0 * d.reshape(len(d), -1).min(axis=1)
 
 

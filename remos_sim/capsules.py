@@ -47,6 +47,15 @@ class CapsuleSet:
         d = xb - xa
         return xa + self.s0[:, None] * d, xa + self.s1[:, None] * d
 
+    def surface_distance(self, x: np.ndarray, y: np.ndarray, ix: np.ndarray | slice = slice(None),
+                         iy: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """(N, |ix|, |iy|) surface distances [m] (<= 0: overlap) between the capsules `ix` of the person
+        with joints `x` (N, J, 3) [m] and the capsules `iy` of the person with joints `y` (N, J, 3) [m]."""
+        xa, xb = self.segments(np.asarray(x, np.float64))
+        ya, yb = self.segments(np.asarray(y, np.float64))
+        d = segment_distance(xa[:, ix, None], xb[:, ix, None], ya[:, None, iy], yb[:, None, iy])
+        return d - self.radius[ix][:, None] - self.radius[iy][None, :]
+
 
 # (child joint, parent-side joint or None for the skeleton parent, s0, s1, radius [m], part)
 _SMPLH_BODY = (

@@ -261,13 +261,14 @@ def synthesize(
     was_training = model.training
     model.eval()
     try:
-        return _synthesize(actor_w, model, config, starts, guidance, edit, seed, generator, body_only, fps, callback)
+        return _synthesize(actor_w, model, config, starts, overlap, guidance, edit, seed, generator, body_only, fps,
+                           callback)
     finally:
         model.train(was_training)
 
 
-def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], guidance, edit, seed, generator,
-                body_only: bool, fps: float, callback) -> np.ndarray:
+def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], overlap: int, guidance, edit, seed,
+                generator, body_only: bool, fps: float, callback) -> np.ndarray:
     sk = model.skeleton
     N, J, _ = actor_w.shape
     W, S = model.window, config.samples
@@ -371,7 +372,7 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
                 if e is not None:
                     vals[k], mask[k] = e.values, e.mask
             known = Known(vals.flatten(0, 1), mask.flatten(0, 1))
-        weight = fade_weights(W, config.overlap_for(W), device=device)  # (W,)
+        weight = fade_weights(W, overlap, device=device)  # (W,)
 
         observers = [g for g in terms if callable(getattr(g, "observe", None))]
 

@@ -237,3 +237,27 @@ def test_reaction_report_sees_a_sunk_reaction_and_a_tracked_one():
     assert true["kin_contact_recall_near"] == 1.0 and true["contact_recall_near"] >= 0.9
     assert abs(sunk["ground_penetration_mm"] - true["ground_penetration_mm"] - 50.0) < 10.0
     assert sunk["floating_mm"] <= true["floating_mm"] + 1e-9
+
+
+def test_capsule_surface_distance_matches_mujoco():
+    """CapsuleSet.surface_distance between two persons' capsules is MuJoCo's own signed geom distance
+    (mj_geomDistance of the same capsules, built with MjSpec), overlaps (< 0) included, to 1e-9 m."""
+    caps = body_capsules(SMPLH52)
+    rng = np.random.default_rng(0)
+    x, y = (rng.normal(scale=0.25, size=(2, SMPLH52.num_joints, 3)) for _ in range(2))
+    ix, iy = np.arange(0, len(caps), 3), np.arange(1, len(caps), 4)
+    got = caps.surface_distance(x, y, ix, iy)  # (2, |ix|, |iy|)
+    assert got.shape == (2, len(ix), len(iy)) and (got < 0).any() and (got > 0).any()
+    for n in range(2):
+        spec = mujoco.MjSpec()
+        for person, idx in ((x[n], ix), (y[n], iy)):
+            p0, p1 = caps.segments(person)
+            for c in idx:
+                spec.worldbody.add_geom(type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[*p0[c], *p1[c]],
+                                        size=[caps.radius[c], 0, 0])
+        m = spec.compile()
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        ref = np.array([[mujoco.mj_geomDistance(m, d, i, len(ix) + j, 10.0, None) for j in range(len(iy))]
+                        for i in range(len(ix))])
+        np.testing.assert_allclose(got[n], ref, atol=1e-9)

@@ -382,8 +382,6 @@ def kinematic_touches(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton
     touch (what MuJoCo would give a contact), palm and finger capsules within ``near_margin`` are
     near contacts (the tracker's near-contact rule; a wrist only counts where it overlaps).
     """
-    from remos_sim.capsules import segment_distance
-
     cfg = config or FidelityConfig()
     x = [np.asarray(p, np.float64) for p in (actor, reactor)]
     if x[0].shape != x[1].shape or x[0].ndim != 3 or x[0].shape[1:] != (skeleton.num_joints, 3):
@@ -397,10 +395,7 @@ def kinematic_touches(actor: np.ndarray, reactor: np.ndarray, skeleton: Skeleton
     may_near = np.isin(names[h_idx], sorted(fingers))
     frames, p1, p2, near = [], [], [], []
     for i, who in enumerate(PERSONS):
-        a0, a1 = caps.segments(x[i])
-        b0, b1 = caps.segments(x[1 - i])
-        dist = segment_distance(a0[:, h_idx, None], a1[:, h_idx, None], b0[:, None], b1[:, None])  # (N, H, C)
-        gap = dist - caps.radius[h_idx][None, :, None] - caps.radius[None, None, :]
+        gap = caps.surface_distance(x[i], x[1 - i], h_idx)  # (N, H, C)
         is_touch = gap <= 0.0
         is_near = ~is_touch & (gap < cfg.near_margin) & may_near[None, :, None]
         n, h, c = np.nonzero(is_touch | is_near)

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from remos_sim.capsules import body_capsules, segment_distance
+from remos_sim.capsules import body_capsules
 from remos_sim.errors import InputError
 from remos_sim.physics.ground import GroundHeights, SoleModel, kinematic_heights
 from remos_sim.skeleton import Skeleton
@@ -81,11 +81,7 @@ def inter_person_penetration_mm(actor: np.ndarray, reactor: np.ndarray, skeleton
     `exclude`: (N, C, C) bool actor x reactor capsule pairs left out (e.g. the pairs a planned touch
     calls for, :func:`~remos_sim.physics.fidelity.planned_pairs_mask`: what passes through the other
     person apart from the touches the interaction calls for)."""
-    caps = body_capsules(skeleton)
-    a0, a1 = caps.segments(np.asarray(actor, dtype=np.float64))
-    b0, b1 = caps.segments(np.asarray(reactor, dtype=np.float64))
-    dist = segment_distance(a0[:, :, None], a1[:, :, None], b0[:, None], b1[:, None])  # (N, C, C)
-    depth = caps.radius[:, None] + caps.radius[None, :] - dist
+    depth = -body_capsules(skeleton).surface_distance(actor, reactor)  # (N, C, C)
     if exclude is not None:
         if exclude.shape != depth.shape:
             raise InputError(f"exclude must be {depth.shape} (frames, capsules, capsules), got {exclude.shape}")

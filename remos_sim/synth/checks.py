@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from remos_sim.capsules import CONTACT_PARTS, HAND_CAPSULES, body_capsules, segment_distance
+from remos_sim.capsules import CONTACT_PARTS, HAND_CAPSULES, body_capsules
 from remos_sim.skeleton import SMPLH52
 
 
@@ -27,11 +27,7 @@ def _body_and_palms() -> np.ndarray:
 
 def surface_distance(x: np.ndarray, y: np.ndarray, ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
     """(N, |ix|, |iy|) capsule surface distances [m] between capsules `ix` of joints `x` and `iy` of `y` (N, 52, 3)."""
-    caps = body_capsules(SMPLH52)
-    xa, xb = caps.segments(x.astype(np.float64))
-    ya, yb = caps.segments(y.astype(np.float64))
-    d = segment_distance(xa[:, ix, None], xb[:, ix, None], ya[:, None, iy], yb[:, None, iy])
-    return d - caps.radius[ix][:, None] - caps.radius[iy][None, :]
+    return body_capsules(SMPLH52).surface_distance(x, y, ix, iy)
 
 
 def contact_mask(n_frames: int, contacts: Sequence[dict], *, margin: int = 2) -> tuple[np.ndarray, np.ndarray]:
