@@ -14,8 +14,9 @@ Reference: what the actor's motion alone tells of that place. A ridge regression
 actor's root path and hip line (every 4th frame, in the actor's first-frame heading frame) to the real reactor's
 frame-0 root, fitted on the first frames of the train split, scored on the same clips: over the model's window
 alone (the first W frames), and over the window and the following ``--context`` frames (what a body stage with
-that context sees of the future). A mean estimator's error; a sampler that draws from the true conditional has
-about sqrt(2) times it (two independent draws from one distribution), so both are printed.
+that context sees of the future). A mean estimator's error, and sqrt(2) times it: the error of a sampler whose
+draws scatter about the probe's estimate as the real reactors do (two independent draws from one distribution).
+The probe is linear: the best estimator from the same motion errs no more than it, and a model may place better.
 """
 
 from __future__ import annotations
@@ -144,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"| {label} | {cell(r['error_m'])} | {cell(r['gap_m'])} |")
     lines.append(f"| the real reactor | - | {cell(real_gap)} |")
     lines += ["", f"Ridge probe from the actor's motion (fitted on the {len(train)} train clips' first frames):", "",
-              "| the probe sees | mean estimator's error [m] | x sqrt(2): a sampler of the true conditional [m] |",
+              "| the probe sees | mean estimator's error [m] | x sqrt(2): a sampler scattered about it [m] |",
               "|---|---|---|"]
     for label, p in probes.items():
         lines.append(f"| {label} | {cell(p['error_m'])} | {cell(p['sampler_error_m'])} |")

@@ -393,7 +393,7 @@ class ContactGuidance:
                 boost = plan * (1.0 + cfg.seek_missed_boost * hit.to(sd.dtype))
             sd_body = room = None
             approach = cfg.seek_approach > cfg.seek_reach
-            if not fine and any(h < 0 or approach for h in groups.reactor_hand):
+            if not fine and (approach or any(h < 0 for h in groups.reactor_hand)):
                 eb0r, eb1r = caps.endpoints(_rigid_xy(reactor_w))
                 sd_body = mod.pair_signed_distance(ea0, ea1, r, eb0r, eb1r, r)
             if not fine and approach:
