@@ -112,7 +112,7 @@ def _terms(mode: str, model, args, clip):
     reaction is tracked with (contact-aware retargeting, as the pipeline tracks; a row that samples
     without a plan, none and spatial, is tracked on the --touch plan, as the pipeline's unguided run)."""
     from remos_sim.guidance import guidance_terms
-    from remos_sim.sampling import touch_plan
+    from remos_sim.sampling import placement_plan, touch_plan
 
     kind, _, variant = mode.partition("-")
 
@@ -126,7 +126,8 @@ def _terms(mode: str, model, args, clip):
     source = {"noplan": "none", "planned": "planned"}.get(variant, args.touch)
     plan = touch_plan(clip, source)
     terms = guidance_terms(kind, mask_threshold=model.config.mask_threshold, gamma=args.gamma, contact=contact,
-                           plan=plan if kind in ("contact", "all") else None)
+                           plan=plan if kind in ("contact", "all") else None,
+                           placement=placement_plan(clip, args.placement), placement_gamma=args.placement_gamma)
     return terms, plan
 
 
@@ -368,6 +369,9 @@ def main() -> None:
     c.add_argument("--contact-weights", default=None, help="NAME=W,... (see ContactGuidanceConfig)")
     c.add_argument("--no-cmu", dest="cmu", action="store_const", const=None)
     c.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES), help="guidance rows (default: all)")
+    c.add_argument("--placement", choices=("predicted", "real", "none"), default="predicted",
+                   help="placement guidance plan added to every row (default predicted, as remos-sim sample)")
+    c.add_argument("--placement-gamma", type=float, default=0.3, help="placement guidance scale (default 0.3)")
     c.add_argument("--touch", choices=("predicted", "planned", "none"), default="predicted",
                    help="the touch plan of contact seeking where a mode names none, and of the contact-aware "
                         "tracking of every row that samples without one (default: predicted; none: plain tracking)")

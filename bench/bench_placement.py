@@ -75,16 +75,27 @@ def probe_errors(train, test, frames: int) -> np.ndarray:
     return np.linalg.norm(Xt @ W - np.stack([probe_target(c) for c in test]), axis=-1)
 
 
-def sampled_placement(model, clips, *, samples: int, steps: int) -> dict[str, np.ndarray]:
-    """Per clip: the mean over `samples` of the frame-0 root error [m] and the sampled frame-0 pelvis gap [m]."""
-    from remos_sim.sampling import SampleConfig, synthesize
+def sampled_placement(model, clips, *, samples: int, steps: int, placement: str = "none", predictor=None,
+                      gamma: float = 0.3) -> dict[str, np.ndarray]:
+    """Per clip, means over `samples`: the frame-0 root error [m], the sampled frame-0 pelvis gap [m], the root
+    error over all frames [m] and the body MPJPE over all frames [mm] against the real reactor; with the
+    placement guidance of a `placement` plan (:func:`remos_sim.sampling.placement_plan`) unless ``none``."""
+    from remos_sim.guidance.placement import PlacementGuidance
+    from remos_sim.sampling import SampleConfig, placement_plan, synthesize
 
-    err, gap = [], []
+    out: dict[str, list] = {"error_m": [], "gap_m": [], "root_error_m": [], "mpjpe_mm": []}
+    jb = len(model.skeleton.body_indices)
     for c in clips:
-        out = synthesize(c.actor, model, SampleConfig(samples=samples, steps=steps), seed=0, body_only=True)
-        err.append(np.linalg.norm(out[:, 0, 0, :2] - c.reactor[0, 0, :2], axis=-1).mean())
-        gap.append(np.linalg.norm(out[:, 0, 0, :2] - c.actor[0, 0, :2], axis=-1).mean())
-    return {"error_m": np.asarray(err), "gap_m": np.asarray(gap)}
+        plan = placement_plan(c, placement, predictor_dir=predictor)
+        terms = [] if plan is None else [PlacementGuidance(plan=plan, gamma=gamma)]
+        x = synthesize(c.actor, model, SampleConfig(samples=samples, steps=steps), seed=0, body_only=True,
+                       guidance=terms)
+        root = np.linalg.norm(x[:, :, 0, :2] - c.reactor[None, :, 0, :2], axis=-1)  # (S, N)
+        out["error_m"].append(root[:, 0].mean())
+        out["gap_m"].append(np.linalg.norm(x[:, 0, 0, :2] - c.actor[0, 0, :2], axis=-1).mean())
+        out["root_error_m"].append(root.mean())
+        out["mpjpe_mm"].append(1e3 * np.linalg.norm(x[:, :, :jb] - c.reactor[None, :, :jb], axis=-1).mean())
+    return {k: np.asarray(v) for k, v in out.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,6 +108,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, default=2)
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--context", type=int, default=40, help="[frames] of the actor after the window the probe sees")
+    ap.add_argument("--placement", action="append", default=None, choices=("none", "predicted", "real"),
+                    help="placement guidance plan (repeatable: a row each; default none)")
+    ap.add_argument("--placement-predictor", default=None, help="placement predictor folder (default: the shipped)")
+    ap.add_argument("--placement-gamma", type=float, default=0.3)
     ap.add_argument("--threads", type=int, default=2)
     add_report_arguments(ap, "bench/results/placement")
     args = ap.parse_args(argv)
@@ -124,8 +139,11 @@ def main(argv: list[str] | None = None) -> int:
     frames = min(c.num_frames for c in clips + train)
     rows = {}
     for name, model in models.items():
-        r = sampled_placement(model, clips, samples=args.samples, steps=args.steps)
-        rows[f"`{name}`, sampled"] = {k: bootstrap_mean(v) for k, v in r.items()}
+        for source in args.placement or ["none"]:
+            r = sampled_placement(model, clips, samples=args.samples, steps=args.steps, placement=source,
+                                  predictor=args.placement_predictor, gamma=args.placement_gamma)
+            label = f"`{name}`, sampled" + ("" if source == "none" else f", placement guidance ({source})")
+            rows[label] = {k: bootstrap_mean(v) for k, v in r.items()}
     real_gap = bootstrap_mean(np.asarray([np.linalg.norm(c.reactor[0, 0, :2] - c.actor[0, 0, :2]) for c in clips]))
     probes = {}
     for label, n in ((f"the window ({window} frames)", window),
@@ -138,12 +156,14 @@ def main(argv: list[str] | None = None) -> int:
 
     lines = ["# Where the sampled reactor starts (frame 0)", "", f"`{command_line('bench_placement.py', argv)}`", "",
              f"{len(clips)} clips of `{args.data}` {args.split} (every family), {args.samples} samples each, DDIM "
-             f"{args.steps}, fused windows, no guidance, body stage. Means over the clips [95 % bootstrap "
-             "interval].", "",
-             "| reactor at frame 0 | root error [m] | pelvis gap to the actor [m] |", "|---|---|---|"]
+             f"{args.steps}, fused windows, body stage, no guidance but the placement guidance named "
+             f"(gamma {args.placement_gamma:g}). Means over the clips [95 % bootstrap interval].", "",
+             "| reactor | frame-0 root error [m] | frame-0 pelvis gap to the actor [m] | root error, all frames [m] "
+             "| body MPJPE, all frames [mm] |", "|---|---|---|---|---|"]
     for label, r in rows.items():
-        lines.append(f"| {label} | {cell(r['error_m'])} | {cell(r['gap_m'])} |")
-    lines.append(f"| the real reactor | - | {cell(real_gap)} |")
+        lines.append(f"| {label} | {cell(r['error_m'])} | {cell(r['gap_m'])} | {cell(r['root_error_m'])} | "
+                     f"{r['mpjpe_mm'][0]:.0f} [{r['mpjpe_mm'][1]:.0f}, {r['mpjpe_mm'][2]:.0f}] |")
+    lines.append(f"| the real reactor | - | {cell(real_gap)} | - | - |")
     lines += ["", f"Ridge probe from the actor's motion (fitted on the {len(train)} train clips' first frames):", "",
               "| the probe sees | mean estimator's error [m] | x sqrt(2): a sampler scattered about it [m] |",
               "|---|---|---|"]

@@ -11,7 +11,8 @@ read at run time, never copied) as ``remos-sim convert --fps 20`` does, onto the
 skeleton. For each direction (A: subject 18 acts, B: subject 19 acts) and each of ``--samples`` seeded rigid
 moves of both persons (a yaw about +Z and a floor translation), every ``--checkpoint`` samples the reactor
 with the same move and seed and the defaults of ``remos-sim sample`` (DDIM 20 steps, eta 0, fused windows,
-overlap as ``remos-sim sample``; ``--guidance`` all with the predicted touch plan unless told). Measured
+overlap as ``remos-sim sample``; ``--guidance`` all with the predicted touch plan and ``--placement`` predicted
+unless told; ``--placement none predicted real`` adds a row each, ``real`` the oracle plan). Measured
 (:mod:`remos_sim.eval.real_actor`): MPJPE over the 22 body joints and all frames [mm], the pelvis error over
 the meeting frames [m], the heading error toward the actor over the meeting frames [deg] (and the real
 reactor's own), each a mean with a 95 % bootstrap interval over the samples; the pooled both-direction
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import os
 import sys
 from pathlib import Path
@@ -120,7 +122,8 @@ def retrieval_samplers(data: Path, clip) -> dict:
 
 
 def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance: list[str], steps: int,
-        quiet: bool = False, baselines_data: Path | None = None, retrieval_data: Path | None = None,
+        placement: tuple[str, ...] = ("predicted",), placement_gamma: float = 0.3, quiet: bool = False,
+        baselines_data: Path | None = None, retrieval_data: Path | None = None,
         keyframes: tuple[int, ...] = ()) -> dict:
     """{settings, moves, results: {label: {checkpoint, guidance, directions, pooled, passes, ...}}}."""
     from remos_sim.eval.evaluate import EvalConfig
@@ -129,15 +132,16 @@ def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance:
     samplers, runs = {}, {}
     for ckpt, path in checkpoints.items():  # label (as given) -> folder
         model, _ = load_model(path)
-        for g in guidance:
-            label = f"`{ckpt}`, guidance `{g}`"
-            cfg = EvalConfig(samples=1, steps=steps, guidance=g, baselines=False)
+        for g, p in itertools.product(guidance, placement):
+            label = f"`{ckpt}`, guidance `{g}`" + ("" if p == "none" else f", placement `{p}`")
+            cfg = EvalConfig(samples=1, steps=steps, guidance=g, placement=p, placement_gamma=placement_gamma,
+                             baselines=False)
             samplers[label] = model_sampler(model, cfg)
-            runs[label] = {"checkpoint": ckpt, "guidance": g}
+            runs[label] = {"checkpoint": ckpt, "guidance": g, "placement": p, "placement_gamma": placement_gamma}
             if keyframes:
                 given = f"{label}, the real reactor given at frame(s) {', '.join(map(str, keyframes))}"
                 samplers[given] = model_sampler(model, cfg, keyframes=keyframes)
-                runs[given] = {"checkpoint": ckpt, "guidance": g, "keyframes": list(keyframes)}
+                runs[given] = {"checkpoint": ckpt, "guidance": g, "placement": p, "keyframes": list(keyframes)}
     if baselines_data is not None:
         for label, fn in baseline_samplers(baselines_data, clip.skeleton).items():
             samplers[label] = fn
@@ -205,6 +209,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--samples", type=int, default=3, help="rigid moves (samples) per direction (default 3)")
     ap.add_argument("--directions", choices=("both", *DIRECTIONS), default="both",
                     help="A: 18_01 acts; B: 19_01 acts (default both)")
+    ap.add_argument("--placement", choices=("none", "predicted", "real"), nargs="+", default=["predicted"],
+                    help="placement guidance plan (several: a row each; default predicted, as remos-sim sample; "
+                         "real: the real reactor's root, an oracle)")
+    ap.add_argument("--placement-gamma", type=float, default=0.3, help="placement guidance scale (default 0.3)")
     ap.add_argument("--guidance", choices=GUIDANCE, nargs="+", default=["all"],
                     help="as remos-sim sample; several: one table each (default all: spatial and contact guidance, "
                          "MuJoCo in the loop)")
@@ -243,7 +251,8 @@ def main(argv: list[str] | None = None) -> int:
         clip = load_cmu(args.cmu_dir or default_cmu_dir())
         if any(f >= clip.num_frames for f in keyframes):
             raise RemosError(f"--keyframes {args.keyframes}: the pair has frames 0..{clip.num_frames - 1}")
-        result = run(clip, checkpoints, config, guidance=args.guidance, steps=args.steps, quiet=args.quiet,
+        result = run(clip, checkpoints, config, guidance=args.guidance, steps=args.steps,
+                     placement=tuple(args.placement), placement_gamma=args.placement_gamma, quiet=args.quiet,
                      baselines_data=args.baselines, retrieval_data=args.retrieval, keyframes=keyframes)
     except RemosError as e:
         print(f"error: {e}", file=sys.stderr)

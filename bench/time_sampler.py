@@ -4,7 +4,8 @@
     python bench/time_sampler.py --data data/synth_real --guidance spatial --threads 2
 
 Clips: every 30th file of DATA/test, their first 80 frames (4 s at 20 fps). One untimed warm-up, then each clip
-sampled once (DDIM 20 steps, fused windows, the defaults of ``remos-sim sample``), timed in this process (the
+sampled once (DDIM 20 steps, fused windows, the defaults of ``remos-sim sample``; ``--placement`` predicted: the
+placement predictor read and its guidance applied inside the timed call), timed in this process (the
 model loaded once). Prints the median, min and max seconds per clip. To compare two versions of the code, time
 each tree's copy of this script as whole processes side by side (``farm-bench --vs``).
 """
@@ -27,16 +28,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=80, help="frames per clip (80 = 4 s at 20 fps)")
     ap.add_argument("--steps", type=int, default=20, help="DDIM steps (the default sampler's)")
     ap.add_argument("--guidance", choices=("none", "spatial"), default="none")
+    ap.add_argument("--placement", choices=("none", "predicted"), default="predicted",
+                    help="placement guidance (default predicted, as remos-sim sample); timed with its predictor")
     ap.add_argument("--threads", type=int, default=1, help="torch threads")
     args = ap.parse_args(argv)
 
     import torch
 
     from remos_sim.guidance import SpatialGuidance
+    from remos_sim.guidance.placement import PlacementGuidance
     from remos_sim.motion.clip import load_pair
     from remos_sim.motion.dataset import list_split
     from remos_sim.nn.checkpoint import load_model
-    from remos_sim.sampling import SampleConfig, synthesize_clip
+    from remos_sim.sampling import SampleConfig, placement_plan, synthesize_clip
 
     torch.set_num_threads(args.threads)
     model, _ = load_model(args.checkpoint)
@@ -47,16 +51,22 @@ def main(argv: list[str] | None = None) -> int:
     if not clips:
         print(f"error: no test clip in {args.data} has {n} frames", file=sys.stderr)
         return 2
-    guidance = [SpatialGuidance(threshold=model.config.mask_threshold)] if args.guidance == "spatial" else []
+    spatial = [SpatialGuidance(threshold=model.config.mask_threshold)] if args.guidance == "spatial" else []
+
+    def guidance(clip) -> list:  # the predictor's reading of the actor is part of the time
+        plan = placement_plan(clip, args.placement)
+        return spatial + ([] if plan is None else [PlacementGuidance(plan=plan)])
+
     config = SampleConfig(steps=args.steps)
-    synthesize_clip(clips[0], model, config, guidance=guidance)  # warm-up: first-call allocations
+    synthesize_clip(clips[0], model, config, guidance=guidance(clips[0]))  # warm-up: first-call allocations
     seconds = []
     for c in clips:
         t0 = time.perf_counter()
-        synthesize_clip(c, model, config, guidance=guidance)
+        synthesize_clip(c, model, config, guidance=guidance(c))
         seconds.append(time.perf_counter() - t0)
     seconds.sort()
-    print(f"{len(clips)} clips of {n} frames, DDIM {args.steps}, guidance {args.guidance}, {args.threads} thread(s): "
+    print(f"{len(clips)} clips of {n} frames, DDIM {args.steps}, guidance {args.guidance}, placement "
+          f"{args.placement}, {args.threads} thread(s): "
           f"median {seconds[len(seconds) // 2]:.2f} s, min {seconds[0]:.2f}, max {seconds[-1]:.2f} per sample")
     return 0
 

@@ -63,12 +63,14 @@ def load_actor(scene: Scene) -> PairClip:
 
 def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, label: str) -> PairClip:
     from remos_sim.guidance import guidance_terms
-    from remos_sim.sampling import SampleConfig, synthesize_clip, touch_plan
+    from remos_sim.sampling import SampleConfig, placement_plan, synthesize_clip, touch_plan
 
     s = scene.sample
     config = SampleConfig(sampler=s.sampler, steps=steps, samples=s.samples)
     plan = touch_plan(actor, s.touch) if guidance in ("contact", "all") else None
-    terms = guidance_terms(guidance, mask_threshold=model.config.mask_threshold, gamma=s.gamma, plan=plan)
+    placement = placement_plan(actor, s.placement)
+    terms = guidance_terms(guidance, mask_threshold=model.config.mask_threshold, gamma=s.gamma, plan=plan,
+                           placement=placement)
     samples = synthesize_clip(actor, model, config, guidance=terms, seed=s.seed)
     extras = dict(actor.extras)
     if actor.reactor is not None:
@@ -81,7 +83,7 @@ def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, 
         "sample", stage=label, checkpoint=str(ckpt), checkpoint_sha256=checkpoint_digest(ckpt), seed=s.seed,
         sampler=s.sampler, steps=steps, samples=s.samples, guidance=guidance, gamma=s.gamma,
         touch=s.touch if plan is not None else "none", touch_pairs=list(plan.pairs) if plan is not None else [],
-        versions=package_versions())
+        placement=s.placement if placement is not None else "none", versions=package_versions())
 
 
 def _track(clip: PairClip, scene: Scene, sim_path: Path, stats_path: Path) -> dict:

@@ -50,11 +50,13 @@ from remos_sim.nn.cascade import ReMoS
 from remos_sim.nn.context import window_context
 
 __all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan", "check_actor", "swap_roles",
-           "fit_to_model", "touch_plan"]
+           "fit_to_model", "touch_plan", "placement_plan"]
 
 
 WINDOW_MODES = ("fuse", "chain")
 TOUCH_SOURCES = ("predicted", "planned", "none")
+PLACEMENT_SOURCES = ("predicted", "real", "none")
+REAL_PLACEMENT_SPREAD = 0.05  # [m] the spread of a ``real`` placement plan
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -552,6 +554,32 @@ def touch_plan(clip: PairClip, source: str = "predicted", *, predictor_dir=None)
     pred = _touch_predictor(str(predictor_dir or default_touch_dir()))
     return TouchPlan.from_probabilities(pred.cfg.pairs, pred.predict(clip.actor, clip.skeleton, clip.fps),
                                         pred.cfg.threshold)
+
+
+def placement_plan(clip: PairClip, source: str = "predicted", *, predictor_dir=None):
+    """Where a reaction to `clip`'s actor stands: a :class:`~remos_sim.guidance.placement.PlacementPlan` over
+    the clip's frames for the placement guidance, or None.
+
+    Args:
+      source: ``predicted`` (the placement predictor on the actor's motion alone; the shipped
+        ``models/placement-synth`` unless `predictor_dir`), ``real`` (the clip's own reactor, within
+        REAL_PLACEMENT_SPREAD: an oracle for benchmarks; None where the clip has none) or ``none``.
+    """
+    from remos_sim.guidance.placement import PlacementPlan
+    from remos_sim.nn.placement import actor_heading, default_placement_dir, load_placement
+
+    if source not in PLACEMENT_SOURCES:
+        raise InputError(f"placement must be one of {', '.join(PLACEMENT_SOURCES)}, got {source!r}")
+    if source == "none" or (source == "real" and clip.reactor is None):
+        return None
+    heading = actor_heading(clip.actor, clip.skeleton, clip.fps)
+    if source == "real":
+        return PlacementPlan(clip.reactor[:, 0, :2], heading, np.full((clip.num_frames, 2), REAL_PLACEMENT_SPREAD))
+    directory = str(predictor_dir or default_placement_dir())
+    if directory not in _PREDICTORS:
+        _PREDICTORS[directory] = load_placement(directory)
+    offset, spread = _PREDICTORS[directory].predict(clip.actor, clip.skeleton, clip.fps)
+    return PlacementPlan.from_offsets(clip.actor[:, 0], heading, offset, spread)
 
 
 _PREDICTORS: dict[str, Any] = {}

@@ -85,7 +85,8 @@ class ActorSpec:
 class SampleSpec:
     """Sampling the reaction: checkpoint (empty: the shipped one), sampler, steps, samples, guidance, and
     where contact guidance's touch plan comes from (`touch`: predicted, planned or none; see
-    :func:`remos_sim.sampling.touch_plan`)."""
+    :func:`remos_sim.sampling.touch_plan`) and the placement guidance's plan (`placement`: predicted, real or
+    none; see :func:`remos_sim.sampling.placement_plan`)."""
 
     checkpoint: str = ""
     sampler: str = "ddim"
@@ -95,6 +96,7 @@ class SampleSpec:
     guidance: str = "spatial"
     gamma: float = 1e-3
     touch: str = "predicted"
+    placement: str = "predicted"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -172,6 +174,7 @@ _CHOICES = {
     ("sample", "guidance"): ("none", "spatial", "contact", "all"),
     ("guided", "guidance"): ("contact", "all"),
     ("sample", "touch"): ("predicted", "planned", "none"),
+    ("sample", "placement"): ("predicted", "real", "none"),
     ("export", "usd"): ("usda", "usdc"),
 }
 

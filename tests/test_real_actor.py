@@ -228,10 +228,12 @@ def test_bench_bad_input_is_one_error_line(tmp_path):
         assert r.returncode == 2 and r.stderr.startswith("error: --keyframes") and not list(tmp_path.iterdir())
 
 
-def test_shipped_reaction_moves_with_the_pair(cmu_pair):
+@pytest.mark.parametrize("placement", ["none", "predicted"])
+def test_shipped_reaction_moves_with_the_pair(cmu_pair, placement):
     """Issue 20: a rigid move of the input pair moves the sampled reactor by the same move (to 1e-4 m, same
-    seed); the shipped model (actor-facing window frames) holds it on the real pair, so its real-actor figures
-    vary with the sampling seed, not with the move."""
+    seed); the shipped model (actor-facing window frames) holds it on the real pair, with and without the
+    placement guidance (its plan moves with the actor), so its real-actor figures vary with the sampling seed,
+    not with the move."""
     from remos_sim.eval.evaluate import EvalConfig
     from remos_sim.eval.real_actor import model_sampler
     from remos_sim.motion.convert import ConvertConfig, convert_bvh
@@ -239,7 +241,8 @@ def test_shipped_reaction_moves_with_the_pair(cmu_pair):
 
     clip = convert_bvh(*cmu_pair, config=ConvertConfig(fps=20.0))
     model, _ = load_model(SHIPPED_CHECKPOINT)
-    sample = model_sampler(model, EvalConfig(samples=1, steps=3, guidance="spatial", baselines=False))
+    sample = model_sampler(model, EvalConfig(samples=1, steps=3, guidance="spatial", placement=placement,
+                                             baselines=False))
     base = sample(clip, 0)
     for move in draw_moves(RealActorConfig(samples=2, seed=1)):
         np.testing.assert_allclose(sample(move_pair(clip, move), 0), move.apply(base), atol=1e-4)

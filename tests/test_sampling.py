@@ -148,11 +148,19 @@ def test_cli_sample_writes_samples_and_provenance(cli, tmp_path, pair_file, ckpt
     assert rec["verb"] == "sample" and rec["seed"] == 7 and rec["sampler"] == "ddim" and rec["steps"] == 4
     assert rec["checkpoint"] == str(ckpt) and rec["guidance"] == "all"  # the default: spatial and contact
     assert rec["touch"] == "predicted" and isinstance(rec["touch_pairs"], list)
+    assert rec["placement"] == "predicted" and rec["placement_gamma"] == 0.3  # the default placement guidance
     # the same seed gives the same file contents
     out2 = tmp_path / "out2.npz"
     assert cli("sample", "--actor", pair_file, "-o", out2, "--checkpoint", ckpt, "--samples", "2",
                "--steps", "4", "--seed", "7", "--quiet")[0] == 0
     assert np.array_equal(load_pair(out2).reactor_samples, clip.reactor_samples)
+    # without placement guidance the reaction differs, and the record says so
+    out3 = tmp_path / "out3.npz"
+    assert cli("sample", "--actor", pair_file, "-o", out3, "--checkpoint", ckpt, "--samples", "2",
+               "--steps", "4", "--seed", "7", "--placement", "none", "--quiet")[0] == 0
+    plain = load_pair(out3)
+    assert plain.meta["history"][-1]["placement"] == "none"
+    assert not np.array_equal(plain.reactor_samples, clip.reactor_samples)
 
 
 def test_cli_sample_editing(cli, tmp_path, pair_file, ckpt):

@@ -26,7 +26,8 @@ PACKAGE_FILES = ("pyproject.toml", "setup.py", "README.md", "remos_sim", "models
 SHIPPED = ("remos_sim/models/remos-synth/model.safetensors", "remos_sim/models/remos-synth/config.json",
            "remos_sim/models/features-synth/body.safetensors", "remos_sim/models/features-synth/hands.safetensors",
            "remos_sim/models/features-synth/config.json", "remos_sim/models/touch-synth/touch.safetensors",
-           "remos_sim/models/touch-synth/config.json", "remos_sim/mjcf/humanoid_smplh52.xml",
+           "remos_sim/models/touch-synth/config.json", "remos_sim/models/placement-synth/placement.safetensors",
+           "remos_sim/models/placement-synth/config.json", "remos_sim/mjcf/humanoid_smplh52.xml",
            "remos_sim/mjcf/humanoid_smplh22.xml", "remos_sim/mjcf/pair_smplh52.xml", "remos_sim/py.typed",
            "remos_sim/scenes/dance.toml", "remos_sim/scenes/handshake.toml")
 

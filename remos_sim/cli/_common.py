@@ -120,6 +120,7 @@ DDIM_STEPS = 20  # the default of every verb and of scene files (remos_sim.scene
 
 GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")  # remos_sim.guidance's (not imported here: no torch)
 TOUCH_SOURCES = ("predicted", "planned", "none")  # remos_sim.sampling's
+PLACEMENT_SOURCES = ("predicted", "real", "none")  # remos_sim.sampling's
 # ContactGuidanceConfig's defaults, for the help texts without importing torch (tests hold them equal)
 CONTACT_DEFAULTS = {
     "gamma": 1.0, "start_t": 150, "seek_start_t": 300, "sim_at": (120, 60), "smooth": 8.0,
@@ -144,6 +145,13 @@ def add_guidance_arguments(p: argparse.ArgumentParser, *, several: bool = False)
                    help="where contact guidance's touch plan comes from: the shipped touch predictor on the actor "
                         "(predicted), the input's planned contacts (planned: synthetic clips), or none (the hand "
                         "pull follows the estimate's own Eq. 4 mask) (default predicted)")
+    p.add_argument("--placement", choices=PLACEMENT_SOURCES, default="predicted",
+                   help="placement guidance, added to any --guidance: keep the reactor where the shipped placement "
+                        "predictor, reading seconds of the actor, says it stands (predicted); where the input's own "
+                        "reactor stands (real: an oracle for benchmarks); or off (none) (default predicted)")
+    p.add_argument("--placement-gamma", type=nonneg_float, default=0.3,
+                   help="placement guidance scale: the share of the root's distance past the predicted spread "
+                        "closed per denoising step (default 0.3)")
     p.add_argument("--gamma", type=nonneg_float, default=1e-3, help="spatial guidance scale (default 1e-3)")
     p.add_argument("--contact-gamma", type=nonneg_float, default=d["gamma"],
                    help=f"contact guidance scale; the term weights are relative to it (default {d['gamma']:g})")

@@ -128,8 +128,9 @@ def run(args: argparse.Namespace) -> int:
     if args.real_actor:
         return _real_actor(args)
     cfg = EvalConfig(samples=args.samples or 5, sampler=args.sampler, steps=args.steps, eta=args.eta,
-                     windows=args.windows, guidance=args.guidance[0], touch=args.touch,
-                     gamma=args.gamma, max_clips=args.max_clips, seed=args.seed, baselines=not args.no_baselines)
+                     windows=args.windows, guidance=args.guidance[0], touch=args.touch, placement=args.placement,
+                     placement_gamma=args.placement_gamma, gamma=args.gamma, max_clips=args.max_clips, seed=args.seed,
+                     baselines=not args.no_baselines)
     if args.physics_hands and not args.physics:
         raise InputError("--physics-hands chooses the humanoids of --physics; add --physics or leave it out")
     physics = _reaction_physics(args.physics_hands, args.touch) if args.physics else None
@@ -232,7 +233,9 @@ def _real_actor(args: argparse.Namespace) -> int:
     for g in args.guidance:
         contact = contact_config(args, model.config.mask_threshold) if g in ("contact", "all") else None
         cfg = EvalConfig(samples=1, sampler=args.sampler, steps=args.steps, eta=args.eta, windows=args.windows,
-                         guidance=g, touch=args.touch, gamma=args.gamma, contact=contact, seed=args.seed,
+                         guidance=g, touch=args.touch, placement=args.placement,
+                         placement_gamma=args.placement_gamma, gamma=args.gamma, contact=contact,
+                         seed=args.seed,
                          baselines=False)
         samplers[f"guidance {g}"] = model_sampler(model, cfg)
     config = RealActorConfig(samples=args.samples or 3, seed=args.seed)

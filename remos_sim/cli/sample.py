@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
     from remos_sim.motion.clip import load_pair, save_pair
     from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT, load_model, resolve
     from remos_sim.provenance import checkpoint_digest, package_versions
-    from remos_sim.sampling import Edit, SampleConfig, fit_to_model, synthesize_clip, touch_plan
+    from remos_sim.sampling import Edit, SampleConfig, fit_to_model, placement_plan, synthesize_clip, touch_plan
 
     check_output(args.output, overwrite=args.overwrite)
     clip = load_pair(args.actor)
@@ -111,8 +111,10 @@ def run(args: argparse.Namespace) -> int:
             edit = kf if edit is None else edit | kf
     contact = contact_config(args, model.config.mask_threshold) if args.guidance in ("contact", "all") else None
     plan = touch_plan(clip, args.touch) if contact is not None else None
+    placement = placement_plan(clip, args.placement)
     guidance = guidance_terms(args.guidance, mask_threshold=model.config.mask_threshold, gamma=args.gamma,
-                              contact=contact, plan=plan)
+                              contact=contact, plan=plan, placement=placement,
+                              placement_gamma=args.placement_gamma)
     if contact is not None:
         import dataclasses
 
@@ -154,6 +156,8 @@ def run(args: argparse.Namespace) -> int:
         contact_guidance=contact,
         touch=args.touch if plan is not None else "none",
         touch_pairs=list(plan.pairs) if plan is not None else [],
+        placement=args.placement if placement is not None else "none",
+        placement_gamma=args.placement_gamma,
         overlap=config.overlap_for(model.window),
         windows=args.windows,
         swap=args.swap,

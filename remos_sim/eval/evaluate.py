@@ -49,6 +49,10 @@ class EvalConfig:
       contact: a guidance.contact.ContactGuidanceConfig for ``contact``/``all`` (None: its defaults).
       touch: where contact seeking gets its touch plan (sampling.touch_plan): ``predicted`` (the touch
         predictor on each actor), ``planned`` (the clip's planned contacts: an oracle) or ``none``.
+      placement: where the placement guidance gets its plan (sampling.placement_plan): ``predicted`` (the
+        placement predictor on each actor; the default), ``real`` (the clip's own reactor: an oracle) or
+        ``none`` (off).
+      placement_gamma: the placement guidance's scale (the share of the excess closed per step).
       max_clips: evaluate only this many clips, evenly spread over the split (None: all).
       seed: clip i is sampled with seed + i.
       baselines: add the mean-pose and mirrored-actor rows.
@@ -64,6 +68,8 @@ class EvalConfig:
     gamma: float = 1e-3
     contact: Any = None
     touch: str = "predicted"
+    placement: str = "predicted"
+    placement_gamma: float = 0.3
     max_clips: int | None = None
     seed: int = 0
     baselines: bool = True
@@ -79,6 +85,8 @@ class EvalConfig:
             raise InputError(f"guidance must be one of {', '.join(GUIDANCE_CHOICES)}, got {self.guidance!r}")
         if self.touch not in ("predicted", "planned", "none"):  # sampling.TOUCH_SOURCES (no torch here)
             raise InputError(f"touch must be one of predicted, planned, none, got {self.touch!r}")
+        if self.placement not in ("predicted", "real", "none"):  # sampling.PLACEMENT_SOURCES
+            raise InputError(f"placement must be one of predicted, real, none, got {self.placement!r}")
         if self.max_clips is not None and self.max_clips < 1:
             raise InputError(f"max_clips must be >= 1, got {self.max_clips}")
 
@@ -262,7 +270,7 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
     known reactor joints of clip i (a :class:`remos_sim.sampling.Edit`: pose completion, in-betweening) or
     None."""
     from remos_sim.guidance import guidance_terms
-    from remos_sim.sampling import SampleConfig, synthesize_clip, touch_plan
+    from remos_sim.sampling import SampleConfig, placement_plan, synthesize_clip, touch_plan
 
     want = model.skeleton
     for c in clips:
@@ -283,7 +291,8 @@ def model_samples(model, clips: Sequence[PairClip], cfg: EvalConfig, *,
     for i, c in enumerate(clips):
         plan = touch_plan(c, cfg.touch) if contact is not None else None
         guidance = guidance_terms(cfg.guidance, mask_threshold=model.config.mask_threshold, gamma=cfg.gamma,
-                                  contact=contact, plan=plan)
+                                  contact=contact, plan=plan, placement=placement_plan(c, cfg.placement),
+                                  placement_gamma=cfg.placement_gamma)
         edit = None if edits is None else edits[i]
         out.append(synthesize_clip(c, model, sconf, guidance=guidance, edit=edit, seed=cfg.seed + i))
         if callback is not None:

@@ -87,10 +87,12 @@ GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")
 
 
 def guidance_terms(kind: str, *, mask_threshold: float, gamma: float = 1e-3, contact=None,
-                   plan=None) -> list[GuidanceTerm]:
+                   plan=None, placement=None, placement_gamma: float = 0.3) -> list[GuidanceTerm]:
     """The terms of a ``--guidance`` choice: none, spatial (Sec. 3.4), contact (feedback from MuJoCo), or
     all (spatial and contact). `contact` is a ``ContactGuidanceConfig`` (default settings where None);
-    `plan` a ``seek.TouchPlan`` over the clip's frames, which turns on contact seeking."""
+    `plan` a ``seek.TouchPlan`` over the clip's frames, which turns on contact seeking; `placement` a
+    ``placement.PlacementPlan`` over the clip's frames, which adds the placement guidance (scale
+    `placement_gamma`: the share of the excess closed per step) to any choice."""
     if kind not in GUIDANCE_CHOICES:
         from remos_sim.errors import InputError
 
@@ -102,6 +104,10 @@ def guidance_terms(kind: str, *, mask_threshold: float, gamma: float = 1e-3, con
         from remos_sim.guidance.contact import ContactGuidanceConfig, contact_terms
 
         terms += contact_terms(contact or ContactGuidanceConfig(mask_threshold=mask_threshold), plan=plan)
+    if placement is not None:
+        from remos_sim.guidance.placement import PlacementGuidance
+
+        terms.insert(0, PlacementGuidance(plan=placement, gamma=placement_gamma))
     return terms
 
 

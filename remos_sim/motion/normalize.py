@@ -100,6 +100,18 @@ def heading_axes(x_w: np.ndarray, skeleton: Skeleton) -> tuple[np.ndarray, np.nd
     return side, np.cross(side, [0.0, 0.0, 1.0])
 
 
+def smoothed_heading(x_w: np.ndarray, skeleton: Skeleton, half_window: int) -> np.ndarray:
+    """(N,) [rad] each frame's facing about world Z of (N, J, 3) joints (0 = facing +X): the hip line averaged
+    over the frames within `half_window` of it (fewer at the clip's ends), so the gait's hip swing (about 10
+    degrees each way) does not turn it."""
+    left, right = hip_joints(skeleton)
+    side = np.asarray(x_w, np.float64)[:, left] - np.asarray(x_w, np.float64)[:, right]  # (N, 3)
+    c = np.concatenate([np.zeros((1, 3)), np.cumsum(side, axis=0)])
+    n = np.arange(len(side))
+    lo, hi = np.maximum(n - half_window, 0), np.minimum(n + half_window + 1, len(side))
+    return hip_line_yaw(c[hi] - c[lo])
+
+
 def hip_line_yaw(side: Any) -> Any:
     """(...,) [rad] the facing about world Z of a person whose hip line, from the right hip to the left one,
     is `side` (..., 3) (0 = facing +X): forward = side x up = (side_y, -side_x, 0)."""

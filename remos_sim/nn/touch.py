@@ -16,18 +16,17 @@ Parts are the contact parts of :data:`remos_sim.capsules.CONTACT_PARTS`. A pair 
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import torch
-from torch import Tensor, nn
 
 from remos_sim.capsules import CONTACT_PARTS
-from remos_sim.errors import CheckpointError, InputError
+from remos_sim.errors import InputError
 from remos_sim.motion.normalize import hip_joints, hip_line_yaw, rotate_z
+from remos_sim.nn.tcn import TemporalConvNet, load_folder, resample, save_folder
 from remos_sim.skeleton import Skeleton, body_skeleton
 
 HANDS = ("left_hand", "right_hand")
@@ -116,29 +115,13 @@ class TouchConfig:
         return cls(**{**d, "pairs": tuple(d["pairs"])})
 
 
-class TouchNet(nn.Module):
-    """(B, N, F) standardized features -> (B, N, P) logits; receptive field ``1 + (kernel-1) (2^layers)``
-    frames (81 at the defaults: 4 s at 20 fps)."""
+class TouchNet(TemporalConvNet):
+    """(B, N, F) features -> (B, N, P) logits; receptive field ``1 + (kernel-1) (2^layers - 1)`` frames (61 at
+    the defaults: 3 s at 20 fps)."""
 
     def __init__(self, cfg: TouchConfig) -> None:
-        super().__init__()
+        super().__init__(cfg.num_features, len(cfg.pairs), d=cfg.d, layers=cfg.layers, kernel=cfg.kernel)
         self.cfg = cfg
-        self.register_buffer("mean", torch.zeros(cfg.num_features))
-        self.register_buffer("std", torch.ones(cfg.num_features))
-        k = cfg.kernel
-        self.inp = nn.Conv1d(cfg.num_features, cfg.d, 1)
-        self.blocks = nn.ModuleList(
-            nn.Conv1d(cfg.d, cfg.d, k, padding=(k - 1) // 2 * 2**i, dilation=2**i, padding_mode="replicate")
-            for i in range(cfg.layers)
-        )
-        self.norms = nn.ModuleList(nn.GroupNorm(1, cfg.d) for _ in range(cfg.layers))
-        self.out = nn.Conv1d(cfg.d, len(cfg.pairs), 1)
-
-    def forward(self, feats: Tensor) -> Tensor:
-        h = self.inp(((feats - self.mean) / self.std).transpose(1, 2))
-        for conv, norm in zip(self.blocks, self.norms, strict=True):
-            h = h + conv(nn.functional.gelu(norm(h)))
-        return self.out(h).transpose(1, 2)
 
 
 class TouchPredictor:
@@ -151,36 +134,16 @@ class TouchPredictor:
     def predict(self, actor_w: np.ndarray, skeleton: Skeleton, fps: float) -> np.ndarray:
         """(N, P) float32 probability that each pair touches at each frame of the (N, J, 3) actor [m]."""
         actor_w = np.asarray(actor_w, dtype=np.float64)
-        N = actor_w.shape[0]
-        t = np.arange(N) / float(fps)
-        if abs(fps - self.cfg.fps) > 1e-6:  # resample to the training rate and back
-            M = max(2, int(round(t[-1] * self.cfg.fps)) + 1)
-            tm = np.arange(M) / self.cfg.fps
-            flat = actor_w.reshape(N, -1)
-            actor_m = np.stack([np.interp(tm, t, flat[:, c]) for c in range(flat.shape[1])], 1).reshape(M, -1, 3)
-        else:
-            tm, actor_m = t, actor_w
+        actor_m = resample(actor_w, fps, self.cfg.fps)  # at the training rate
         with torch.no_grad():
             x = torch.from_numpy(touch_features(actor_m, skeleton))[None]
             p = torch.sigmoid(self.net(x))[0].numpy()
-        if tm is not t:
-            p = np.stack([np.interp(t, tm, p[:, k]) for k in range(p.shape[1])], 1)
-        return p.astype(np.float32)
+        return resample(p, self.cfg.fps, fps, len(actor_w)).astype(np.float32)
 
 
 def save_touch(directory: str | os.PathLike, net: TouchNet, *, meta: dict, overwrite: bool = False) -> Path:
     """Writes ``touch.safetensors`` and ``config.json`` into `directory` atomically."""
-    from safetensors.torch import save_file
-
-    from remos_sim.fileio import atomic_path, write_text_atomic
-
-    d = Path(directory)
-    d.mkdir(parents=True, exist_ok=True)
-    with atomic_path(d / "touch.safetensors", overwrite=overwrite) as tmp:
-        save_file({k: v.contiguous() for k, v in net.state_dict().items()}, str(tmp))
-    write_text_atomic(d / "config.json", json.dumps({"touch": net.cfg.to_dict(), "meta": meta}, indent=2),
-                      overwrite=overwrite)
-    return d
+    return save_folder(directory, "touch", net, net.cfg.to_dict(), meta=meta, overwrite=overwrite)
 
 
 def load_touch(directory: str | os.PathLike) -> TouchPredictor:
@@ -189,19 +152,8 @@ def load_touch(directory: str | os.PathLike) -> TouchPredictor:
     Raises:
       CheckpointError: where the folder, its config or its weights are missing or corrupt.
     """
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
-
-    d = Path(directory)
-    try:
-        cfg = TouchConfig.from_dict(json.loads((d / "config.json").read_text())["touch"])
-        net = TouchNet(cfg)
-        net.load_state_dict(load_file(str(d / "touch.safetensors")))
-    except FileNotFoundError as e:
-        raise CheckpointError(f"{d}: touch predictor file missing ({e.filename})") from None
-    except (json.JSONDecodeError, KeyError, TypeError, RuntimeError, SafetensorError) as e:
-        raise CheckpointError(f"{d}: corrupt touch predictor ({type(e).__name__}: {e})") from None
-    return TouchPredictor(net)
+    return TouchPredictor(load_folder(directory, "touch", lambda d: TouchNet(TouchConfig.from_dict(d)),
+                                      "touch predictor"))
 
 
 def default_touch_dir() -> Path:

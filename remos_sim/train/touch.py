@@ -53,6 +53,21 @@ def _examples(clips: Sequence[PairClip], pairs: Sequence[str]) -> list[tuple[np.
     return out
 
 
+def crop_batch(data: Sequence[tuple[np.ndarray, np.ndarray]], length: int, batch: int, rng: np.random.Generator,
+               features) -> tuple[torch.Tensor, torch.Tensor]:
+    """A batch of `length`-frame crops of random (actor joints (N, J, 3), targets (N, ...)) examples: the
+    (B, length, F) `features` of each crop's actor and the (B, length, ...) float32 targets. Each crop's
+    features are computed with the frame before it (velocity and turn rate look one frame back)."""
+    xb, yb = [], []
+    for i in rng.integers(0, len(data), batch):
+        x, y = data[i]
+        s = int(rng.integers(0, x.shape[0] - length + 1))
+        s0 = max(s - 1, 0)
+        xb.append(features(x[s0 : s + length])[s - s0 :])
+        yb.append(y[s : s + length])
+    return torch.from_numpy(np.stack(xb)), torch.from_numpy(np.stack(yb).astype(np.float32))
+
+
 def train_touch(clips: Sequence[PairClip], *, steps: int = 1500, batch: int = 32, lr: float = 2e-3,
                 seed: int = 0, posture: PostureJitter | None = DEFAULT_POSTURE) -> tuple[TouchNet, dict]:
     """Trains a :class:`TouchNet` with binary cross-entropy on random crops of 40-80 frames, each crop's
@@ -71,8 +86,7 @@ def train_touch(clips: Sequence[PairClip], *, steps: int = 1500, batch: int = 32
     cfg = TouchConfig(pairs=pairs, num_features=feats.shape[1], fps=float(clips[0].fps))
     torch.manual_seed(seed)
     net = TouchNet(cfg)
-    net.mean.copy_(torch.from_numpy(feats.mean(0)))
-    net.std.copy_(torch.from_numpy(np.maximum(feats.std(0), 1e-3)))
+    net.standardize_from(feats)
     ys = np.concatenate([y for _, y in data])
     pos = ys.mean(0)
     pos_weight = torch.from_numpy(np.clip((1 - pos) / np.maximum(pos, 1e-4), 1.0, 10.0).astype(np.float32))
@@ -82,16 +96,8 @@ def train_touch(clips: Sequence[PairClip], *, steps: int = 1500, batch: int = 32
     n_min = min(x.shape[0] for x, _ in data)
     for _ in range(steps):
         L = int(rng.integers(min(40, n_min), n_min + 1))
-        xb, yb = [], []
-        for i in rng.integers(0, len(data), batch):
-            x, y = data[i]
-            s = int(rng.integers(0, x.shape[0] - L + 1))
-            s0 = max(s - 1, 0)  # the crop and the frame before it (velocity and turn rate look one frame back)
-            xb.append(features(x[s0 : s + L])[s - s0 :])
-            yb.append(y[s : s + L])
-        logits = net(torch.from_numpy(np.stack(xb)))
-        loss = torch.nn.functional.binary_cross_entropy_with_logits(
-            logits, torch.from_numpy(np.stack(yb)), pos_weight=pos_weight)
+        xb, yb = crop_batch(data, L, batch, rng, features)
+        loss = torch.nn.functional.binary_cross_entropy_with_logits(net(xb), yb, pos_weight=pos_weight)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -165,9 +171,9 @@ def build_touch(data_dir: str | os.PathLike, out_dir: str | os.PathLike, *, step
         "# Touch predictor (touch-synth)", "",
         "Tells the contact-seeking guidance where an interaction calls for touch: a temporal convolution",
         f"network ({params:,} parameters, {net.cfg.layers} dilated residual blocks of {net.cfg.d} channels,",
-        "receptive field 81 frames) maps the actor's body motion, each frame in its own heading frame, to",
-        f"per-frame probabilities of {len(net.cfg.pairs)} touch pairs (a reactor part against an actor part,",
-        "one of them a hand). It sees the actor only, so the guided sample cannot talk it out of a touch.",
+        f"receptive field {net.receptive_field} frames) maps the actor's body motion, each frame in its own heading",
+        f"frame, to per-frame probabilities of {len(net.cfg.pairs)} touch pairs (a reactor part against an actor",
+        "part, one of them a hand). It sees the actor only, so the guided sample cannot talk it out of a touch.",
         "",
         f"- Data: `{meta['data']}` (`remos-sim synth`), train split ({len(train)} clips and their mirror",
         f"  images), labels = the planned contacts of each clip's meta_json; validation: {len(val)} clips.",
@@ -200,13 +206,16 @@ def build_touch(data_dir: str | os.PathLike, out_dir: str | os.PathLike, *, step
     return meta
 
 
-def _main(argv: Sequence[str] | None = None) -> int:
+def predictor_main(argv: Sequence[str] | None, build, *, what: str, output: Path, steps: int) -> int:
+    """The command line of a predictor's training module: ``build(data, out, steps=, seed=, max_clips=, posture=,
+    overwrite=)`` (:func:`build_touch`, :func:`remos_sim.train.placement.build_placement`) on one thread, then
+    its pooled validation scores printed."""
     import argparse
 
-    p = argparse.ArgumentParser(description="train the touch predictor on DATA/train")
+    p = argparse.ArgumentParser(description=f"train the {what} on DATA/train")
     p.add_argument("--data", required=True, help="a data set folder with train/ and val/ (remos-sim synth)")
-    p.add_argument("-o", "--output", default=str(default_touch_dir()), help="output folder (default: %(default)s)")
-    p.add_argument("--steps", type=int, default=1500, help="training steps (default: %(default)s)")
+    p.add_argument("-o", "--output", default=str(output), help="output folder (default: %(default)s)")
+    p.add_argument("--steps", type=int, default=steps, help="training steps (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
     p.add_argument("--max-clips", type=int, default=None, help="train on this many clips spread over the split")
     p.add_argument("--no-posture-jitter", action="store_true",
@@ -214,10 +223,14 @@ def _main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--overwrite", action="store_true", help="replace an existing folder")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
-    meta = build_touch(a.data, a.output, steps=a.steps, seed=a.seed, max_clips=a.max_clips,
-                       posture=None if a.no_posture_jitter else DEFAULT_POSTURE, overwrite=a.overwrite)
+    meta = build(a.data, a.output, steps=a.steps, seed=a.seed, max_clips=a.max_clips,
+                 posture=None if a.no_posture_jitter else DEFAULT_POSTURE, overwrite=a.overwrite)
     print(json.dumps(meta["stats"]["val"]["pooled"], indent=2))
     return 0
+
+
+def _main(argv: Sequence[str] | None = None) -> int:
+    return predictor_main(argv, build_touch, what="touch predictor", output=default_touch_dir(), steps=1500)
 
 
 if __name__ == "__main__":
