@@ -63,8 +63,9 @@ def load_actor(scene: Scene) -> PairClip:
 
 def _sample(actor: PairClip, model, scene: Scene, *, guidance: str, steps: int, label: str) -> PairClip:
     from remos_sim.guidance import guidance_terms
-    from remos_sim.sampling import SampleConfig, placement_plan, synthesize_clip, touch_plan
+    from remos_sim.sampling import SampleConfig, check_clip, placement_plan, synthesize_clip, touch_plan
 
+    check_clip(actor, model)
     s = scene.sample
     config = SampleConfig(sampler=s.sampler, steps=steps, samples=s.samples)
     plan = touch_plan(actor, s.touch) if guidance in ("contact", "all") else None

@@ -50,7 +50,7 @@ from remos_sim.nn.cascade import ReMoS
 from remos_sim.nn.context import window_context
 
 __all__ = ["Edit", "SampleConfig", "synthesize", "synthesize_clip", "window_plan", "check_actor", "swap_roles",
-           "fit_to_model", "touch_plan", "placement_plan"]
+           "fit_to_model", "touch_plan", "placement_plan", "check_clip"]
 
 
 WINDOW_MODES = ("fuse", "chain")
@@ -462,6 +462,19 @@ def _synthesize(actor_w, model: ReMoS, config: SampleConfig, starts: list[int], 
     return out_w
 
 
+def check_clip(clip: PairClip, model: ReMoS) -> None:
+    """Raises what sampling `clip` with `model` would: a skeleton other than the checkpoint's (SkeletonError), an
+    actor the model cannot read (:func:`check_actor`). Callers check before they read the actor otherwise (the
+    touch and placement plans), so that the error names the cause."""
+    want = model.skeleton
+    if clip.skeleton.joint_names != want.joint_names or clip.skeleton.parents != want.parents:
+        raise SkeletonError(
+            f"the clip's skeleton {clip.skeleton.name!r} ({clip.skeleton.num_joints} joints) does not match the "
+            f"checkpoint's {want.name!r} ({want.num_joints} joints)"
+        )
+    check_actor(clip.actor, model)
+
+
 def synthesize_clip(
     clip: PairClip,
     model: ReMoS,
@@ -474,12 +487,7 @@ def synthesize_clip(
     body-only clips; with `swap`, the clip's reactor plays the actor (and the result is the new reactor)."""
     if swap:
         clip = swap_roles(clip)
-    want = model.skeleton
-    if clip.skeleton.joint_names != want.joint_names or clip.skeleton.parents != want.parents:
-        raise SkeletonError(
-            f"the clip's skeleton {clip.skeleton.name!r} ({clip.skeleton.num_joints} joints) does not match the "
-            f"checkpoint's {want.name!r} ({want.num_joints} joints)"
-        )
+    check_clip(clip, model)
     body_only = bool(kwargs.pop("body_only", False)) or clip.body_only
     return synthesize(clip.actor, model, config, body_only=body_only, fps=clip.fps, **kwargs)
 

@@ -412,7 +412,7 @@ def test_sample_verb_with_contact_guidance(tmp_path, cli):
     for mode, extra in (("none", ()), ("contact", ("--contact-no-sim",)), ("all", ("--contact-sim-at", "5"))):
         out = tmp_path / f"{mode}.npz"
         code, _, err = cli("sample", "--actor", pair, "-o", out, "--checkpoint", ckpt, "--steps", "6",
-                           "--guidance", mode, "--quiet", *extra)
+                           "--guidance", mode, "--placement", "none", "--quiet", *extra)  # contact alone
         assert code == 0, err
         outs[mode] = load_pair(out)
     pen = {}

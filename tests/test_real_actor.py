@@ -179,15 +179,17 @@ def test_bench_on_the_cmu_pair(cmu_pair, tmp_path, cli):
     assert r.returncode == 0, r.stderr
     res = json.loads((tmp_path / "ra.json").read_text())
     (name, ck), = res["results"].items()
-    assert name == "`models/remos-synth`, guidance `none`" and ck["checkpoint"] == "models/remos-synth"
-    assert ck["guidance"] == "none" and list(ck["directions"]) == ["A"] and len(res["moves"]) == 1
+    label = "`models/remos-synth`, guidance `none`, placement `predicted`"  # placement guidance: the default
+    assert name == label and ck["checkpoint"] == "models/remos-synth"
+    assert ck["guidance"] == "none" and ck["placement"] == "predicted"
+    assert list(ck["directions"]) == ["A"] and len(res["moves"]) == 1
     for s in (ck["directions"]["A"]["summary"], ck["pooled"]):
         for k in ("mpjpe_mm", "pelvis_m", "heading_deg", "heading_real_deg"):
             assert s[k]["n"] == 1 and all(math.isfinite(s[k][q]) for q in ("mean", "low", "high")), (k, s[k])
     assert 0 < ck["pooled"]["mpjpe_mm"]["mean"] < 5000 and 0 <= ck["pooled"]["heading_deg"]["mean"] <= 180
     assert set(ck["passes"]) == {"mpjpe_mm", "pelvis_m", "heading_deg"}
     md = (tmp_path / "ra.md").read_text()
-    assert "`models/remos-synth`, guidance `none`" in md and "| pooled | 1 |" in md and "FAIL" in md + "PASS"
+    assert label in md and "| pooled | 1 |" in md and "FAIL" in md + "PASS"
     # the same command again refuses to overwrite, in one error line and exit code 2
     r = _bench("--samples", "1", "--directions", "A", "--guidance", "none", "--steps", "3",
                "--cmu-dir", str(cmu_pair[0].parent), "--out", str(out), "-q")

@@ -85,7 +85,15 @@ def run(args: argparse.Namespace) -> int:
     from remos_sim.motion.clip import load_pair, save_pair
     from remos_sim.nn.checkpoint import SHIPPED_CHECKPOINT, load_model, resolve
     from remos_sim.provenance import checkpoint_digest, package_versions
-    from remos_sim.sampling import Edit, SampleConfig, fit_to_model, placement_plan, synthesize_clip, touch_plan
+    from remos_sim.sampling import (
+        Edit,
+        SampleConfig,
+        check_clip,
+        fit_to_model,
+        placement_plan,
+        synthesize_clip,
+        touch_plan,
+    )
 
     check_output(args.output, overwrite=args.overwrite)
     clip = load_pair(args.actor)
@@ -97,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
     ckpt = resolve(args.checkpoint if args.checkpoint else SHIPPED_CHECKPOINT)
     model, meta = load_model(ckpt, device=args.device)
     clip = fit_to_model(clip, model)
+    check_clip(clip, model)
     config = SampleConfig(sampler=args.sampler, steps=args.steps, eta=args.eta, samples=args.samples,
                           overlap=args.overlap, windows=args.windows)
     edit = None
