@@ -157,8 +157,8 @@ def test_placement_predictor_round_trip_and_rigid_moves(tmp_path, handshake):
 
 def test_the_shipped_placement_predictor_places_handshake_reactors():
     """On six generated handshakes (seeds no training clip has), the shipped predictor's mean places the reactor's
-    root within 0.45 m of the real one's on average over the clips' frames (measured 0.33 m), and the real offset
-    lies within two spreads at 90 % of the (frame, axis) values (measured 96 %): where the start of an approach
+    root within 0.45 m of the real one's on average over the clips' frames (measured 0.23 m), and the real offset
+    lies within two spreads at 90 % of the (frame, axis) values (measured 98 %): where the start of an approach
     is uncertain, the spread says so."""
     pred = load_placement(default_placement_dir())
     errs, inside = [], []

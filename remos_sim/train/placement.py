@@ -1,6 +1,6 @@
 """Training the placement predictor (:mod:`remos_sim.nn.placement`) on a data set's pairs.
 
-  python -m remos_sim.train.placement --data data/synth_real_ub -o models/placement-synth --steps 2000
+  python -m remos_sim.train.placement --data data/synth_real_ub -o models/placement-synth --steps 6000
 
 Trains on ``DATA/train`` (whole clips and crops of them, left/right mirroring, the actor's posture jittered as
 the touch predictor's is), measures on ``DATA/val`` how far the predicted mean places the reactor's root from
@@ -47,7 +47,7 @@ def _examples(clips: Sequence[PairClip]) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def train_placement(clips: Sequence[PairClip], *, steps: int = 2000, batch: int = 32, lr: float = 2e-3,
+def train_placement(clips: Sequence[PairClip], *, steps: int = 6000, batch: int = 32, lr: float = 2e-3,
                     seed: int = 0, posture: PostureJitter | None = DEFAULT_POSTURE) -> tuple[PlacementNet, dict]:
     """Trains a :class:`PlacementNet` with :func:`gaussian_nll`: half the batch whole clips, half crops of
     40 frames up to the whole (the offsets stay those of the whole clip: a crop sees less of the actor, not
@@ -111,7 +111,7 @@ def placement_scores(pred: PlacementPredictor, clips: Sequence[PairClip]) -> dic
             "by_family": {f: score(r) for f, r in sorted(rows.items())}}
 
 
-def build_placement(data_dir: str | os.PathLike, out_dir: str | os.PathLike, *, steps: int = 2000, seed: int = 0,
+def build_placement(data_dir: str | os.PathLike, out_dir: str | os.PathLike, *, steps: int = 6000, seed: int = 0,
                     max_clips: int | None = None, posture: PostureJitter | None = DEFAULT_POSTURE,
                     overwrite: bool = False) -> dict:
     """Trains on ``DATA/train``, scores ``DATA/val``, writes the folder and its model card."""
@@ -171,7 +171,7 @@ def build_placement(data_dir: str | os.PathLike, out_dir: str | os.PathLike, *, 
 
 def _main(argv: Sequence[str] | None = None) -> int:
     return predictor_main(argv, build_placement, what="placement predictor", output=default_placement_dir(),
-                          steps=2000)
+                          steps=6000)
 
 
 if __name__ == "__main__":
