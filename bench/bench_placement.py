@@ -2,13 +2,16 @@
 
     python bench/bench_placement.py --data data/synth_real_ub
     python bench/bench_placement.py --data data/synth_real_ub --checkpoint models/remos-synth --checkpoint runs/next
+    python bench/bench_placement.py --data data/synth_real_ub --placement none --placement predicted --placement real
 
 A reactor that stands at the meeting place from the first frame, instead of walking up with the actor, shows
 here first: the first frame is where the window sees least of the interaction to come. For every k-th clip of
 ``--split`` (``--clips`` in all, every family), each ``--checkpoint`` samples the body stage of the whole clip
-(DDIM ``--steps``, fused windows, no guidance, ``--samples`` per clip, seed 0) and the bench measures the
-horizontal distance [m] between the sampled and the real reactor's root at frame 0, and the pelvis gap to the
-actor there (sampled and real); means with 95 % bootstrap intervals over the clips.
+(DDIM ``--steps``, fused windows, ``--samples`` per clip, seed 0; no guidance but, for each ``--placement``, the
+placement guidance of that plan: ``predicted``, ``real`` (the oracle) or ``none``) and the bench measures the
+horizontal distance [m] between the sampled and the real reactor's root at frame 0, the pelvis gap to the actor
+there (sampled and real), the root error over all frames and the body MPJPE; means with 95 % bootstrap
+intervals over the clips.
 
 Reference: what the actor's motion alone tells of that place. A ridge regression (float64, lambda 1e-2) from the
 actor's root path and hip line (every 4th frame, in the actor's first-frame heading frame) to the real reactor's
