@@ -38,7 +38,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from remos_sim.fileio import write_text_atomic  # noqa: E402
-from remos_sim.guidance import GuidanceContext  # noqa: E402
+from remos_sim.guidance import PLACEMENT_GAMMA, GuidanceContext  # noqa: E402
 from remos_sim.guidance.contact import ContactGuidance, ContactGuidanceConfig  # noqa: E402
 from remos_sim.skeleton import SMPLH22, SMPLH52  # noqa: E402
 
@@ -371,7 +371,8 @@ def main() -> None:
     c.add_argument("--modes", nargs="+", choices=MODES, default=list(MODES), help="guidance rows (default: all)")
     c.add_argument("--placement", choices=("predicted", "real", "none"), default="predicted",
                    help="placement guidance plan added to every row (default predicted, as remos-sim sample)")
-    c.add_argument("--placement-gamma", type=float, default=0.3, help="placement guidance scale (default 0.3)")
+    c.add_argument("--placement-gamma", type=float, default=PLACEMENT_GAMMA,
+                   help=f"placement guidance scale (default {PLACEMENT_GAMMA:g})")
     c.add_argument("--touch", choices=("predicted", "planned", "none"), default="predicted",
                    help="the touch plan of contact seeking where a mode names none, and of the contact-aware "
                         "tracking of every row that samples without one (default: predicted; none: plain tracking)")

@@ -35,6 +35,8 @@ sys.path.insert(0, str(REPO / "bench"))
 
 from _report import add_report_arguments, check_report, checkpoint_dir, command_line, write_report  # noqa: E402
 
+from remos_sim.guidance.placement import PLACEMENT_GAMMA  # noqa: E402
+
 PROBE_STRIDE = 4  # [frames] between the probe's actor samples
 PROBE_RIDGE = 1e-2
 
@@ -79,18 +81,18 @@ def probe_errors(train, test, frames: int) -> np.ndarray:
 
 
 def sampled_placement(model, clips, *, samples: int, steps: int, placement: str = "none", predictor=None,
-                      gamma: float = 0.3) -> dict[str, np.ndarray]:
+                      gamma: float = PLACEMENT_GAMMA) -> dict[str, np.ndarray]:
     """Per clip, means over `samples`: the frame-0 root error [m], the sampled frame-0 pelvis gap [m], the root
     error over all frames [m] and the body MPJPE over all frames [mm] against the real reactor; with the
     placement guidance of a `placement` plan (:func:`remos_sim.sampling.placement_plan`) unless ``none``."""
-    from remos_sim.guidance.placement import PlacementGuidance
+    from remos_sim.guidance import guidance_terms
     from remos_sim.sampling import SampleConfig, placement_plan, synthesize
 
     out: dict[str, list] = {"error_m": [], "gap_m": [], "root_error_m": [], "mpjpe_mm": []}
     jb = len(model.skeleton.body_indices)
     for c in clips:
-        plan = placement_plan(c, placement, predictor_dir=predictor)
-        terms = [] if plan is None else [PlacementGuidance(plan=plan, gamma=gamma)]
+        terms = guidance_terms("none", mask_threshold=model.config.mask_threshold, placement_gamma=gamma,
+                               placement=placement_plan(c, placement, predictor_dir=predictor))
         x = synthesize(c.actor, model, SampleConfig(samples=samples, steps=steps), seed=0, body_only=True,
                        guidance=terms)
         root = np.linalg.norm(x[:, :, 0, :2] - c.reactor[None, :, 0, :2], axis=-1)  # (S, N)
@@ -114,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--placement", action="append", default=None, choices=("none", "predicted", "real"),
                     help="placement guidance plan (repeatable: a row each; default none)")
     ap.add_argument("--placement-predictor", default=None, help="placement predictor folder (default: the shipped)")
-    ap.add_argument("--placement-gamma", type=float, default=0.3)
+    ap.add_argument("--placement-gamma", type=float, default=PLACEMENT_GAMMA)
     ap.add_argument("--threads", type=int, default=2)
     add_report_arguments(ap, "bench/results/placement")
     args = ap.parse_args(argv)

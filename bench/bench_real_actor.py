@@ -34,6 +34,7 @@ sys.path.insert(0, str(REPO))
 from _report import add_report_arguments, check_report, checkpoint_dir, command_line, write_report  # noqa: E402
 
 from remos_sim.errors import RemosError  # noqa: E402
+from remos_sim.eval.evaluate import EvalConfig  # noqa: E402
 from remos_sim.eval.real_actor import (  # noqa: E402
     BOOTSTRAP_RESAMPLES,
     DIRECTIONS,
@@ -122,11 +123,10 @@ def retrieval_samplers(data: Path, clip) -> dict:
 
 
 def run(clip, checkpoints: dict[str, str], config: RealActorConfig, *, guidance: list[str], steps: int,
-        placement: tuple[str, ...] = ("predicted",), placement_gamma: float = 0.3, quiet: bool = False,
-        baselines_data: Path | None = None, retrieval_data: Path | None = None,
+        placement: tuple[str, ...] = ("predicted",), placement_gamma: float = EvalConfig.placement_gamma,
+        quiet: bool = False, baselines_data: Path | None = None, retrieval_data: Path | None = None,
         keyframes: tuple[int, ...] = ()) -> dict:
     """{settings, moves, results: {label: {checkpoint, guidance, directions, pooled, passes, ...}}}."""
-    from remos_sim.eval.evaluate import EvalConfig
     from remos_sim.nn.checkpoint import load_model
 
     samplers, runs = {}, {}
@@ -212,7 +212,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--placement", choices=("none", "predicted", "real"), nargs="+", default=["predicted"],
                     help="placement guidance plan (several: a row each; default predicted, as remos-sim sample; "
                          "real: the real reactor's root, an oracle)")
-    ap.add_argument("--placement-gamma", type=float, default=0.3, help="placement guidance scale (default 0.3)")
+    ap.add_argument("--placement-gamma", type=float, default=EvalConfig.placement_gamma,
+                    help=f"placement guidance scale (default {EvalConfig.placement_gamma:g})")
     ap.add_argument("--guidance", choices=GUIDANCE, nargs="+", default=["all"],
                     help="as remos-sim sample; several: one table each (default all: spatial and contact guidance, "
                          "MuJoCo in the loop)")

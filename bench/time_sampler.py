@@ -35,8 +35,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import torch
 
-    from remos_sim.guidance import SpatialGuidance
-    from remos_sim.guidance.placement import PlacementGuidance
+    from remos_sim.guidance import guidance_terms
     from remos_sim.motion.clip import load_pair
     from remos_sim.motion.dataset import list_split
     from remos_sim.nn.checkpoint import load_model
@@ -51,11 +50,9 @@ def main(argv: list[str] | None = None) -> int:
     if not clips:
         print(f"error: no test clip in {args.data} has {n} frames", file=sys.stderr)
         return 2
-    spatial = [SpatialGuidance(threshold=model.config.mask_threshold)] if args.guidance == "spatial" else []
-
     def guidance(clip) -> list:  # the predictor's reading of the actor is part of the time
-        plan = placement_plan(clip, args.placement)
-        return spatial + ([] if plan is None else [PlacementGuidance(plan=plan)])
+        return guidance_terms(args.guidance, mask_threshold=model.config.mask_threshold,
+                              placement=placement_plan(clip, args.placement))
 
     config = SampleConfig(steps=args.steps)
     synthesize_clip(clips[0], model, config, guidance=guidance(clips[0]))  # warm-up: first-call allocations

@@ -557,9 +557,9 @@ def touch_plan(clip: PairClip, source: str = "predicted", *, predictor_dir=None)
 
         contacts = [dataclasses.asdict(c) for c in clip_planned_contacts(clip)]
         return TouchPlan.from_contacts(contacts, clip.num_frames)
-    from remos_sim.nn.touch import default_touch_dir
+    from remos_sim.nn.touch import default_touch_dir, load_touch
 
-    pred = _touch_predictor(str(predictor_dir or default_touch_dir()))
+    pred = _predictor(predictor_dir or default_touch_dir(), load_touch)
     return TouchPlan.from_probabilities(pred.cfg.pairs, pred.predict(clip.actor, clip.skeleton, clip.fps),
                                         pred.cfg.threshold)
 
@@ -583,19 +583,17 @@ def placement_plan(clip: PairClip, source: str = "predicted", *, predictor_dir=N
     heading = actor_heading(clip.actor, clip.skeleton, clip.fps)
     if source == "real":
         return PlacementPlan(clip.reactor[:, 0, :2], heading, np.full((clip.num_frames, 2), REAL_PLACEMENT_SPREAD))
-    directory = str(predictor_dir or default_placement_dir())
-    if directory not in _PREDICTORS:
-        _PREDICTORS[directory] = load_placement(directory)
-    offset, spread = _PREDICTORS[directory].predict(clip.actor, clip.skeleton, clip.fps)
+    pred = _predictor(predictor_dir or default_placement_dir(), load_placement)
+    offset, spread = pred.predict(clip.actor, clip.skeleton, clip.fps)
     return PlacementPlan.from_offsets(clip.actor[:, 0], heading, offset, spread)
 
 
 _PREDICTORS: dict[str, Any] = {}
 
 
-def _touch_predictor(directory: str):
-    from remos_sim.nn.touch import load_touch
-
-    if directory not in _PREDICTORS:
-        _PREDICTORS[directory] = load_touch(directory)
-    return _PREDICTORS[directory]
+def _predictor(directory, load):
+    """The predictor in `directory` read by `load` (a touch or placement predictor), once per process."""
+    key = str(directory)
+    if key not in _PREDICTORS:
+        _PREDICTORS[key] = load(key)
+    return _PREDICTORS[key]

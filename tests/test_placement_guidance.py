@@ -223,3 +223,23 @@ def test_placement_features_ignore_the_skeletons_hip_and_collar_convention(hands
         x[:, names.index(side)] = x[:, names.index("spine3")]
     np.testing.assert_allclose(placement_features(x, sk), placement_features(handshake.actor, sk), atol=1e-6)
     assert np.abs(touch_features(x, sk) - touch_features(handshake.actor, sk)).max() > 0.01
+
+
+def test_the_placement_defaults_are_one():
+    """The command line and EvalConfig (which import no torch) state the placement defaults of the guidance and
+    the sampler: the same scale, the same plan sources, and the command line's default gamma is that scale."""
+    import argparse
+
+    from remos_sim.cli import _common
+    from remos_sim.eval.evaluate import EvalConfig
+    from remos_sim.guidance.placement import PLACEMENT_GAMMA
+    from remos_sim.sampling import PLACEMENT_SOURCES
+
+    assert _common.PLACEMENT_GAMMA == EvalConfig.placement_gamma == PLACEMENT_GAMMA
+    plan = PlacementPlan(np.zeros((1, 2)), np.zeros(1), np.ones((1, 2)))
+    assert PlacementGuidance(plan=plan).gamma == PLACEMENT_GAMMA
+    assert _common.PLACEMENT_SOURCES == PLACEMENT_SOURCES
+    p = argparse.ArgumentParser()
+    _common.add_guidance_arguments(p)
+    args = p.parse_args([])
+    assert args.placement == EvalConfig.placement == "predicted" and args.placement_gamma == PLACEMENT_GAMMA

@@ -121,6 +121,7 @@ DDIM_STEPS = 20  # the default of every verb and of scene files (remos_sim.scene
 GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")  # remos_sim.guidance's (not imported here: no torch)
 TOUCH_SOURCES = ("predicted", "planned", "none")  # remos_sim.sampling's
 PLACEMENT_SOURCES = ("predicted", "real", "none")  # remos_sim.sampling's
+PLACEMENT_GAMMA = 0.3  # remos_sim.guidance.placement's (tests hold them equal)
 # ContactGuidanceConfig's defaults, for the help texts without importing torch (tests hold them equal)
 CONTACT_DEFAULTS = {
     "gamma": 1.0, "start_t": 150, "seek_start_t": 300, "sim_at": (120, 60), "smooth": 8.0,
@@ -149,9 +150,9 @@ def add_guidance_arguments(p: argparse.ArgumentParser, *, several: bool = False)
                    help="placement guidance, added to any --guidance: keep the reactor where the shipped placement "
                         "predictor, reading seconds of the actor, says it stands (predicted); where the input's own "
                         "reactor stands (real: an oracle for benchmarks); or off (none) (default predicted)")
-    p.add_argument("--placement-gamma", type=nonneg_float, default=0.3,
+    p.add_argument("--placement-gamma", type=nonneg_float, default=PLACEMENT_GAMMA,
                    help="placement guidance scale: the share of the root's distance past the predicted spread "
-                        "closed per denoising step (default 0.3)")
+                        f"closed per denoising step (default {PLACEMENT_GAMMA:g})")
     p.add_argument("--gamma", type=nonneg_float, default=1e-3, help="spatial guidance scale (default 1e-3)")
     p.add_argument("--contact-gamma", type=nonneg_float, default=d["gamma"],
                    help=f"contact guidance scale; the term weights are relative to it (default {d['gamma']:g})")

@@ -69,7 +69,7 @@ class EvalConfig:
     contact: Any = None
     touch: str = "predicted"
     placement: str = "predicted"
-    placement_gamma: float = 0.3
+    placement_gamma: float = 0.3  # guidance.placement.PLACEMENT_GAMMA (not imported here: no torch)
     max_clips: int | None = None
     seed: int = 0
     baselines: bool = True

@@ -81,13 +81,14 @@ class GuidanceTerm(Protocol):
         ...
 
 
+from remos_sim.guidance.placement import PLACEMENT_GAMMA  # noqa: E402
 from remos_sim.guidance.spatial import SpatialGuidance  # noqa: E402
 
 GUIDANCE_CHOICES = ("none", "spatial", "contact", "all")
 
 
 def guidance_terms(kind: str, *, mask_threshold: float, gamma: float = 1e-3, contact=None,
-                   plan=None, placement=None, placement_gamma: float = 0.3) -> list[GuidanceTerm]:
+                   plan=None, placement=None, placement_gamma: float = PLACEMENT_GAMMA) -> list[GuidanceTerm]:
     """The terms of a ``--guidance`` choice: none, spatial (Sec. 3.4), contact (feedback from MuJoCo), or
     all (spatial and contact). `contact` is a ``ContactGuidanceConfig`` (default settings where None);
     `plan` a ``seek.TouchPlan`` over the clip's frames, which turns on contact seeking; `placement` a

@@ -23,6 +23,8 @@ from torch import Tensor
 
 from remos_sim.errors import InputError
 
+PLACEMENT_GAMMA = 0.3  # the default share of the excess closed per denoising step
+
 
 @dataclasses.dataclass(frozen=True)
 class PlacementPlan:
@@ -80,7 +82,7 @@ class PlacementGuidance:
     """
 
     plan: PlacementPlan
-    gamma: float = 0.3
+    gamma: float = PLACEMENT_GAMMA
     spreads: float = 1.0
     name: str = "placement"
 
